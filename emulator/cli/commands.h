@@ -1,0 +1,39 @@
+// Registry of rins-emu subcommands. Each subcommand lives in its own cmd_<name>.cpp in this folder
+// (picked up by CMake automatically) and registers itself with a static RegisterCommand object:
+//
+//   static rins::emu::cli::RegisterCommand reg("generate", "Synthesize a recording", &setup);
+//   // setup(CLI::App& sub) adds options and sets sub.callback(...)
+//
+// Error contract (shared/spec/interfaces.md section 1): throw InputError for bad usage or bad input
+// (exit status 2, one line naming the file/line/field), any other std::exception is a failure (1).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace rins::emu::cli {
+
+struct InputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+using SetupFn = void (*)(CLI::App& sub);
+
+struct CommandEntry {
+  const char* name;
+  const char* help;
+  SetupFn setup;
+};
+
+std::vector<CommandEntry>& command_registry();
+
+struct RegisterCommand {
+  RegisterCommand(const char* name, const char* help, SetupFn setup) {
+    command_registry().push_back({name, help, setup});
+  }
+};
+
+}  // namespace rins::emu::cli

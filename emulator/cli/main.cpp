@@ -1,0 +1,36 @@
+// rins-emu: the emulated board and its tools. Subcommands register themselves (commands.h).
+#include <algorithm>
+#include <cstdio>
+#include <exception>
+
+#include "commands.h"
+
+namespace rins::emu::cli {
+std::vector<CommandEntry>& command_registry() {
+  static std::vector<CommandEntry> registry;
+  return registry;
+}
+}  // namespace rins::emu::cli
+
+int main(int argc, char** argv) {
+  using namespace rins::emu::cli;
+  CLI::App app{"rins-emu: emulated rotational INS board (emulator, firmware on the emulated HAL)"};
+  app.require_subcommand(1);
+  auto& reg = command_registry();
+  std::sort(reg.begin(), reg.end(),
+            [](const CommandEntry& a, const CommandEntry& b) { return std::string(a.name) < b.name; });
+  for (const auto& c : reg) c.setup(*app.add_subcommand(c.name, c.help));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "rins-emu: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rins-emu: failure: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

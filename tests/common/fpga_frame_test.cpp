@@ -1,0 +1,82 @@
+#include "common/fpga_frame.h"
+
+#include <gtest/gtest.h>
+
+namespace {
+
+rins::FpgaFrame sample_frame() {
+  rins::FpgaFrame f{};
+  f.seq = 0xFFFEu;
+  f.fog_counts[0] = -2147483647 - 1;  // INT32_MIN survives the round trip
+  f.fog_counts[1] = 123456;
+  f.fog_counts[2] = -1;
+  f.fog_status[0] = 1;
+  f.fog_status[1] = 1;
+  f.fog_status[2] = 3;
+  f.flags = rins::kFlagEncoderStale;
+  f.piga_count[0] = 0x00FFFFFFu;
+  f.piga_count[1] = 0;
+  f.piga_count[2] = 0x00123456u;
+  f.enc_outer = 0x40000000u;  // a quarter turn
+  f.enc_inner = 0xFFFFFFFFu;
+  f.enc_outer_age_us = 120;
+  f.enc_inner_age_us = 65535;
+  f.time_us = 0xDEADBEEFu;
+  f.seq_tail = f.seq;
+  return f;
+}
+
+TEST(FpgaFrame, RoundTripAndLayout) {
+  const rins::FpgaFrame f = sample_frame();
+  std::uint8_t b[rins::kFrameBytes];
+  rins::encode_frame(f, b);
+  EXPECT_EQ(b[0], 0x5A);  // sync 0xA55A little-endian
+  EXPECT_EQ(b[1], 0xA5);
+  EXPECT_EQ(b[2], 0xFE);  // seq low byte
+  EXPECT_EQ(b[4], 0x00);  // INT32_MIN = 0x80000000
+  EXPECT_EQ(b[7], 0x80);
+  rins::FpgaFrame g{};
+  ASSERT_EQ(rins::decode_frame(b, &g), rins::FrameDecode::kOk);
+  EXPECT_EQ(g.seq, f.seq);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(g.fog_counts[i], f.fog_counts[i]);
+    EXPECT_EQ(g.fog_status[i], f.fog_status[i]);
+    EXPECT_EQ(g.piga_count[i], f.piga_count[i]);
+  }
+  EXPECT_EQ(g.flags, f.flags);
+  EXPECT_EQ(g.enc_outer, f.enc_outer);
+  EXPECT_EQ(g.enc_inner, f.enc_inner);
+  EXPECT_EQ(g.enc_outer_age_us, f.enc_outer_age_us);
+  EXPECT_EQ(g.enc_inner_age_us, f.enc_inner_age_us);
+  EXPECT_EQ(g.time_us, f.time_us);
+}
+
+TEST(FpgaFrame, EverySingleBitFlipIsDetected) {
+  std::uint8_t b[rins::kFrameBytes];
+  rins::encode_frame(sample_frame(), b);
+  for (std::size_t bit = 0; bit < 8 * rins::kFrameBytes; ++bit) {
+    std::uint8_t c[rins::kFrameBytes];
+    for (std::size_t i = 0; i < rins::kFrameBytes; ++i) c[i] = b[i];
+    c[bit / 8] = static_cast<std::uint8_t>(c[bit / 8] ^ (1u << (bit % 8)));
+    rins::FpgaFrame g{};
+    EXPECT_NE(rins::decode_frame(c, &g), rins::FrameDecode::kOk) << "bit " << bit;
+  }
+}
+
+TEST(FpgaFrame, TornReadIsReportedAsTorn) {
+  rins::FpgaFrame older = sample_frame();
+  rins::FpgaFrame newer = older;
+  newer.seq = static_cast<std::uint16_t>(older.seq + 1);
+  newer.seq_tail = newer.seq;
+  std::uint8_t a[rins::kFrameBytes], n[rins::kFrameBytes], mixed[rins::kFrameBytes];
+  rins::encode_frame(older, a);
+  rins::encode_frame(newer, n);
+  // The DSP read the first half after the FPGA had already written the new sample.
+  for (std::size_t i = 0; i < rins::kFrameBytes; ++i) mixed[i] = i < 32 ? n[i] : a[i];
+  rins::FpgaFrame g{};
+  EXPECT_EQ(rins::decode_frame(mixed, &g), rins::FrameDecode::kTorn);
+  mixed[0] = 0;
+  EXPECT_EQ(rins::decode_frame(mixed, &g), rins::FrameDecode::kBadSync);
+}
+
+}  // namespace
