@@ -1,0 +1,61 @@
+#include "link/auth.h"
+
+#include <cstring>
+
+#include "link/sha256.h"
+#include "link/wire.h"
+
+namespace rins {
+namespace link {
+
+void auth_tag(const std::uint8_t* key, std::size_t key_len, std::uint8_t msg_id, std::uint8_t payload_ver,
+              std::uint32_t board_id, const std::uint8_t* body, std::size_t body_len,
+              std::uint64_t counter, std::uint8_t tag[kAuthTagBytes]) {
+  static const char kDomain[] = "RINS-AUTH-1";
+  std::uint8_t pre[8];
+  Writer w(pre, sizeof pre);
+  w.u8(msg_id);
+  w.u8(payload_ver);
+  w.u32(board_id);
+  w.u16(static_cast<std::uint16_t>(body_len));
+  std::uint8_t ctr[8];
+  Writer wc(ctr, sizeof ctr);
+  wc.u64(counter);
+  HmacSha256 h(key, key_len);
+  h.update(kDomain, sizeof kDomain - 1);
+  h.update(pre, w.size());
+  h.update(body, body_len);
+  h.update(ctr, sizeof ctr);
+  h.finish(tag);
+}
+
+std::size_t auth_wrap(const std::uint8_t* key, std::size_t key_len, std::uint8_t msg_id,
+                      std::uint8_t payload_ver, std::uint32_t board_id, std::uint64_t counter,
+                      const std::uint8_t* body, std::size_t body_len, std::uint8_t* out, std::size_t cap) {
+  if (body_len > 0xFFFFu || cap < body_len + kAuthTrailerBytes) return 0;
+  if (body_len > 0) std::memmove(out, body, body_len);
+  Writer w(out + body_len, 8);
+  w.u64(counter);
+  auth_tag(key, key_len, msg_id, payload_ver, board_id, out, body_len, counter, out + body_len + 8);
+  return body_len + kAuthTrailerBytes;
+}
+
+AuthResult auth_verify(const std::uint8_t* key, std::size_t key_len, std::uint8_t msg_id,
+                       std::uint8_t payload_ver, std::uint32_t board_id, const std::uint8_t* payload,
+                       std::size_t n, std::uint64_t last_counter, std::size_t* body_len,
+                       std::uint64_t* counter) {
+  if (n < kAuthTrailerBytes) return AuthResult::kMissing;
+  const std::size_t blen = n - kAuthTrailerBytes;
+  Reader r(payload + blen, 8);
+  const std::uint64_t ctr = r.u64();
+  std::uint8_t expect[kAuthTagBytes];
+  auth_tag(key, key_len, msg_id, payload_ver, board_id, payload, blen, ctr, expect);
+  if (!equal_ct(expect, payload + blen + 8, kAuthTagBytes)) return AuthResult::kBadTag;
+  if (ctr <= last_counter) return AuthResult::kReplay;
+  *body_len = blen;
+  *counter = ctr;
+  return AuthResult::kOk;
+}
+
+}  // namespace link
+}  // namespace rins

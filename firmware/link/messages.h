@@ -1,0 +1,192 @@
+// Link messages (docs/protocol.md section 3): ids, payload structs and their little-endian codecs.
+// Every payload layout has a version (FrameHeader::payload_ver); decoders refuse other versions and
+// malformed lengths. Parameter values travel in the reporting units of shared/spec/interfaces.md
+// section 3 (deg/h, ppm, arcsec, ug, ...), in the order of firmware/common/imu_params.h.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "common/imu_params.h"
+#include "link/sha256.h"
+
+namespace rins {
+namespace link {
+
+enum class MsgId : std::uint8_t {
+  // host -> board requests (the board answers with the response flag set and the same seq)
+  kGetStatus = 0x01,      // -> kStatus
+  kSetTelemetry = 0x02,   // TelemetryRate -> kAck
+  kCalStart = 0x10,       // -> kAck
+  kCalAbort = 0x11,       // -> kAck
+  kReboot = 0x12,         // -> kAck (sent before the reboot)
+  kGetResults = 0x20,     // -> kResults
+  kParamRead = 0x30,      // -> kParams
+  kParamWrite = 0x31,     // AUTH(ParamWrite) -> kAck
+  kGetAuthInfo = 0x38,    // -> kAuthInfo
+  kFwBegin = 0x40,        // AUTH(ImageHeader) -> kAck
+  kFwChunk = 0x41,        // AUTH(FwChunk) -> kAck (detail32 = bytes received)
+  kFwCommit = 0x42,       // AUTH(empty) -> kAck after the digest check
+  // board -> host
+  kTelemetry = 0x80,      // unsolicited, at the chosen rate
+  kStatus = 0x81,
+  kAck = 0x82,
+  kResults = 0x83,
+  kParams = 0x84,
+  kAuthInfo = 0x85,
+};
+
+// Commands that change parameters or firmware carry an AUTH trailer (auth.h) and are refused without.
+bool msg_requires_auth(std::uint8_t msg_id);
+
+enum class AckCode : std::uint8_t {
+  kOk = 0,
+  kUnknownMessage = 1,
+  kMalformed = 2,           // payload length or content wrong for its version
+  kPayloadVersion = 3,      // payload_ver not supported
+  kAuthFailed = 4,          // missing or wrong MAC tag
+  kReplay = 5,              // counter not greater than the last accepted one
+  kWrongState = 6,          // e.g. calibration start while calibrating, chunk before begin
+  kRejected = 7,            // handler refused (value out of range, target mismatch, ...)
+  kBadOffset = 8,           // firmware chunk not at the next offset
+  kDigestMismatch = 9,      // image SHA-256 differs from the header's
+  kProtocolVersion = 10,    // frame protocol version not spoken by the board
+};
+const char* ack_code_name(AckCode c);
+
+// Board modes as reported on the link (the app's mode machine maps onto these).
+enum class LinkMode : std::uint8_t {
+  kBoot = 0,
+  kIdle = 1,
+  kCoarseAlign = 2,
+  kFineAlign = 3,
+  kCalibrating = 4,
+  kNavigating = 5,
+  kFault = 6,
+  kUpdating = 7,
+};
+const char* link_mode_name(std::uint8_t mode);
+
+enum class CalState : std::uint8_t { kNone = 0, kRunning = 1, kDone = 2, kAborted = 3, kFailed = 4 };
+const char* cal_state_name(std::uint8_t s);
+
+constexpr int kNumParams = kNumImuParams;  // 34
+
+// ---- payloads (version 1 each) -------------------------------------------------------------------
+struct StatusInfo {                      // kStatus v1
+  std::uint32_t fw_version = 0;          // major<<16 | minor<<8 | patch
+  std::uint8_t protocol = 1;             // protocol version the board speaks
+  std::uint8_t mode = 0;                 // LinkMode
+  std::uint8_t cal_state = 0;            // CalState
+  std::uint32_t uptime_ms = 0;           // board time since boot (virtual time in emulation)
+  float cal_progress = 0.0f;             // 0..1 of the calibration timeline
+  float cal_elapsed_s = 0.0f;
+  float cal_total_s = 0.0f;
+  float telemetry_rate_hz = 0.0f;        // 0 = off
+  std::uint32_t board_id = 0;
+  std::uint64_t auth_counter = 0;        // last accepted authenticated-command counter
+  std::uint32_t rx_frames = 0;           // link statistics (board side)
+  std::uint32_t rx_crc_errors = 0;
+  std::uint32_t auth_failures = 0;
+  std::uint32_t tx_dropped = 0;
+};
+
+struct Telemetry {                       // kTelemetry v1
+  double t_s = 0.0;                      // board time of the navigation cycle
+  std::uint8_t mode = 0;                 // LinkMode
+  std::uint8_t cal_state = 0;
+  float cal_progress = 0.0f;
+  double lat_rad = 0.0, lon_rad = 0.0;
+  float height_m = 0.0f;
+  float vel_enu_mps[3] = {0, 0, 0};
+  float roll_deg = 0.0f, pitch_deg = 0.0f, heading_deg = 0.0f;  // conventions.md Euler angles
+  float est[kNumParams] = {};            // current filter estimates, reporting units
+  float sigma[kNumParams] = {};          // their 1-sigma, reporting units
+};
+
+struct ValueSigma {
+  double value = 0.0;
+  double sigma = 0.0;
+};
+
+struct Results {                         // kResults v1
+  std::uint8_t cal_state = 0;            // CalState; parameters meaningful when kDone
+  std::uint8_t model = 0;                // 0 paper, 1 traditional
+  double duration_s = 0.0;
+  ValueSigma params[kNumParams];         // reporting units
+  ValueSigma roll_deg, pitch_deg, heading_deg;  // attitude at the end of fine alignment
+};
+
+struct ParamValues {                     // kParams v1: the board's parameter store (compensation)
+  double value[kNumParams] = {};         // reporting units
+};
+
+struct ParamWrite {                      // kParamWrite v1 body
+  std::uint8_t count = 0;                // 1..kNumParams
+  std::uint8_t index[kNumParams] = {};
+  double value[kNumParams] = {};         // reporting units
+};
+
+struct AuthInfo {                        // kAuthInfo v1
+  std::uint32_t board_id = 0;
+  std::uint64_t last_counter = 0;        // the next command must use a larger counter
+};
+
+struct TelemetryRate {                   // kSetTelemetry v1
+  float rate_hz = 0.0f;                  // 0 = off; the board clamps to its loop rate
+};
+
+constexpr std::uint32_t kImageMagic = 0x31574652u;  // "RFW1" little-endian
+struct ImageHeader {                     // kFwBegin v1 body; also the first 64 bytes of an image file
+  std::uint32_t magic = kImageMagic;
+  std::uint32_t image_bytes = 0;         // size of the image body that follows the header
+  std::uint32_t fw_version = 0;
+  std::uint32_t target_id = 0;           // board type the image is built for
+  std::uint8_t digest[kSha256DigestBytes] = {};  // SHA-256 of the image body
+};
+constexpr std::size_t kImageFileHeaderBytes = 64;  // ImageHeader (48) + reserved (12) + CRC-32 (4)
+
+constexpr std::size_t kFwChunkMax = 768;
+struct FwChunk {                         // kFwChunk v1 body
+  std::uint32_t offset = 0;              // byte offset in the image body
+  std::uint16_t len = 0;
+  const std::uint8_t* data = nullptr;    // points into the received payload
+};
+
+struct Ack {                             // kAck v1
+  std::uint8_t request = 0;              // msg id acknowledged
+  AckCode code = AckCode::kOk;
+  std::uint32_t detail = 0;              // e.g. firmware bytes received so far
+};
+
+// Encoders return the payload length written into out (0 when cap is too small). Decoders return
+// false for a wrong length or content; `ver` is the frame's payload_ver (only 1 is known).
+std::size_t encode(const StatusInfo& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const Telemetry& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const Results& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const ParamValues& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const ParamWrite& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const AuthInfo& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const TelemetryRate& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const ImageHeader& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const FwChunk& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const Ack& m, std::uint8_t* out, std::size_t cap);
+
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, StatusInfo* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Telemetry* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Results* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, ParamValues* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, ParamWrite* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, AuthInfo* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, TelemetryRate* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, ImageHeader* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, FwChunk* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Ack* m);
+
+// Image file header (64 bytes): ImageHeader, 12 reserved zero bytes, CRC-32 of the first 60 bytes.
+std::size_t encode_image_file_header(const ImageHeader& h, std::uint8_t out[kImageFileHeaderBytes]);
+// False for a wrong magic, CRC or reserved bytes.
+bool decode_image_file_header(const std::uint8_t* p, std::size_t n, ImageHeader* h);
+
+}  // namespace link
+}  // namespace rins
