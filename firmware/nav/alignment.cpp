@@ -1,0 +1,169 @@
+#include "nav/alignment.h"
+
+#include <cmath>
+
+#include "nav/attitude.h"
+
+namespace rins {
+namespace nav {
+
+namespace {
+inline bool finite3(const Vec3& v) {
+  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+}
+}  // namespace
+
+// ------------------------------------------------------------------------------------ coarse
+void CoarseAlignment::reset() {
+  dtheta_acc_rad_.setZero();
+  dv_acc_mps_.setZero();
+  T_acc_s_ = 0.0;
+  rejected_ = 0;
+}
+
+void CoarseAlignment::add_cycle(const Vec3& dtheta_sum_rad, const Vec3& dv_sum_mps, double T_s) {
+  if (!finite3(dtheta_sum_rad) || !finite3(dv_sum_mps) || !(T_s > 0.0) || !(T_s < 10.0)) {
+    ++rejected_;
+    return;
+  }
+  dtheta_acc_rad_ += dtheta_sum_rad;
+  dv_acc_mps_ += dv_sum_mps;
+  T_acc_s_ += T_s;
+}
+
+Vec3 CoarseAlignment::mean_omega_ib_b_radps() const {
+  return T_acc_s_ > 0.0 ? Vec3(dtheta_acc_rad_ / T_acc_s_) : Vec3(Vec3::Zero());
+}
+
+Vec3 CoarseAlignment::mean_f_b_mps2() const {
+  return T_acc_s_ > 0.0 ? Vec3(dv_acc_mps_ / T_acc_s_) : Vec3(Vec3::Zero());
+}
+
+CoarseStatus CoarseAlignment::solve(double lat_rad, double h_m, Quat* q_b_n) const {
+  if (!(T_acc_s_ > 0.0)) return CoarseStatus::kNoData;
+  const Vec3 f_b = mean_f_b_mps2();
+  const Vec3 w_b = mean_omega_ib_b_radps();
+  const double g = normal_gravity_mps2(lat_rad, h_m);
+  const double fn = f_b.norm();
+  if (!std::isfinite(fn) || !std::isfinite(w_b.norm())) return CoarseStatus::kDegenerate;
+  if (std::fabs(fn / g - 1.0) > cfg_.gravity_tol_rel) return CoarseStatus::kBadGravity;
+  if (std::fabs(w_b.norm() - wgs84::kOmegaIe_radps) > cfg_.earth_rate_tol_radps)
+    return CoarseStatus::kBadEarthRate;
+  // n axes in body coordinates: Up = f/|f|, East = (omega x f)/|.|, North = Up x East.
+  const Vec3 up_b = f_b / fn;
+  Vec3 east_b = w_b.cross(f_b);
+  const double en = east_b.norm();
+  // |omega x f| = W cos L g for a perfect IMU; refuse near-parallel vectors (|L| > ~89.4 deg).
+  if (!(en > 1e-2 * wgs84::kOmegaIe_radps * fn)) return CoarseStatus::kDegenerate;
+  east_b /= en;
+  const Vec3 north_b = up_b.cross(east_b);
+  Mat3 C_n_b;
+  C_n_b.col(0) = east_b;
+  C_n_b.col(1) = north_b;
+  C_n_b.col(2) = up_b;
+  if (q_b_n != nullptr) *q_b_n = quat_from_dcm(C_n_b.transpose());
+  return CoarseStatus::kOk;
+}
+
+// ------------------------------------------------------------------------------------ fine
+void FineAlignment::start(const Quat& q_b_n, double lat_rad, double h_m, double t_s) {
+  if (cfg_.decimation < 1) cfg_.decimation = 1;
+  if (cfg_.decimation > 200) cfg_.decimation = 200;
+  q_b_n_ = normalized(q_b_n);
+  v_n_mps_.setZero();
+  bg_radps_.setZero();
+  ba_mps2_.setZero();
+  lat_rad_ = lat_rad;
+  h_m_ = h_m;
+  earth_ = earth_state(lat_rad, h_m, Vec3::Zero());
+  P_.setZero();
+  const double tilt2 = cfg_.init_tilt_sigma_rad * cfg_.init_tilt_sigma_rad;
+  P_(FineIdx::kPhi + 0, FineIdx::kPhi + 0) = tilt2;
+  P_(FineIdx::kPhi + 1, FineIdx::kPhi + 1) = tilt2;
+  P_(FineIdx::kPhi + 2, FineIdx::kPhi + 2) = cfg_.init_heading_sigma_rad * cfg_.init_heading_sigma_rad;
+  for (int i = 0; i < 3; ++i) {
+    P_(FineIdx::kDv + i, FineIdx::kDv + i) = cfg_.init_vel_sigma_mps * cfg_.init_vel_sigma_mps;
+    P_(FineIdx::kBg + i, FineIdx::kBg + i) = cfg_.gyro_bias_sigma_radps * cfg_.gyro_bias_sigma_radps;
+    P_(FineIdx::kBa + i, FineIdx::kBa + i) = cfg_.accel_bias_sigma_mps2 * cfg_.accel_bias_sigma_mps2;
+  }
+  t_s_ = t_s;
+  t0_s_ = t_s;
+  T_since_kf_s_ = 0.0;
+  cycles_since_kf_ = 0;
+  steps_ = 0;
+  rejected_ = 0;
+  started_ = true;
+}
+
+FineStatus FineAlignment::step(const Vec3& dphi_rad, const Vec3& dv_b_mps, double T_s) {
+  if (!started_ || !finite3(dphi_rad) || !finite3(dv_b_mps) || !(T_s > 0.0) || !(T_s < 1.0)) {
+    ++rejected_;
+    return FineStatus::kRejected;
+  }
+  // Mechanization on the static base with the current bias estimates compensated.
+  const Vec3 dphi = dphi_rad - bg_radps_ * T_s;
+  const Vec3 dv_b = dv_b_mps - ba_mps2_ * T_s;
+  const Vec3 zeta = earth_.omega_ie_n_radps * T_s;
+  const Vec3 dv_b_n = q_b_n_ * dv_b;
+  const Vec3 dv_sf_n = dv_b_n - 0.5 * zeta.cross(dv_b_n);
+  v_n_mps_ += dv_sf_n + (earth_.g_n_mps2 - 2.0 * earth_.omega_ie_n_radps.cross(v_n_mps_)) * T_s;
+  q_b_n_ = normalized(quat_from_rotvec(-zeta) * q_b_n_ * quat_from_rotvec(dphi));
+  t_s_ += T_s;
+  T_since_kf_s_ += T_s;
+  ++cycles_since_kf_;
+  if (cycles_since_kf_ >= cfg_.decimation) {
+    kalman_step(T_since_kf_s_);
+    T_since_kf_s_ = 0.0;
+    cycles_since_kf_ = 0;
+    return FineStatus::kUpdated;
+  }
+  return FineStatus::kOk;
+}
+
+void FineAlignment::kalman_step(double T) {
+  using I = FineIdx;
+  const Mat3 C = q_b_n_.toRotationMatrix();
+  const Vec3 f_n(0.0, 0.0, earth_.g_mps2);  // static base: f_n = -g_n
+  FineMat F = FineMat::Zero();
+  F.block<3, 3>(I::kPhi, I::kPhi) = -skew(earth_.omega_ie_n_radps);
+  F.block<3, 3>(I::kPhi, I::kBg) = -C;
+  F.block<3, 3>(I::kDv, I::kPhi) = skew(f_n);
+  F.block<3, 3>(I::kDv, I::kDv) = -2.0 * skew(earth_.omega_ie_n_radps);
+  F.block<3, 3>(I::kDv, I::kBa) = C;
+  const FineMat FT = F * T;
+  const FineMat Phi = FineMat::Identity() + FT + 0.5 * FT * FT;
+  FineMat Qc = FineMat::Zero();  // white noise, isotropic so C w C^T = sigma^2 I in n
+  const double qg = cfg_.gyro_arw_rad_per_sqrt_s * cfg_.gyro_arw_rad_per_sqrt_s;
+  const double qa = cfg_.accel_vrw_mps_per_sqrt_s * cfg_.accel_vrw_mps_per_sqrt_s;
+  for (int i = 0; i < 3; ++i) {
+    Qc(I::kPhi + i, I::kPhi + i) = qg;
+    Qc(I::kDv + i, I::kDv + i) = qa;
+  }
+  const FineMat Qd = 0.5 * T * (Phi * Qc * Phi.transpose() + Qc);
+  FineMat P = Phi * P_ * Phi.transpose() + Qd;
+
+  // Zero-velocity measurement, three sequential scalar updates (Joseph form).
+  FineVec x = FineVec::Zero();
+  const double r = cfg_.zero_velocity_sigma_mps * cfg_.zero_velocity_sigma_mps;
+  for (int j = 0; j < 3; ++j) {
+    const int m = I::kDv + j;
+    const FineVec Ph = P.col(m);
+    const double s = Ph(m) + r;
+    if (!(s > 0.0)) continue;
+    const FineVec K = Ph / s;
+    const double innov = v_n_mps_(j) - x(m);
+    x += K * innov;
+    P = P - K * Ph.transpose() - Ph * K.transpose() + (K * s) * K.transpose();
+  }
+  P_ = 0.5 * (P + P.transpose());
+
+  // Closed-loop feedback; the error state is zero afterwards.
+  q_b_n_ = correct_attitude(q_b_n_, x.segment<3>(I::kPhi));
+  v_n_mps_ -= x.segment<3>(I::kDv);
+  bg_radps_ += x.segment<3>(I::kBg);
+  ba_mps2_ += x.segment<3>(I::kBa);
+  ++steps_;
+}
+
+}  // namespace nav
+}  // namespace rins
