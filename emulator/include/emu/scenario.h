@@ -1,0 +1,113 @@
+// Scenario: everything the emulator needs to synthesize a run (shared/spec/interfaces.md section 4,
+// extended with [board]). Loaded from TOML with strict checking: unknown keys, wrong types and
+// out-of-range values throw ScenarioError("FILE:LINE:COL: what is wrong"); a typo never falls back
+// to a default. docs/emulator.md lists every key, unit and default.
+//
+// Time origin (the "scenario time axis", seconds): t = 0 is the start of coarse alignment, i.e. the
+// start of the recording. The rotation path starts at path_start_s() = coarse + fine alignment; the
+// path's own clock (Table 1 of the paper, 0..1800 s) is t - path_start_s(). The base is static for
+// t < path_start_s() + initial_static_s, and also for t < 0 (the board was powered before).
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "common/imu_params.h"
+
+namespace rins::emu {
+
+struct ScenarioError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+enum class GimbalAxis : std::uint8_t { kOuter = 0, kInner = 1 };
+
+struct Stage {
+  GimbalAxis axis = GimbalAxis::kOuter;
+  double angle_rad = 0.0;  // signed rotation, right-handed about the axis (docs/conventions.md)
+};
+
+struct Site {
+  double lat_deg = 28.2;   // geodetic latitude of the turntable rotation centre
+  double lon_deg = 112.99;  // longitude
+  double height_m = 50.0;  // ellipsoidal height
+};
+
+struct Timeline {
+  double coarse_alignment_s = 120.0;
+  double fine_alignment_s = 180.0;
+};
+
+struct Path {
+  double rate_dps = 20.0;          // cruise rate of every stage, deg/s
+  double accel_dps2 = 20.0;        // finite angular acceleration/deceleration, deg/s^2 (trapezoid)
+  double initial_static_s = 180.0; // static time at the start of the path
+  double stage_period_s = 90.0;    // one stage = rotate, then park for the rest of the period
+  std::vector<Stage> stages;       // default: the paper's Table 1 (540 s stage corrected)
+};
+
+// Noise of the sensors (reporting units, as in the TOML). Bias instability is generated as a
+// flicker (1/f) approximation by a sum of first-order Gauss-Markov processes (docs/emulator.md);
+// the value is the IEEE-952 coefficient B: the Allan-deviation floor is B * sqrt(2 ln2 / pi) = 0.664 B.
+struct Noise {
+  double gyro_arw_dpsh = 1.0e-4;                 // deg/sqrt(h)
+  double gyro_bias_instability_dph = 2.0e-4;     // deg/h
+  double accel_vrw_ugpsHz = 2.0;                 // ug/sqrt(Hz)
+  double accel_bias_instability_ug = 0.5;        // ug
+};
+
+// Board (FPGA, sensor electronics, motion controller) parameters: extension of interfaces.md.
+struct Board {
+  double fog_lsb_rad = 0.001 * 4.84813681109536e-6;  // FOG output pulse weight (0.001 arcsec)
+  double fog_delay_s = 0.004;       // group delay of the FOG's output low-pass filter
+  double fog_cutoff_hz = 200.0;     // cut-off of that low-pass filter
+  double piga_lsb_mps = 1.0e-5;     // I/F converter pulse weight, m/s per pulse
+  int piga_counter_bits = 24;       // width of the FPGA's free-running up/down counters, 8..32
+  int encoder_bits = 23;            // encoder resolution, bits per revolution (1..32)
+  double encoder_rate_hz = 2000.0;  // motion-controller encoder sampling rate
+  double encoder_latency_s = 200e-6;// serial-link latency from encoder sample to FPGA register
+  double frame_rate_hz = 4000.0;    // FPGA latch rate
+  double nav_rate_hz = 200.0;       // navigation interrupt rate (frame_rate_hz / nav_rate_hz integer)
+  int outer_axis = 0;               // outer gimbal axis in the base frame: 0 = base x (East), 1 = base y (North)
+};
+
+struct Scenario {
+  std::string schema = "rins-scenario/1";
+  std::uint64_t seed = 1;
+  Site site;
+  Timeline timeline;
+  Path path;
+  ImuParams truth;  // SI, forward sense (common/imu_params.h)
+  ImuParams prior;  // SI, the compensation the firmware starts from (not used by the emulator)
+  Noise noise;
+  Board board;
+  std::string source;  // file it was loaded from ("<default>" for default_scenario())
+
+  double path_start_s() const { return timeline.coarse_alignment_s + timeline.fine_alignment_s; }
+  double path_duration_s() const {
+    return path.initial_static_s + path.stage_period_s * static_cast<double>(path.stages.size());
+  }
+  // coarse + fine + path; the default is 120 + 180 + 1800 = 2100 s.
+  double total_duration_s() const { return path_start_s() + path_duration_s(); }
+  double sample_period_s() const { return 1.0 / board.frame_rate_hz; }
+};
+
+// The paper's Table 1 (18 stages, 540 s stage corrected: I+180 from U/W/S gives D/E/S).
+std::vector<Stage> table1_stages();
+// Defaults everywhere, Table 1 path, zero truth and prior.
+Scenario default_scenario();
+// Throws ScenarioError("FILE:LINE:COL: message"); a missing file is "FILE: cannot open".
+Scenario load_scenario(const std::string& path);
+// Same from text; `source_name` is used in messages.
+Scenario parse_scenario(const std::string& toml_text, const std::string& source_name);
+// Checks ranges and consistency of a programmatically built scenario (load_* call it too).
+void validate_scenario(const Scenario& s);
+
+// Canonical text of the resolved content (every value, %.17g, fixed order; the seed and source are
+// NOT included) and its CRC-32, stored in recording headers.
+std::string canonical_text(const Scenario& s);
+std::uint32_t scenario_digest(const Scenario& s);
+
+}  // namespace rins::emu

@@ -1,0 +1,254 @@
+// Sensor models (see sensors.h).
+#include "emu/sensors.h"
+
+#include <cmath>
+
+#include "common/units.h"
+
+namespace rins::emu {
+namespace {
+
+std::uint64_t splitmix64(std::uint64_t* x) {
+  std::uint64_t z = (*x += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+inline std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+
+constexpr double kTwoPi = 2.0 * units::kPi;
+// Allan-deviation floor of flicker noise with IEEE-952 coefficient B: B * sqrt(2 ln 2 / pi).
+const double kFlickerFloor = std::sqrt(2.0 * std::log(2.0) / units::kPi);
+constexpr double kFlickerRefTau_s = 100.0;
+
+// Stream identifiers (one independent generator per purpose).
+enum : std::uint64_t { kStreamFogWhite = 1, kStreamFogBias = 2, kStreamPigaWhite = 3, kStreamPigaBias = 4,
+                       kStreamPigaCounter = 5 };
+
+}  // namespace
+
+Rng::Rng(std::uint64_t seed, std::uint64_t stream) {
+  std::uint64_t x = seed ^ (0xD1B54A32D192ED03ull * (stream + 1));
+  for (auto& s : s_) s = splitmix64(&x);
+}
+
+std::uint64_t Rng::next_u64() {
+  const std::uint64_t r = rotl(s_[1] * 5, 7) * 9;
+  const std::uint64_t t = s_[1] << 17;
+  s_[2] ^= s_[0];
+  s_[3] ^= s_[1];
+  s_[1] ^= s_[2];
+  s_[0] ^= s_[3];
+  s_[2] ^= t;
+  s_[3] = rotl(s_[3], 45);
+  return r;
+}
+
+double Rng::uniform() { return (static_cast<double>(next_u64() >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
+
+double Rng::normal() {
+  if (has_spare_) {
+    has_spare_ = false;
+    return spare_;
+  }
+  const double u1 = uniform(), u2 = uniform();
+  const double r = std::sqrt(-2.0 * std::log(u1));
+  const double a = kTwoPi * u2;
+  spare_ = r * std::sin(a);
+  has_spare_ = true;
+  return r * std::cos(a);
+}
+
+// ---------------------------------------------------------------------------------------------
+constexpr double FlickerBias3::kCorrTimes_s[FlickerBias3::kTerms];
+
+double FlickerBias3::gm_allan_var(double s2, double T, double tau) {
+  const double x = tau / T;
+  const double e = std::exp(-x);
+  return s2 * (T * T / (tau * tau)) * (2.0 * (x - 1.0 + e) - (1.0 - e) * (1.0 - e));
+}
+
+FlickerBias3::FlickerBias3(double B_si, double dt_s, Rng rng) : rng_(rng) {
+  double unit = 0.0;
+  for (double T : kCorrTimes_s) unit += gm_allan_var(1.0, T, kFlickerRefTau_s);
+  const double target = kFlickerFloor * B_si;
+  sigma_ = B_si > 0.0 ? target / std::sqrt(unit) : 0.0;
+  for (int k = 0; k < kTerms; ++k) {
+    phi_[k] = std::exp(-dt_s / kCorrTimes_s[k]);
+    q_[k] = sigma_ * std::sqrt(1.0 - phi_[k] * phi_[k]);
+  }
+  for (int a = 0; a < 3; ++a) {
+    double s = 0.0;
+    for (int k = 0; k < kTerms; ++k) {
+      x_[a][k] = sigma_ > 0.0 ? sigma_ * rng_.normal() : 0.0;  // stationary start
+      s += x_[a][k];
+    }
+    sum_[a] = s;
+  }
+}
+
+void FlickerBias3::step() {
+  if (sigma_ == 0.0) return;
+  for (int a = 0; a < 3; ++a) {
+    double s = 0.0;
+    for (int k = 0; k < kTerms; ++k) {
+      x_[a][k] = phi_[k] * x_[a][k] + q_[k] * rng_.normal();
+      s += x_[a][k];
+    }
+    sum_[a] = s;
+  }
+}
+
+double FlickerBias3::allan_var(double tau_s) const {
+  double v = 0.0;
+  for (double T : kCorrTimes_s) v += gm_allan_var(sigma_ * sigma_, T, tau_s);
+  return v;
+}
+
+// ---------------------------------------------------------------------------------------------
+DelayFir::DelayFir(double D, double fc) {
+  if (D <= 0.0) {
+    h_.assign(1, 1.0);
+    return;
+  }
+  const int M = static_cast<int>(std::ceil(D - 1e-12));
+  const int N = 2 * M + 1;
+  std::vector<double> w(N), u(N);
+  h_.assign(N, 0.0);
+  for (int j = 0; j < N; ++j) {
+    u[j] = j - D;
+    w[j] = 0.5 * (1.0 + std::cos(units::kPi * u[j] / (M + 1)));
+    const double x = 2.0 * fc * u[j];
+    const double sinc = std::fabs(x) < 1e-12 ? 1.0 : std::sin(units::kPi * x) / (units::kPi * x);
+    h_[j] = w[j] * sinc;
+  }
+  // Enforce sum h = 1 and sum u h = 0 exactly (DC gain 1, group delay D at DC): h += (al + be u) w.
+  double Sh = 0, Suh = 0, Sw = 0, Suw = 0, Suuw = 0;
+  for (int j = 0; j < N; ++j) {
+    Sh += h_[j];
+    Suh += u[j] * h_[j];
+    Sw += w[j];
+    Suw += u[j] * w[j];
+    Suuw += u[j] * u[j] * w[j];
+  }
+  const double det = Sw * Suuw - Suw * Suw;
+  const double r1 = 1.0 - Sh, r2 = -Suh;
+  const double al = (r1 * Suuw - Suw * r2) / det, be = (Sw * r2 - Suw * r1) / det;
+  for (int j = 0; j < N; ++j) h_[j] += (al + be * u[j]) * w[j];
+}
+
+double DelayFir::group_delay_samples() const {
+  double s = 0.0, m = 0.0;
+  for (std::size_t j = 0; j < h_.size(); ++j) {
+    s += h_[j];
+    m += static_cast<double>(j) * h_[j];
+  }
+  return m / s;
+}
+
+// ---------------------------------------------------------------------------------------------
+FogTriad::FogTriad(const Scenario& s, std::uint64_t seed)
+    : M_(Mat3::Identity() + s.truth.S_g),
+      ts_(s.sample_period_s()),
+      arw_sd_(s.noise.gyro_arw_dpsh * units::kDpsh_radps * std::sqrt(s.sample_period_s())),
+      fir_(s.board.fog_delay_s * s.board.frame_rate_hz, s.board.fog_cutoff_hz / s.board.frame_rate_hz),
+      flicker_(s.noise.gyro_bias_instability_dph * units::kDph_radps, 1.0 / s.board.nav_rate_hz,
+               Rng(seed, kStreamFogBias)),
+      rng_(seed, kStreamFogWhite) {
+  // Only the lower triangle of S_g exists (b is defined by the gyro triad).
+  M_(0, 1) = M_(0, 2) = M_(1, 2) = 0.0;
+  b_dt_ = s.truth.b_g_radps * ts_;
+  for (auto& q : q_) q.lsb = s.board.fog_lsb_rad;
+  for (auto& h : hist_) h.assign(2 * fir_.taps().size(), 0.0);
+}
+
+Vec3 FogTriad::apply_errors(const Vec3& dth) {
+  Vec3 x = M_ * dth + b_dt_ + flicker_.value() * ts_;
+  if (arw_sd_ > 0.0) {
+    x[0] += arw_sd_ * rng_.normal();
+    x[1] += arw_sd_ * rng_.normal();
+    x[2] += arw_sd_ * rng_.normal();
+  }
+  return x;
+}
+
+void FogTriad::prime(const Vec3& dth) {
+  const Vec3 x = M_ * dth + b_dt_ + flicker_.value() * ts_;
+  for (int a = 0; a < 3; ++a)
+    for (double& v : hist_[a]) v = x[a];
+}
+
+void FogTriad::step(const Vec3& dth, std::int32_t counts[3]) {
+  last_x_ = apply_errors(dth);
+  const std::size_t N = fir_.taps().size();
+  const double* h = fir_.taps().data();
+  // hist_[a] has 2N entries, buf[i] == buf[i + N]; the window buf[pos+1 .. pos+N] holds the last N
+  // inputs, oldest first, so the loop reads contiguous memory.
+  pos_ = (pos_ + 1) % N;
+  for (int a = 0; a < 3; ++a) {
+    double* buf = hist_[a].data();
+    buf[pos_] = last_x_[a];
+    buf[pos_ + N] = last_x_[a];
+    const double* newest = buf + pos_ + N;
+    double y = 0.0;
+    for (std::size_t j = 0; j < N; ++j) y += h[j] * newest[-static_cast<std::ptrdiff_t>(j)];
+    counts[a] = static_cast<std::int32_t>(q_[a].step(y));
+  }
+}
+
+void FogTriad::step_bias() { flicker_.step(); }
+
+// ---------------------------------------------------------------------------------------------
+PigaTriad::PigaTriad(const Scenario& s, std::uint64_t seed)
+    : M_(Mat3::Identity() + s.truth.S_a),
+      ts_(s.sample_period_s()),
+      vrw_sd_(s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2 * std::sqrt(s.sample_period_s())),
+      mask_(s.board.piga_counter_bits >= 32 ? 0xFFFFFFFFu
+                                            : static_cast<std::uint32_t>((1ull << s.board.piga_counter_bits) - 1u)),
+      flicker_(s.noise.accel_bias_instability_ug * units::kUg_mps2, 1.0 / s.board.nav_rate_hz,
+               Rng(seed, kStreamPigaBias)),
+      rng_(seed, kStreamPigaWhite) {
+  b_dt_ = s.truth.b_a_mps2 * ts_;
+  k2_ = s.truth.K2_mps2 / (units::kG0_mps2 * units::kG0_mps2);
+  kw_ = s.truth.Kw_mps2_per_radps;
+  for (auto& q : q_) q.lsb = s.board.piga_lsb_mps;
+  // Free-running counters power up at arbitrary values.
+  Rng c(seed, kStreamPigaCounter);
+  for (auto& v : counter_) v = static_cast<std::uint32_t>(c.next_u64()) & mask_;
+}
+
+void PigaTriad::step(const Vec3& dv, const Vec3& f2, const Vec3& dth, std::uint32_t counters[3]) {
+  Vec3 u = M_ * dv + b_dt_ + flicker_.value() * ts_ + k2_.cwiseProduct(f2) + kw_.cwiseProduct(dth);
+  if (vrw_sd_ > 0.0) {
+    u[0] += vrw_sd_ * rng_.normal();
+    u[1] += vrw_sd_ * rng_.normal();
+    u[2] += vrw_sd_ * rng_.normal();
+  }
+  last_u_ = u;
+  for (int a = 0; a < 3; ++a) {
+    pulses_[a] = q_[a].step(u[a]);
+    counter_[a] = (counter_[a] + static_cast<std::uint32_t>(pulses_[a])) & mask_;  // modular
+    counters[a] = counter_[a];
+  }
+}
+
+void PigaTriad::step_bias() { flicker_.step(); }
+
+// ---------------------------------------------------------------------------------------------
+std::uint32_t EncoderModel::quantize(double angle_rad) const {
+  const double rev = angle_rad / kTwoPi;
+  double frac = rev - std::floor(rev);  // [0, 1)
+  const double full = std::ldexp(1.0, bits);
+  double c = std::floor(frac * full);
+  if (c >= full) c = 0.0;
+  if (c < 0.0) c = 0.0;
+  const std::uint64_t counts = static_cast<std::uint64_t>(c);
+  return static_cast<std::uint32_t>((counts << (32 - bits)) & 0xFFFFFFFFull);
+}
+
+double EncoderModel::visible_sample_time(double t_s) const {
+  const double j = std::floor((t_s - latency_s) * rate_hz + 1e-9);
+  return j / rate_hz;
+}
+
+}  // namespace rins::emu

@@ -1,0 +1,324 @@
+// Truth model: analytic gimbal motion on the rotating Earth, exact increments (see truth.h).
+#include "emu/truth.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "common/units.h"
+
+namespace rins::emu {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct AxisSeg {
+  double t0, t1;
+  double th0, r0, a;
+};
+
+// Angle/rate of a segment at t (hold segments never multiply by an infinite tau).
+void seg_state(const AxisSeg& s, double t, double* th, double* r) {
+  if (s.r0 == 0.0 && s.a == 0.0) {
+    *th = s.th0;
+    *r = 0.0;
+    return;
+  }
+  const double tau = t - s.t0;
+  *th = s.th0 + tau * (s.r0 + 0.5 * s.a * tau);
+  *r = s.r0 + s.a * tau;
+}
+
+// Builds the piecewise-quadratic angle history of one axis from its moves (sorted by start).
+std::vector<AxisSeg> axis_segments(const std::vector<Move>& moves, GimbalAxis axis) {
+  std::vector<AxisSeg> out;
+  double t = -kInf, th = 0.0;
+  for (const Move& m : moves) {
+    if (m.axis != axis || m.angle_rad == 0.0) continue;
+    if (m.t_start_s > t) out.push_back({t, m.t_start_s, th, 0.0, 0.0});
+    const double s = m.angle_rad > 0 ? 1.0 : -1.0;
+    const double A = std::fabs(m.angle_rad), r = m.rate_radps, a = m.accel_radps2;
+    const double t0 = m.t_start_s;
+    if (A >= r * r / a) {
+      const double ta = r / a, tc = (A - r * r / a) / r;
+      out.push_back({t0, t0 + ta, th, 0.0, s * a});
+      if (tc > 0.0) out.push_back({t0 + ta, t0 + ta + tc, th + s * 0.5 * r * r / a, s * r, 0.0});
+      out.push_back({t0 + ta + tc, t0 + 2 * ta + tc, th + s * (A - 0.5 * r * r / a), s * r, -s * a});
+      t = t0 + 2 * ta + tc;
+    } else {
+      const double rp = std::sqrt(A * a), ta = rp / a;
+      out.push_back({t0, t0 + ta, th, 0.0, s * a});
+      out.push_back({t0 + ta, t0 + 2 * ta, th + 0.5 * m.angle_rad, s * rp, -s * a});
+      t = t0 + 2 * ta;
+    }
+    th = th + m.angle_rad;  // the parked angle is exactly the commanded sum
+  }
+  out.push_back({t, kInf, th, 0.0, 0.0});
+  return out;
+}
+
+double move_end(double t0, double angle, double r, double a) {
+  const double A = std::fabs(angle);
+  if (A == 0.0) return t0;
+  if (A >= r * r / a) return t0 + A / r + r / a;
+  return t0 + 2.0 * std::sqrt(A / a);
+}
+
+inline Vec3 rzT_axis(int outer_axis, double ci, double si) {
+  // Rz(-theta_i) * a_o for a_o = base x or base y (the outer axis seen in the body frame).
+  return outer_axis == 0 ? Vec3(ci, -si, 0.0) : Vec3(si, ci, 0.0);
+}
+
+inline Mat3 cbn_from(int outer_axis, double co, double so, double ci, double si) {
+  Mat3 Rz;
+  Rz << ci, -si, 0.0, si, ci, 0.0, 0.0, 0.0, 1.0;
+  Mat3 Ro;
+  if (outer_axis == 0) Ro << 1.0, 0.0, 0.0, 0.0, co, -so, 0.0, so, co;
+  else Ro << co, 0.0, so, 0.0, 1.0, 0.0, -so, 0.0, co;
+  return Ro * Rz;  // C_b_t = R_outer(theta_o) * Rz(theta_i), C_t_n = I
+}
+
+}  // namespace
+
+double TruthModel::normal_gravity(double lat_rad, double h_m) {
+  const double a = 6378137.0, f = 1.0 / 298.257223563, m = 0.00344978650684;
+  const double s2 = std::sin(lat_rad) * std::sin(lat_rad);
+  const double g0 = 9.7803253359 * (1.0 + 0.00193185265241 * s2) / std::sqrt(1.0 - 0.00669437999013 * s2);
+  return g0 * (1.0 - 2.0 / a * (1.0 + f + m - 2.0 * f * s2) * h_m + 3.0 * h_m * h_m / (a * a));
+}
+
+TruthModel::TruthModel(const Scenario& s, MotionSource source) : scn_(s), source_(source) {
+  const double L = s.site.lat_deg * units::kDeg_rad;
+  omega_ie_n_ = Vec3(0.0, kEarthRate_radps * std::cos(L), kEarthRate_radps * std::sin(L));
+  g_mps2_ = normal_gravity(L, s.site.height_m);
+  l_outer_b_ = s.truth.lever_outer_m;
+  r_b_ = s.truth.lever_outer_m + s.truth.lever_inner_m;
+  outer_axis_ = s.board.outer_axis;
+  accel_radps2_ = s.path.accel_dps2 * units::kDeg_rad;
+  if (source == MotionSource::kScenarioPath) {
+    const double rate = s.path.rate_dps * units::kDeg_rad;
+    for (std::size_t k = 0; k < s.path.stages.size(); ++k) {
+      Move m;
+      m.axis = s.path.stages[k].axis;
+      m.angle_rad = s.path.stages[k].angle_rad;
+      m.rate_radps = rate;
+      m.accel_radps2 = accel_radps2_;
+      m.t_start_s = s.path_start_s() + s.path.initial_static_s + static_cast<double>(k) * s.path.stage_period_s;
+      m.t_end_s = move_end(m.t_start_s, m.angle_rad, rate, accel_radps2_);
+      moves_.push_back(m);
+    }
+  }
+  rebuild_pieces();
+}
+
+bool TruthModel::axis_busy(GimbalAxis axis, double t_s) const {
+  for (const Move& m : moves_)
+    if (m.axis == axis && m.t_end_s > t_s) return true;
+  return false;
+}
+
+double TruthModel::command_move(GimbalAxis axis, double angle_rad, double rate_radps, double t_start_s) {
+  if (!std::isfinite(angle_rad) || !std::isfinite(rate_radps) || !std::isfinite(t_start_s) ||
+      std::fabs(rate_radps) <= 0.0)
+    throw std::invalid_argument("command_move: angle, rate and start must be finite and rate non-zero");
+  if (t_start_s < commit_s_)
+    throw std::logic_error("command_move: start time lies before the already generated time");
+  double start = t_start_s;
+  for (const Move& m : moves_)
+    if (m.axis == axis) start = std::max(start, m.t_end_s);
+  Move m;
+  m.axis = axis;
+  m.angle_rad = angle_rad;
+  m.rate_radps = std::fabs(rate_radps);
+  m.accel_radps2 = accel_radps2_;
+  m.t_start_s = start;
+  m.t_end_s = move_end(start, angle_rad, m.rate_radps, m.accel_radps2);
+  moves_.push_back(m);
+  std::stable_sort(moves_.begin(), moves_.end(),
+                   [](const Move& a, const Move& b) { return a.t_start_s < b.t_start_s; });
+  rebuild_pieces();
+  return m.t_end_s;
+}
+
+void TruthModel::rebuild_pieces() {
+  const std::vector<AxisSeg> so = axis_segments(moves_, GimbalAxis::kOuter);
+  const std::vector<AxisSeg> si = axis_segments(moves_, GimbalAxis::kInner);
+  std::vector<double> b;
+  for (const AxisSeg& s : so) b.push_back(s.t0);
+  for (const AxisSeg& s : si) b.push_back(s.t0);
+  std::sort(b.begin(), b.end());
+  b.erase(std::unique(b.begin(), b.end()), b.end());
+  pieces_.clear();
+  std::size_t jo = 0, ji = 0;
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    const double t0 = b[k], t1 = k + 1 < b.size() ? b[k + 1] : kInf;
+    while (jo + 1 < so.size() && so[jo + 1].t0 <= t0) ++jo;
+    while (ji + 1 < si.size() && si[ji + 1].t0 <= t0) ++ji;
+    Piece p{};
+    p.t0 = t0;
+    p.t1 = t1;
+    seg_state(so[jo], t0, &p.o0, &p.ro);
+    p.ao = so[jo].a;
+    seg_state(si[ji], t0, &p.i0, &p.ri);
+    p.ai = si[ji].a;
+    if (so[jo].r0 == 0.0 && so[jo].a == 0.0) p.o0 = so[jo].th0;  // exact parked angle
+    if (si[ji].r0 == 0.0 && si[ji].a == 0.0) p.i0 = si[ji].th0;
+    p.moving = p.ro != 0.0 || p.ao != 0.0 || p.ri != 0.0 || p.ai != 0.0;
+    if (!p.moving) {
+      Vec3 w, f;
+      eval(p, t0, &w, &f);
+      p.w_static = w;
+      p.f_static = f;
+      p.f2_static = f.cwiseProduct(f);
+    }
+    pieces_.push_back(p);
+  }
+  hint_ = 0;
+}
+
+const TruthModel::Piece& TruthModel::find_piece(double t) const {
+  const std::size_t n = pieces_.size();
+  std::size_t h = hint_ < n ? hint_ : 0;
+  if (pieces_[h].t0 <= t && t < pieces_[h].t1) return pieces_[h];
+  if (h + 1 < n && pieces_[h + 1].t0 <= t && t < pieces_[h + 1].t1) {
+    hint_ = h + 1;
+    return pieces_[h + 1];
+  }
+  // Binary search: last piece with t0 <= t (pieces_[0].t0 = -inf).
+  std::size_t lo = 0, hi = n;
+  while (hi - lo > 1) {
+    const std::size_t mid = (lo + hi) / 2;
+    if (pieces_[mid].t0 <= t) lo = mid;
+    else hi = mid;
+  }
+  hint_ = lo;
+  return pieces_[lo];
+}
+
+void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f) const {
+  double tho = p.o0, thi = p.i0, ro = 0.0, ri = 0.0;
+  if (p.moving) {
+    const double tau = t - p.t0;
+    tho = p.o0 + tau * (p.ro + 0.5 * p.ao * tau);
+    thi = p.i0 + tau * (p.ri + 0.5 * p.ai * tau);
+    ro = p.ro + p.ao * tau;
+    ri = p.ri + p.ai * tau;
+  }
+  const double co = std::cos(tho), so = std::sin(tho), ci = std::cos(thi), si = std::sin(thi);
+  const Mat3 Cbn = cbn_from(outer_axis_, co, so, ci, si);
+  const Vec3 wie_b = Cbn.transpose() * omega_ie_n_;
+  const Vec3 g_b = g_mps2_ * Cbn.row(2).transpose();
+  if (!p.moving) {
+    *w = wie_b;
+    *f = g_b;
+    return;
+  }
+  const Vec3 ao_b = rzT_axis(outer_axis_, ci, si);  // outer axis in body
+  const Vec3 u = ao_b * ro;
+  const Vec3 wtb = u + Vec3(0.0, 0.0, ri);
+  const Vec3 wdot = ao_b * p.ao - ri * Vec3(-u.y(), u.x(), 0.0) + Vec3(0.0, 0.0, p.ai);
+  const Vec3 vrel = wtb.cross(r_b_);
+  *w = wie_b + wtb;
+  *f = g_b + wdot.cross(r_b_) + wtb.cross(vrel) + 2.0 * wie_b.cross(vrel);
+}
+
+void TruthModel::eval_state(const Piece& p, double t, TruthState* st) const {
+  double tho = p.o0, thi = p.i0, ro = 0.0, ri = 0.0;
+  if (p.moving) {
+    const double tau = t - p.t0;
+    tho = p.o0 + tau * (p.ro + 0.5 * p.ao * tau);
+    thi = p.i0 + tau * (p.ri + 0.5 * p.ai * tau);
+    ro = p.ro + p.ao * tau;
+    ri = p.ri + p.ai * tau;
+  }
+  st->t_s = t;
+  st->outer = AxisState{tho, ro, p.ao};
+  st->inner = AxisState{thi, ri, p.ai};
+  const double co = std::cos(tho), so = std::sin(tho), ci = std::cos(thi), si = std::sin(thi);
+  st->C_b_n = cbn_from(outer_axis_, co, so, ci, si);
+  Vec3 w, f;
+  eval(p, t, &w, &f);
+  st->omega_ib_b_radps = w;
+  st->f_b_mps2 = f;
+  const Vec3 ao_b = rzT_axis(outer_axis_, ci, si);
+  st->omega_tb_b_radps = ao_b * ro + Vec3(0.0, 0.0, ri);
+  st->imu_offset_n_m = st->C_b_n * l_outer_b_;
+  st->imu_velocity_n_mps = st->C_b_n * st->omega_tb_b_radps.cross(l_outer_b_);
+}
+
+void TruthModel::add_gl(const Piece& p, double a, double len, Increment* inc) const {
+  // 3-point Gauss-Legendre on [a, a + len].
+  static const double kX = 0.7745966692414833770;  // sqrt(3/5)
+  const double h = 0.5 * len;
+  const double nodes[3] = {a + h * (1.0 - kX), a + h, a + h * (1.0 + kX)};
+  const double wts[3] = {h * (5.0 / 9.0), h * (8.0 / 9.0), h * (5.0 / 9.0)};
+  for (int k = 0; k < 3; ++k) {
+    Vec3 w, f;
+    eval(p, nodes[k], &w, &f);
+    inc->dtheta_rad += wts[k] * w;
+    inc->dv_mps += wts[k] * f;
+    inc->f2_m2ps3 += wts[k] * f.cwiseProduct(f);
+  }
+}
+
+Increment TruthModel::interval_len(double a_s, double len_s) const {
+  Increment inc;
+  if (!(len_s > 0.0)) return inc;
+  const Piece* p = &find_piece(a_s);
+  std::size_t idx = static_cast<std::size_t>(p - pieces_.data());
+  double cur = a_s, rem = len_s;
+  for (std::size_t guard = 0; guard <= pieces_.size() && rem > 0.0; ++guard) {
+    const double avail = p->t1 - cur;
+    const double seg = avail >= rem ? rem : avail;  // the last part uses the exact remainder
+    if (seg > 0.0) {
+      if (!p->moving) {
+        inc.dtheta_rad += seg * p->w_static;
+        inc.dv_mps += seg * p->f_static;
+        inc.f2_m2ps3 += seg * p->f2_static;
+      } else {
+        add_gl(*p, cur, seg, &inc);
+      }
+    }
+    if (avail >= rem) break;
+    rem -= seg;
+    cur = p->t1;
+    if (++idx >= pieces_.size()) break;
+    p = &pieces_[idx];
+  }
+  return inc;
+}
+
+Increment TruthModel::interval(double a_s, double b_s) const { return interval_len(a_s, b_s - a_s); }
+
+TruthState TruthModel::state(double t_s) const {
+  TruthState st;
+  eval_state(find_piece(t_s), t_s, &st);
+  return st;
+}
+
+Mat3 TruthModel::C_b_n(double t_s) const {
+  double o, i;
+  gimbal_angles(t_s, &o, &i);
+  return cbn_from(outer_axis_, std::cos(o), std::sin(o), std::cos(i), std::sin(i));
+}
+
+void TruthModel::gimbal_angles(double t_s, double* outer_rad, double* inner_rad) const {
+  const Piece& p = find_piece(t_s);
+  if (!p.moving) {
+    *outer_rad = p.o0;
+    *inner_rad = p.i0;
+    return;
+  }
+  const double tau = t_s - p.t0;
+  *outer_rad = p.o0 + tau * (p.ro + 0.5 * p.ao * tau);
+  *inner_rad = p.i0 + tau * (p.ri + 0.5 * p.ai * tau);
+}
+
+Vec3 TruthModel::omega_ib_b(double t_s) const {
+  Vec3 w, f;
+  eval(find_piece(t_s), t_s, &w, &f);
+  return w;
+}
+
+}  // namespace rins::emu
