@@ -1,0 +1,1 @@
+rins_add_gtest(nav_test SOURCES earth_attitude_test.cpp coning_test.cpp LIBS rins_nav)
