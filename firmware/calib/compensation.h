@@ -1,0 +1,76 @@
+// Sensor compensation: the inverse of the forward error model of interfaces.md section 3 with the
+// current parameter estimates, applied per high-rate sample (the 200 Hz ISR calls it for each of the
+// 20 aligned samples of a cycle). Steps, in rate form (increments / T):
+//   1. gyro:   w = (I + S_g)^-1 (w_m - b_g)
+//   2. accel:  f1 solves (I + S_a) f1 + K2 .* (f1/g0)^2 = f_m - b_a - Kw .* w   (accel-point force)
+//              (one linear solve + two fixed-point passes for the quadratic term: error ~ (K2/g0)^3)
+//   3. lag:    f2 = f1 - dt_a (w x f1)        (accel data refer to t - dt_a; df_b/dt = -w x f_b)
+//   4. size:   f  = f2 - wdot x r - w x (w x r)   (accel-triad centre -> IMU centre, r = lever.inner)
+// In increments: w_m = dtheta/T, f_m = dv/T, wdot over sample k = (w_k - w_(k-1))/T (telescopes, so
+// the velocity effect of wdot x r is exact over any whole rotation).
+// Cost per sample: three 3x3 matrix-vector products and a few cross products (no division in the
+// hot path except the precomputed 1/T).
+// Firmware code: C++14, no heap.
+#pragma once
+
+#include "common/imu_params.h"
+#include "common/types.h"
+
+namespace rins {
+namespace calib {
+
+// Matrices precomputed from a parameter set (the expensive part, done once per feedback).
+struct CompensationMatrices {
+  ImuParams p;                 // the estimates (forward sense, SI)
+  Mat3 Gg = Mat3::Identity();  // (I + S_g)^-1
+  Mat3 A = Mat3::Identity();   // I + S_a
+  Mat3 Ainv = Mat3::Identity();// (I + S_a)^-1
+  Vec3 K2_over_g02 = Vec3::Zero();  // K2 / g0^2 (1/(m/s^2))
+  bool valid = true;           // false when (I + S) was not invertible (then identity is used)
+};
+void make_compensation_matrices(const ImuParams& p, CompensationMatrices* m);
+
+// Rate-form steps (also used by the filter's Jacobians and the tests).
+Vec3 compensate_gyro_rate(const CompensationMatrices& m, const Vec3& w_meas_radps);
+// Step 2: the error-compensated specific force at the accelerometer point (before lag/size).
+Vec3 compensate_accel_point(const CompensationMatrices& m, const Vec3& f_meas_mps2,
+                            const Vec3& w_comp_radps);
+// Steps 3-4: lag and size effect, from the step-2 force to the IMU-centre specific force.
+Vec3 compensate_accel_lag_size(const CompensationMatrices& m, const Vec3& f1_mps2,
+                               const Vec3& w_comp_radps, const Vec3& wdot_comp_radps2);
+
+// Per-cycle sums the filter needs (mid-cycle representative values).
+struct CycleSums {
+  Vec3 dtheta_rad = Vec3::Zero();        // sum of compensated angle increments
+  Vec3 dv_mps = Vec3::Zero();            // sum of compensated (IMU-centre) velocity increments
+  Vec3 dv_point_mps = Vec3::Zero();      // sum of step-2 increments (accel point, lag not removed)
+  Vec3 dtheta_first_half_rad = Vec3::Zero();
+  Vec3 dtheta_second_half_rad = Vec3::Zero();
+  double T_s = 0.0;
+  int n = 0;
+};
+
+// Per-sample compensation with state (previous rate for wdot) and the cycle accumulator.
+class SensorCompensation {
+ public:
+  void set_params(const ImuParams& p);
+  const ImuParams& params() const { return m_.p; }
+  const CompensationMatrices& matrices() const { return m_; }
+  // Forget the previous sample (wdot = 0 for the next one), e.g. after a gap in the data.
+  void reset_history() { have_prev_ = false; }
+  // One aligned raw sample over dt_s (> 0) -> compensated increments (either output may alias input).
+  void compensate(const Vec3& dtheta_raw_rad, const Vec3& dv_raw_mps, double dt_s,
+                  Vec3* dtheta_rad, Vec3* dv_mps);
+  // A whole cycle of n samples (n <= 64); fills out arrays and the cycle sums.
+  void compensate_cycle(const Vec3* dtheta_raw_rad, const Vec3* dv_raw_mps, int n, double dt_s,
+                        Vec3* dtheta_rad, Vec3* dv_mps, CycleSums* sums);
+
+ private:
+  CompensationMatrices m_;
+  Vec3 w_prev_radps_ = Vec3::Zero();
+  Vec3 last_f1_mps2_ = Vec3::Zero();
+  bool have_prev_ = false;
+};
+
+}  // namespace calib
+}  // namespace rins

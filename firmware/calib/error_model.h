@@ -1,0 +1,63 @@
+// Linear error model of the 43-state self-calibration filter (derivation: docs/calibration-model.md):
+// the 9 non-zero rows of the continuous system matrix F (paper eq. (20)-(22), rows of phi, dv, dp;
+// every calibration state is a random constant, so its rows of F are zero) and the measurement
+// (paper eq. (23)-(24)): velocity and position of the IMU centre on the stationary base, predicted
+// from the turntable rotation centre with the outer lever arm, so it is valid while rotating.
+// Firmware code: C++14, no heap, fixed-size Eigen.
+#pragma once
+
+#include "calib/compensation.h"
+#include "calib/states.h"
+#include "common/types.h"
+
+namespace rins {
+namespace calib {
+
+using NavRows = MatRC<kNumNavStates, kNumStates>;  // rows 0..8 of F
+using MeasVec = VecN<6>;
+using MeasMat = MatRC<6, kNumStates>;
+
+// Representative kinematics of one navigation cycle (or one instant), all compensated with the
+// current estimates: the point at which F is evaluated.
+struct ErrorModelPoint {
+  Mat3 C_b_n = Mat3::Identity();   // attitude (cycle midpoint)
+  Vec3 v_n_mps = Vec3::Zero();     // ENU velocity
+  double lat_rad = 0.0;
+  double h_m = 0.0;
+  Vec3 w_ib_b_radps = Vec3::Zero();    // compensated body rate
+  Vec3 wdot_ib_b_radps2 = Vec3::Zero();// compensated body angular acceleration
+  Vec3 f1_b_mps2 = Vec3::Zero();       // compensation step-2 force (accel point, before lag/size)
+  Vec3 f_b_mps2 = Vec3::Zero();        // compensated IMU-centre specific force
+};
+
+// Gyro error Jacobian M_g(w) (3x9): compensated rate error = Gg * M_g(w) * X_g. With
+// include_bias = false the bias columns are zero (used for the angular-acceleration error).
+MatRC<3, 9> gyro_error_matrix(const Vec3& w_radps, bool include_bias);
+// Accel error Jacobian M_a(f1, w) (3x18): (I + S_a + 2 diag(K2 f1/g0^2)) d(f1) = M_a X_a.
+MatRC<3, 18> accel_error_matrix(const Vec3& f1_mps2, const Vec3& w_radps);
+
+// Rows phi, dv, dp of F (1/s and matching units) at point `pt` with the current estimates.
+void nav_error_rows(const ErrorModelPoint& pt, const CompensationMatrices& m, NavRows* F);
+
+// Known position of the turntable rotation centre (the observation reference).
+struct BaseSite {
+  double lat_rad = 0.0;
+  double lon_rad = 0.0;
+  double h_m = 0.0;
+};
+
+// Navigation output at the measurement instant.
+struct MeasurementPoint {
+  Mat3 C_b_n = Mat3::Identity();
+  Vec3 v_n_mps = Vec3::Zero();
+  double lat_rad = 0.0, lon_rad = 0.0, h_m = 0.0;
+  Vec3 w_ib_b_radps = Vec3::Zero();  // compensated body rate at that instant
+};
+
+// z = [v - C (w_eb x l) (m/s, E N U); position of the IMU centre minus (site + lever arm) in metres,
+// rows (north, east, up) = (L, lambda, h) order], which is zero for a perfect system; H = dz/dX.
+void base_measurement(const MeasurementPoint& mp, const BaseSite& site,
+                      const CompensationMatrices& m, MeasVec* z, MeasMat* H);
+
+}  // namespace calib
+}  // namespace rins

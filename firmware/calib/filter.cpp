@@ -1,0 +1,325 @@
+#include "calib/filter.h"
+
+#include <cmath>
+
+#include "common/units.h"
+#include "nav/earth.h"
+
+namespace rins {
+namespace calib {
+
+CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_bi_radps,
+                                 double accel_bi_mps2) {
+  using namespace units;
+  CalibConfig c;
+  ImuParams& s = c.prior_sigma;
+  s.b_g_radps.setConstant(0.1 * kDph_radps);
+  s.b_a_mps2.setConstant(2000.0 * kUg_mps2);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      s.S_g(i, j) = (i == j) ? 1500.0 * kPpm : (i > j ? 1200.0 * kArcsec_rad : 0.0);
+      s.S_a(i, j) = (i == j) ? 1500.0 * kPpm : 1200.0 * kArcsec_rad;
+    }
+  s.K2_mps2.setConstant(100.0 * kUg_mps2);
+  s.Kw_mps2_per_radps.setConstant(5.0);
+  s.lever_outer_m.setConstant(30.0 * kMm_m);
+  s.lever_inner_m.setConstant(30.0 * kMm_m);
+  s.accel_lag_s = 1.0 * kMs_s;
+  c.gyro_arw_rad_per_sqrt_s = gyro_arw;
+  c.accel_vrw_mps_per_sqrt_s = accel_vrw;
+  c.gyro_bias_rw_radps_per_sqrt_s = gyro_bi_radps / std::sqrt(1000.0);
+  c.accel_bias_rw_mps2_per_sqrt_s = accel_bi_mps2 / std::sqrt(1000.0);
+  return c;
+}
+
+void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_estimate,
+                             const BaseSite& site) {
+  cfg_ = cfg;
+  if (cfg_.cycles_per_step < 1) cfg_.cycles_per_step = 1;
+  if (cfg_.cycles_per_step > 200) cfg_.cycles_per_step = 200;
+  if (cfg_.time_sliced && cfg_.cycles_per_step < 5) cfg_.cycles_per_step = 5;
+  site_ = site;
+  est_ = initial_estimate;
+  prior_ = initial_estimate;
+  make_compensation_matrices(est_, &m_);
+  const double RMh = nav::meridian_radius_m(site.lat_rad) + site.h_m;
+  const double RNh = nav::prime_vertical_radius_m(site.lat_rad) + site.h_m;
+  const double cL = std::cos(site.lat_rad);
+  for (int s = 0; s < kNumStates; ++s) active_[s] = true;
+  if (cfg_.model == CalibModel::kTraditional)
+    for (int s = kAkwx; s <= kAkwz; ++s) active_[s] = false;
+  sigma0_[kPhiE] = sigma0_[kPhiN] = cfg_.init_tilt_sigma_rad;
+  sigma0_[kPhiU] = cfg_.init_heading_sigma_rad;
+  for (int s = kDvE; s <= kDvU; ++s) sigma0_[s] = cfg_.init_vel_sigma_mps;
+  sigma0_[kDLat] = cfg_.init_pos_sigma_m / RMh;
+  sigma0_[kDLon] = cfg_.init_pos_sigma_m / (RNh * cL);
+  sigma0_[kDHgt] = cfg_.init_pos_sigma_m;
+  for (int i = 0; i < kNumCalStates; ++i)
+    sigma0_[state_of_imu_param(i)] = std::fabs(imu_param_si(cfg_.prior_sigma, i));
+  // Floors and ceilings of the variances.
+  const double nav_floor[kNumNavStates] = {1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9,
+                                           1e-7 / RMh, 1e-7 / (RNh * cL), 1e-7};
+  const double nav_ceil[kNumNavStates] = {0.2, 0.2, 0.5, 100.0, 100.0, 100.0,
+                                          1e4 / RMh, 1e4 / (RNh * cL), 1e4};
+  for (int s = 0; s < kNumStates; ++s) {
+    if (s < kNumNavStates) {
+      floor_var_[s] = nav_floor[s] * nav_floor[s];
+      ceil_var_[s] = nav_ceil[s] * nav_ceil[s];
+    } else {
+      floor_var_[s] = 1e-8 * sigma0_[s] * sigma0_[s];  // sigma floor 1e-4 of the prior
+      ceil_var_[s] = 100.0 * sigma0_[s] * sigma0_[s];
+    }
+  }
+  init_covariance();
+  P_good_ = P_;
+  x_.setZero();
+  A_acc_.setIdentity();
+  B_acc_.setZero();
+  T_acc_s_ = 0.0;
+  cycle_in_step_ = 0;
+  stage_ = 0;
+  bad_in_row_ = 0;
+  diag_ = CalibDiagnostics();
+  fb_ = NavFeedback();
+}
+
+void CalibrationFilter::init_covariance() {
+  P_.setZero();
+  for (int s = 0; s < kNumStates; ++s)
+    if (active_[s]) P_(s, s) = sigma0_[s] * sigma0_[s];
+}
+
+double CalibrationFilter::param_sigma(int i) const {
+  const int s = state_of_imu_param(i);
+  if (s < 0) return 0.0;
+  if (!active_[s]) return sigma0_[s];
+  const double v = P_(s, s);
+  return v > 0.0 ? std::sqrt(v) : 0.0;
+}
+
+void CalibrationFilter::propagate_structured(const PhiA& A, const PhiB& B, CovMat* Pp) {
+  CovMat& P = *Pp;
+  const MatRC<kNumNavStates, kNumCalStates> Pnc_new =
+      A * P.block<kNumNavStates, kNumCalStates>(0, kCalBase) +
+      B * P.block<kNumCalStates, kNumCalStates>(kCalBase, kCalBase);
+  const PhiA X = A * P.block<kNumNavStates, kNumNavStates>(0, 0) +
+                 B * P.block<kNumCalStates, kNumNavStates>(kCalBase, 0);
+  P.block<kNumNavStates, kNumNavStates>(0, 0) = X * A.transpose() + Pnc_new * B.transpose();
+  P.block<kNumNavStates, kNumCalStates>(0, kCalBase) = Pnc_new;
+  P.block<kNumCalStates, kNumNavStates>(kCalBase, 0) = Pnc_new.transpose();
+}
+
+void CalibrationFilter::propagate_dense(const PhiA& A, const PhiB& B, CovMat* P) {
+  CovMat Phi = CovMat::Identity();
+  Phi.block<kNumNavStates, kNumNavStates>(0, 0) = A;
+  Phi.block<kNumNavStates, kNumCalStates>(0, kCalBase) = B;
+  const CovMat T = Phi * (*P);
+  P->noalias() = T * Phi.transpose();
+}
+
+bool CalibrationFilter::joseph_scalar_update(CovMat* Pp, StateVec* x,
+                                             const MatRC<1, kNumStates>& h, const int* cols,
+                                             int ncols, double z, double r, double gate_sigma,
+                                             double* nis) {
+  CovMat& P = *Pp;
+  StateVec a = StateVec::Zero();  // P h^T
+  double hx = 0.0;
+  for (int j = 0; j < ncols; ++j) {
+    const int c = cols[j];
+    a += P.col(c) * h(0, c);
+    hx += h(0, c) * (*x)(c);
+  }
+  double s = r;
+  for (int j = 0; j < ncols; ++j) s += h(0, cols[j]) * a(cols[j]);
+  if (!(s > 0.0) || !std::isfinite(s)) return false;
+  const double nu = z - hx;
+  if (nu * nu > gate_sigma * gate_sigma * s) return false;
+  const StateVec k = a / s;
+  // Joseph form (I - k h) P (I - k h)^T + r k k^T, expanded with hP = a^T (P symmetric):
+  //   P - k a^T - a k^T + s k k^T      (valid for any gain k; symmetric by construction)
+  P.noalias() -= k * a.transpose();
+  P.noalias() -= a * k.transpose();
+  P.noalias() += (s * k) * k.transpose();
+  *x += k * nu;
+  if (nis != nullptr) *nis += nu * nu / s;
+  return true;
+}
+
+void CalibrationFilter::add_process_noise(double Tf) {
+  const double qg = cfg_.gyro_arw_rad_per_sqrt_s * cfg_.gyro_arw_rad_per_sqrt_s * Tf;
+  const double qa = cfg_.accel_vrw_mps_per_sqrt_s * cfg_.accel_vrw_mps_per_sqrt_s * Tf;
+  for (int i = 0; i < 3; ++i) {
+    P_(kPhiE + i, kPhiE + i) += qg;
+    P_(kDvE + i, kDvE + i) += qa;
+  }
+  const double qbg = cfg_.gyro_bias_rw_radps_per_sqrt_s * cfg_.gyro_bias_rw_radps_per_sqrt_s * Tf;
+  const double qba = cfg_.accel_bias_rw_mps2_per_sqrt_s * cfg_.accel_bias_rw_mps2_per_sqrt_s * Tf;
+  for (int i = 0; i < 3; ++i) {
+    P_(kGbx + i, kGbx + i) += qbg;
+    P_(kAbx + i, kAbx + i) += qba;
+  }
+}
+
+bool CalibrationFilter::covariance_ok() const {
+  if (!x_.allFinite()) return false;
+  for (int s = 0; s < kNumStates; ++s) {
+    const double v = P_(s, s);
+    if (!std::isfinite(v)) return false;
+    if (active_[s] && !(v > 0.0)) return false;
+  }
+  return P_.allFinite();
+}
+
+void CalibrationFilter::apply_floors_and_clamps() {
+  for (int s = 0; s < kNumStates; ++s) {
+    if (!active_[s]) continue;
+    const double v = P_(s, s);
+    if (v < floor_var_[s]) {
+      P_(s, s) = floor_var_[s];
+      ++diag_.floors_applied;
+    } else if (v > ceil_var_[s]) {
+      const double c = std::sqrt(ceil_var_[s] / v);
+      P_.row(s) *= c;
+      P_.col(s) *= c;
+      ++diag_.clamps_applied;
+    }
+  }
+}
+
+void CalibrationFilter::slice_propagate_cross() {
+  if (cfg_.dense_propagation) {
+    propagate_dense(A_lat_, B_lat_, &P_);
+    return;
+  }
+  Pnc_new_ = A_lat_ * P_.block<kNumNavStates, kNumCalStates>(0, kCalBase) +
+             B_lat_ * P_.block<kNumCalStates, kNumCalStates>(kCalBase, kCalBase);
+}
+
+void CalibrationFilter::slice_propagate_nav() {
+  if (!cfg_.dense_propagation) {
+    const PhiA X = A_lat_ * P_.block<kNumNavStates, kNumNavStates>(0, 0) +
+                   B_lat_ * P_.block<kNumCalStates, kNumNavStates>(kCalBase, 0);
+    P_.block<kNumNavStates, kNumNavStates>(0, 0) = X * A_lat_.transpose() + Pnc_new_ * B_lat_.transpose();
+    P_.block<kNumNavStates, kNumCalStates>(0, kCalBase) = Pnc_new_;
+    P_.block<kNumCalStates, kNumNavStates>(kCalBase, 0) = Pnc_new_.transpose();
+  }
+  add_process_noise(T_lat_s_);
+  // Symmetrise the nav block (the only part the propagation touched asymmetrically).
+  const PhiA S = 0.5 * (P_.block<kNumNavStates, kNumNavStates>(0, 0) +
+                        P_.block<kNumNavStates, kNumNavStates>(0, 0).transpose());
+  P_.block<kNumNavStates, kNumNavStates>(0, 0) = S;
+}
+
+void CalibrationFilter::slice_update() {
+  const double r[6] = {cfg_.vel_meas_sigma_mps, cfg_.vel_meas_sigma_mps, cfg_.vel_meas_sigma_mps,
+                       cfg_.pos_meas_sigma_m,   cfg_.pos_meas_sigma_m,   cfg_.pos_meas_sigma_m};
+  double nis = 0.0;
+  for (int i = 0; i < 6; ++i) {
+    int cols[kNumStates];
+    int n = 0;
+    for (int c = 0; c < kNumStates; ++c)
+      if (H_(i, c) != 0.0 && active_[c]) cols[n++] = c;
+    const MatRC<1, kNumStates> h = H_.row(i);
+    if (joseph_scalar_update(&P_, &x_, h, cols, n, z_(i), r[i] * r[i], cfg_.innovation_gate_sigma,
+                             &nis))
+      ++diag_.updates;
+    else
+      ++diag_.gated;
+  }
+  diag_.last_nis = nis;
+}
+
+void CalibrationFilter::slice_finish() {
+  fb_ = NavFeedback();
+  if (!covariance_ok()) {
+    P_ = P_good_;
+    x_.setZero();
+    ++diag_.recoveries;
+    if (++bad_in_row_ >= 3) {
+      init_covariance();
+      P_good_ = P_;
+      ++diag_.covariance_resets;
+      bad_in_row_ = 0;
+    }
+    return;
+  }
+  bad_in_row_ = 0;
+  // Full symmetrisation (cheap) and floors/clamps.
+  P_ = 0.5 * (P_ + P_.transpose()).eval();
+  apply_floors_and_clamps();
+  P_good_ = P_;
+  // Carry the posterior nav error to the current cycle and hand it to the strapdown.
+  const VecN<kNumNavStates> xn = x_.head<kNumNavStates>();
+  const VecN<kNumCalStates> xc = x_.tail<kNumCalStates>();
+  const VecN<kNumNavStates> xn_now = A_acc_ * xn + B_acc_ * xc;
+  fb_.phi_rad = xn_now.segment<3>(kPhiE);
+  fb_.dv_mps = xn_now.segment<3>(kDvE);
+  fb_.dlat_rad = xn_now(kDLat);
+  fb_.dlon_rad = xn_now(kDLon);
+  fb_.dh_m = xn_now(kDHgt);
+  for (int i = 0; i < kNumCalStates; ++i) {
+    const int s = state_of_imu_param(i);
+    if (active_[s]) imu_param_si(est_, i) += x_(s);
+  }
+  // Keep S_g lower triangular (the upper entries are not states).
+  est_.S_g(0, 1) = est_.S_g(0, 2) = est_.S_g(1, 2) = 0.0;
+  make_compensation_matrices(est_, &m_);
+  fb_.params_changed = true;
+  x_.setZero();
+}
+
+bool CalibrationFilter::cycle(const ErrorModelPoint& pt, const MeasurementPoint& mp, double T_s) {
+  const bool finite = pt.C_b_n.allFinite() && pt.v_n_mps.allFinite() && std::isfinite(pt.lat_rad) &&
+                      std::isfinite(pt.h_m) && pt.w_ib_b_radps.allFinite() &&
+                      pt.wdot_ib_b_radps2.allFinite() && pt.f1_b_mps2.allFinite() &&
+                      pt.f_b_mps2.allFinite() && mp.C_b_n.allFinite() && mp.v_n_mps.allFinite() &&
+                      std::isfinite(mp.lat_rad) && std::isfinite(mp.lon_rad) &&
+                      std::isfinite(mp.h_m) && mp.w_ib_b_radps.allFinite() && T_s > 0.0 &&
+                      T_s < 1.0;
+  if (!finite) {
+    ++diag_.bad_inputs;
+    return false;
+  }
+  NavRows F;
+  nav_error_rows(pt, m_, &F);
+  const PhiA Fnn = F.block<kNumNavStates, kNumNavStates>(0, 0);
+  const PhiB Fnc = F.block<kNumNavStates, kNumCalStates>(0, kCalBase);
+  const PhiB B_new = B_acc_ + T_s * (Fnn * B_acc_ + Fnc);
+  A_acc_ = A_acc_ + T_s * (Fnn * A_acc_);
+  B_acc_ = B_new;
+  T_acc_s_ += T_s;
+
+  bool produced = false;
+  if (stage_ != 0) {  // one slice per cycle
+    switch (stage_) {
+      case 1: slice_propagate_cross(); stage_ = 2; break;
+      case 2: slice_propagate_nav(); stage_ = 3; break;
+      case 3: slice_update(); stage_ = 4; break;
+      default: slice_finish(); stage_ = 0; produced = true; break;
+    }
+  }
+  if (++cycle_in_step_ >= cfg_.cycles_per_step) {
+    cycle_in_step_ = 0;
+    A_lat_ = A_acc_;
+    B_lat_ = B_acc_;
+    T_lat_s_ = T_acc_s_;
+    A_acc_.setIdentity();
+    B_acc_.setZero();
+    T_acc_s_ = 0.0;
+    base_measurement(mp, site_, m_, &z_, &H_);
+    ++diag_.epochs;
+    stage_ = 1;
+    if (!cfg_.time_sliced) {
+      slice_propagate_cross();
+      slice_propagate_nav();
+      slice_update();
+      slice_finish();
+      stage_ = 0;
+      produced = true;
+    }
+  }
+  return produced;
+}
+
+}  // namespace calib
+}  // namespace rins

@@ -1,0 +1,159 @@
+// The 43-state online self-calibration filter (paper eq. (18)-(24)), closed loop, time-sliced.
+//
+// Cycle structure (200 Hz navigation cycles, cycles_per_step N, e.g. 20 -> 10 Hz Kalman epochs):
+//  - every cycle: the 9 non-zero rows of F (error_model.h) at the cycle's midpoint kinematics are
+//    integrated into the transition matrix, Phi <- (I + F T) Phi, kept in block form
+//    Phi = [[A, B], [0, I]] (A 9x9 nav-nav, B 9x34 nav-cal): ~3.5k multiply-adds per cycle;
+//  - at an epoch (every N cycles): Phi and the measurement (z, H) are latched, Phi restarts;
+//  - the following cycles each run one bounded slice (PSINS "TDUpdate" idea):
+//      slice 1: P_nc <- A P_nc + B P_cc                       (9x34, ~13k MACs)
+//      slice 2: P_nn <- (A P_nn + B P_cn) A^T + P_nc' B^T, + Q, symmetrise
+//      slice 3: 6 sequential scalar Joseph-form updates (sparse rows of H)
+//      slice 4: guards (finite, positive variances), floors/clamps, feedback
+//    (time_sliced = false runs all slices in the epoch cycle).
+//  - feedback (closed loop): the posterior nav errors, carried to the current cycle through the
+//    partial Phi accumulated since the epoch, are handed to the strapdown (feedback()), and the
+//    calibration residuals are added to the estimates (estimate()); the state is then zero. The app
+//    re-derives its compensation matrices when feedback().params_changed is set.
+// Divergence guards (docs/calibration-model.md section 7): a non-finite or non-positive variance
+// after an update restores the covariance snapshot of the last good epoch and drops the epoch
+// (counted); three in a row re-initialise the covariance from the prior (counted). Innovations beyond
+// the gate are rejected per scalar (counted).
+// Firmware code: C++14, no heap; the object is ~50 kB and must be static or a member, not on a small stack.
+#pragma once
+
+#include <cstdint>
+
+#include "calib/compensation.h"
+#include "calib/error_model.h"
+#include "calib/states.h"
+#include "common/imu_params.h"
+
+namespace rins {
+namespace calib {
+
+enum class CalibModel : uint8_t {
+  kPaper = 0,        // all 43 states
+  kTraditional = 1,  // the reference method: no angular-rate coupling states (Kw fixed at prior)
+};
+
+using StateVec = VecN<kNumStates>;
+using CovMat = MatRC<kNumStates, kNumStates>;
+using PhiA = MatRC<kNumNavStates, kNumNavStates>;
+using PhiB = MatRC<kNumNavStates, kNumCalStates>;
+
+struct CalibConfig {
+  CalibModel model = CalibModel::kPaper;
+  int cycles_per_step = 20;        // navigation cycles per Kalman epoch (1..200)
+  bool time_sliced = true;
+  bool dense_propagation = false;  // reference dense 43x43 Phi P Phi^T (tests, benchmarks)
+  ImuParams prior_sigma;           // 1-sigma of the initial estimates, SI, per parameter
+  double init_tilt_sigma_rad = 1e-3;
+  double init_heading_sigma_rad = 1e-2;
+  double init_vel_sigma_mps = 1e-3;
+  double init_pos_sigma_m = 0.05;
+  double gyro_arw_rad_per_sqrt_s = 2.908882086657216e-8;   // 1e-4 deg/sqrt(h)
+  double accel_vrw_mps_per_sqrt_s = 1.96133e-5;             // 2 ug/sqrt(Hz)
+  double gyro_bias_rw_radps_per_sqrt_s = 0.0;               // bias instability as a random walk
+  double accel_bias_rw_mps2_per_sqrt_s = 0.0;
+  double vel_meas_sigma_mps = 1e-5;  // quantisation (PIGA pulse), model residuals
+  double pos_meas_sigma_m = 1e-4;
+  double innovation_gate_sigma = 30.0;  // reject a scalar innovation beyond this many sigma
+};
+
+// Defaults: priors wide enough for an IMU with no calibration at all (1000 ppm scale, 20 arcmin
+// misalignment, 0.1 deg/h, 2000 ug, Kw 5 (m/s^2)/(rad/s), lever arms 30 mm, lag 1 ms); noise from
+// the paper-grade sensor specs. Bias instabilities B (IEEE-952 coefficient, SI) become random walks
+// q = (B^2 / 1000 s) (docs/calibration-model.md section 6).
+CalibConfig default_calib_config(double gyro_arw_rad_per_sqrt_s, double accel_vrw_mps_per_sqrt_s,
+                                 double gyro_bias_instability_radps,
+                                 double accel_bias_instability_mps2);
+
+struct NavFeedback {
+  Vec3 phi_rad = Vec3::Zero();   // subtract from the attitude: q := exp(phi) q
+  Vec3 dv_mps = Vec3::Zero();    // v -= dv
+  double dlat_rad = 0.0, dlon_rad = 0.0, dh_m = 0.0;
+  bool params_changed = false;
+};
+
+struct CalibDiagnostics {
+  uint32_t epochs = 0;
+  uint32_t updates = 0;              // scalar updates applied
+  uint32_t gated = 0;                // scalar innovations rejected by the gate
+  uint32_t recoveries = 0;           // epochs dropped, covariance restored from the snapshot
+  uint32_t covariance_resets = 0;    // covariance re-initialised from the prior
+  uint32_t floors_applied = 0;       // variances raised to their floor
+  uint32_t clamps_applied = 0;       // variances scaled down to their ceiling
+  uint32_t bad_inputs = 0;           // cycles with non-finite input (skipped)
+  double last_nis = 0.0;             // normalised innovation squared of the last epoch (6 dof)
+};
+
+class CalibrationFilter {
+ public:
+  // Start: estimates (forward sense, SI) the compensation currently applies, and the base site.
+  void init(const CalibConfig& cfg, const ImuParams& initial_estimate, const BaseSite& site);
+  // One navigation cycle (after the strapdown update with data compensated by estimate()):
+  // pt = the cycle's midpoint kinematics, mp = the navigation output at the cycle end.
+  // Returns true when this cycle produced feedback (then apply feedback() and, if
+  // params_changed, reload the compensation from estimate()).
+  bool cycle(const ErrorModelPoint& pt, const MeasurementPoint& mp, double T_s);
+
+  const NavFeedback& feedback() const { return fb_; }
+  const ImuParams& estimate() const { return est_; }
+  const CompensationMatrices& matrices() const { return m_; }
+  // 1-sigma of ImuParams index i (SI); for an inactive state, its prior sigma.
+  double param_sigma(int imu_index) const;
+  const CovMat& covariance() const { return P_; }
+  bool state_active(int s) const { return active_[s]; }
+  const CalibDiagnostics& diagnostics() const { return diag_; }
+  const CalibConfig& config() const { return cfg_; }
+
+  // Building blocks (public for tests and benchmarks).
+  static void propagate_structured(const PhiA& A, const PhiB& B, CovMat* P);
+  static void propagate_dense(const PhiA& A, const PhiB& B, CovMat* P);
+  // Sequential scalar Joseph update with row h (only columns in cols[0..ncols) non-zero).
+  // Returns false (and leaves P, x unchanged) when gated or the innovation variance is not positive.
+  static bool joseph_scalar_update(CovMat* P, StateVec* x, const MatRC<1, kNumStates>& h,
+                                   const int* cols, int ncols, double z, double r, double gate_sigma,
+                                   double* nis);
+
+ private:
+  void init_covariance();
+  void slice_propagate_cross();
+  void slice_propagate_nav();
+  void slice_update();
+  void slice_finish();
+  void add_process_noise(double Tf_s);
+  bool covariance_ok() const;
+  void apply_floors_and_clamps();
+
+  CalibConfig cfg_{};
+  BaseSite site_{};
+  ImuParams est_{};
+  ImuParams prior_{};
+  CompensationMatrices m_{};
+  bool active_[kNumStates];
+  double sigma0_[kNumStates];
+  double floor_var_[kNumStates];
+  double ceil_var_[kNumStates];
+
+  CovMat P_;
+  CovMat P_good_;
+  StateVec x_;
+  // Phi accumulation since the last epoch, and the latched one of the epoch being processed.
+  PhiA A_acc_, A_lat_;
+  PhiB B_acc_, B_lat_;
+  double T_acc_s_ = 0.0, T_lat_s_ = 0.0;
+  MatRC<kNumNavStates, kNumCalStates> Pnc_new_;
+  MeasVec z_;
+  MeasMat H_;
+  int cycle_in_step_ = 0;
+  int stage_ = 0;  // 0 idle, 1..4 slices pending
+  int bad_in_row_ = 0;
+  bool epoch_ok_ = true;
+  NavFeedback fb_{};
+  CalibDiagnostics diag_{};
+};
+
+}  // namespace calib
+}  // namespace rins

@@ -1,0 +1,266 @@
+// Issue 5 "must show" 1: every block of F (rows phi, dv, dp) and H agrees with central finite
+// differences of the non-linear ENU mechanization (written here independently of the filter) and of
+// the non-linear measurement, with the sensor compensation of firmware/calib in the loop (so the
+// calibration blocks are the derivatives through the real compensation code).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "calib/compensation.h"
+#include "calib/error_model.h"
+#include "calib/states.h"
+#include "common/units.h"
+#include "nav/attitude.h"
+#include "nav/earth.h"
+
+using namespace rins;
+using namespace rins::calib;
+
+namespace {
+
+Vec3 vee(const Mat3& S) {
+  const Mat3 A = 0.5 * (S - S.transpose());
+  return Vec3(A(2, 1), A(0, 2), A(1, 0));
+}
+
+// Nominal truth of the FD point (deliberately generic: moving, rotating, accelerating).
+struct Nominal {
+  Mat3 C;
+  Vec3 v = Vec3(0.3, -0.2, 0.05);
+  double L = 28.2 * units::kDeg_rad, lam = 112.99 * units::kDeg_rad, h = 50.0;
+  Vec3 w = Vec3(0.2, -0.3, 0.25);
+  Vec3 wd = Vec3(0.5, -0.4, 0.3);
+  Vec3 fO = Vec3(1.2, -0.7, 9.6);
+  ImuParams p;  // true parameters
+  Nominal() {
+    C = nav::dcm_from_rotvec(Vec3(0.3, -1.1, 2.0));
+    using namespace units;
+    p.S_g << 637.6e-6, 0, 0, 219.2 * kArcsec_rad, 679e-6, 0, -165.6 * kArcsec_rad,
+        669 * kArcsec_rad, 531.2e-6;
+    p.b_g_radps = Vec3(-0.0176, 0.0309, 0.0843) * kDph_radps;
+    p.S_a << 126e-6, 547 * kArcsec_rad, 448 * kArcsec_rad, 92.6 * kArcsec_rad, 158e-6,
+        -308 * kArcsec_rad, 188.7 * kArcsec_rad, 407 * kArcsec_rad, 646.1e-6;
+    p.b_a_mps2 = Vec3(423.71, -808.47, 687.36) * kUg_mps2;
+    p.K2_mps2 = Vec3(20, -15, 30) * kUg_mps2;
+    p.Kw_mps2_per_radps = Vec3(-0.981, -3.301, 3.112);
+    p.lever_outer_m = Vec3(20, -15, 30) * kMm_m;
+    p.lever_inner_m = Vec3(5, 8, -6) * kMm_m;
+    p.accel_lag_s = 0.1 * kMs_s;
+  }
+};
+
+// Truth sensor model (rate form): gyro forward model; accelerometer at r = lever_inner from the IMU
+// centre, data lagged by dt (df_b/dt = -w x f_b), forward model of interfaces.md section 3.
+void sensors(const Nominal& n, Vec3* w_m, Vec3* wd_m, Vec3* f_m) {
+  const ImuParams& p = n.p;
+  const Mat3 I = Mat3::Identity();
+  *w_m = (I + p.S_g) * n.w + p.b_g_radps;
+  *wd_m = (I + p.S_g) * n.wd;
+  const Vec3& r = p.lever_inner_m;
+  const Vec3 fP = n.fO + n.wd.cross(r) + n.w.cross(n.w.cross(r));
+  const Vec3 fl = fP + p.accel_lag_s * n.w.cross(fP);
+  const double g02 = units::kG0_mps2 * units::kG0_mps2;
+  *f_m = (I + p.S_a) * fl + p.b_a_mps2 + p.K2_mps2.cwiseProduct(fl.cwiseProduct(fl)) / g02 +
+         p.Kw_mps2_per_radps.cwiseProduct(n.w);
+}
+
+struct Computed {
+  Mat3 C;
+  Vec3 v;
+  double L, lam, h;
+  Vec3 w, wd, f1, f;
+  CompensationMatrices m;
+};
+
+Computed computed_from_error(const Nominal& n, const VecN<kNumStates>& e) {
+  Computed c;
+  c.C = nav::dcm_from_rotvec(-Vec3(e.segment<3>(kPhiE))) * n.C;
+  c.v = n.v + e.segment<3>(kDvE);
+  c.L = n.L + e(kDLat);
+  c.lam = n.lam + e(kDLon);
+  c.h = n.h + e(kDHgt);
+  ImuParams est = n.p;
+  for (int i = 0; i < kNumCalStates; ++i)
+    imu_param_si(est, i) -= e(state_of_imu_param(i));  // residual = true - estimate
+  make_compensation_matrices(est, &c.m);
+  Vec3 w_m, wd_m, f_m;
+  sensors(n, &w_m, &wd_m, &f_m);
+  c.w = compensate_gyro_rate(c.m, w_m);
+  c.wd = c.m.Gg * wd_m;
+  c.f1 = compensate_accel_point(c.m, f_m, c.w);
+  c.f = compensate_accel_lag_size(c.m, c.f1, c.w, c.wd);
+  return c;
+}
+
+struct Rates {
+  Mat3 Cdot;
+  Vec3 vdot, pdot;
+};
+
+Rates mech(const Mat3& C, const Vec3& v, double L, double h, const Vec3& w, const Vec3& f) {
+  const nav::EarthState es = nav::earth_state(L, h, v);
+  Rates r;
+  r.Cdot = C * skew(w) - skew(es.omega_in_n_radps) * C;
+  r.vdot = C * f - (2.0 * es.omega_ie_n_radps + es.omega_en_n_radps).cross(v) + es.g_n_mps2;
+  r.pdot = nav::position_rate(L, h, v);
+  return r;
+}
+
+VecN<kNumNavStates> error_rate(const Nominal& n, const VecN<kNumStates>& e) {
+  const Computed c = computed_from_error(n, e);
+  const Rates rc = mech(c.C, c.v, c.L, c.h, c.w, c.f);
+  const Rates rt = mech(n.C, n.v, n.L, n.h, n.w, n.fO);
+  const Mat3 E = c.C * n.C.transpose();
+  const Mat3 Edot = rc.Cdot * n.C.transpose() + c.C * rt.Cdot.transpose();
+  VecN<kNumNavStates> d;
+  d.segment<3>(kPhiE) = -vee(Edot * E.transpose());
+  d.segment<3>(kDvE) = rc.vdot - rt.vdot;
+  d.segment<3>(kDLat) = rc.pdot - rt.pdot;
+  return d;
+}
+
+MeasVec measurement(const Nominal& n, const VecN<kNumStates>& e, const BaseSite& site) {
+  const Computed c = computed_from_error(n, e);
+  MeasurementPoint mp;
+  mp.C_b_n = c.C;
+  mp.v_n_mps = c.v;
+  mp.lat_rad = c.L;
+  mp.lon_rad = c.lam;
+  mp.h_m = c.h;
+  mp.w_ib_b_radps = c.w;
+  MeasVec z;
+  MeasMat H;
+  base_measurement(mp, site, c.m, &z, &H);
+  return z;
+}
+
+double step_of(int s) {
+  if (s <= kPhiU) return 1e-5;
+  if (s <= kDvU) return 1e-3;
+  if (s <= kDLon) return 1e-7;
+  if (s == kDHgt) return 1.0;
+  if (s <= kGk33) return 1e-5;
+  if (s <= kGbz) return 1e-7;
+  if (s <= kAk33) return 1e-5;
+  if (s <= kAq2z) return 1e-4;
+  if (s <= kAkwz) return 1e-3;
+  if (s <= kRiz) return 1e-3;
+  return 1e-5;
+}
+
+// Column groups of the state vector (the paper's blocks).
+struct Group {
+  const char* name;
+  int first, count;
+};
+const Group kCols[] = {{"phi", kPhiE, 3},   {"dv", kDvE, 3},     {"dp", kDLat, 3},
+                       {"X_g", kGk11, 9},   {"X_a", kAk11, 18},  {"dl_outer", kLox, 3},
+                       {"dr_inner", kRix, 3}, {"dt_a", kDta, 1}};
+
+template <int R>
+void compare_blocks(const MatRC<R, kNumStates>& An, const MatRC<R, kNumStates>& Fd,
+                    const Group* rows, int nrows, int* nonzero_blocks) {
+  for (int gi = 0; gi < nrows; ++gi)
+    for (const Group& gc : kCols) {
+      const Eigen::MatrixXd a = An.block(rows[gi].first, gc.first, rows[gi].count, gc.count);
+      const Eigen::MatrixXd d = Fd.block(rows[gi].first, gc.first, rows[gi].count, gc.count);
+      const double dn = d.cwiseAbs().maxCoeff();
+      const double an = a.cwiseAbs().maxCoeff();
+      const double err = (a - d).cwiseAbs().maxCoeff();
+      if (dn == 0.0 && an == 0.0) continue;
+      ++*nonzero_blocks;
+      const double rel = err / std::max(dn, an);
+      std::printf("block %-4s x %-8s  max|FD| %.3e  rel.err %.2e\n", rows[gi].name, gc.name, dn, rel);
+      EXPECT_LT(rel, 1e-4) << rows[gi].name << " x " << gc.name;
+    }
+}
+
+}  // namespace
+
+TEST(CalibModelFD, SystemMatrixMatchesFiniteDifferences) {
+  const Nominal n;
+  const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
+  const Computed c0 = computed_from_error(n, e0);
+  ErrorModelPoint pt;
+  pt.C_b_n = n.C;
+  pt.v_n_mps = n.v;
+  pt.lat_rad = n.L;
+  pt.h_m = n.h;
+  pt.w_ib_b_radps = c0.w;
+  pt.wdot_ib_b_radps2 = c0.wd;
+  pt.f1_b_mps2 = c0.f1;
+  pt.f_b_mps2 = c0.f;
+  NavRows F;
+  nav_error_rows(pt, c0.m, &F);
+  NavRows Fd;
+  for (int s = 0; s < kNumStates; ++s) {
+    VecN<kNumStates> ep = e0, em = e0;
+    const double hs = step_of(s);
+    ep(s) += hs;
+    em(s) -= hs;
+    Fd.col(s) = (error_rate(n, ep) - error_rate(n, em)) / (2.0 * hs);
+  }
+  const Group rows[] = {{"phi", kPhiE, 3}, {"dv", kDvE, 3}, {"dp", kDLat, 3}};
+  int nonzero = 0;
+  compare_blocks<kNumNavStates>(F, Fd, rows, 3, &nonzero);
+  EXPECT_GE(nonzero, 13);  // F11 F12 F13 F14 F21 F22 F23 F24 F25 F27 F28 F32 F33
+}
+
+TEST(CalibModelFD, MeasurementMatrixMatchesFiniteDifferences) {
+  const Nominal n;
+  BaseSite site;
+  site.lat_rad = n.L - 1e-7;
+  site.lon_rad = n.lam + 2e-7;
+  site.h_m = n.h - 0.3;
+  const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
+  const Computed c0 = computed_from_error(n, e0);
+  MeasurementPoint mp;
+  mp.C_b_n = n.C;
+  mp.v_n_mps = n.v;
+  mp.lat_rad = n.L;
+  mp.lon_rad = n.lam;
+  mp.h_m = n.h;
+  mp.w_ib_b_radps = c0.w;
+  MeasVec z;
+  MeasMat H;
+  base_measurement(mp, site, c0.m, &z, &H);
+  MeasMat Hd;
+  for (int s = 0; s < kNumStates; ++s) {
+    VecN<kNumStates> ep = e0, em = e0;
+    const double hs = step_of(s);
+    ep(s) += hs;
+    em(s) -= hs;
+    Hd.col(s) = (measurement(n, ep, site) - measurement(n, em, site)) / (2.0 * hs);
+  }
+  const Group rows[] = {{"vel", 0, 3}, {"pos", 3, 3}};
+  int nonzero = 0;
+  compare_blocks<6>(H, Hd, rows, 2, &nonzero);
+  EXPECT_GE(nonzero, 8);  // H11 I H13 H14 H16 | H21 H23 H26
+}
+
+TEST(CalibModel, MeasurementIsZeroForAPerfectSystemWhileRotating) {
+  // IMU centre on the rotating gimbal: v = C (w_eb x l), position = site + C l (ENU offset).
+  const Nominal n;
+  BaseSite site;
+  site.lat_rad = n.L;
+  site.lon_rad = n.lam;
+  site.h_m = n.h;
+  CompensationMatrices m;
+  make_compensation_matrices(n.p, &m);
+  const nav::EarthState es = nav::earth_state(n.L, n.h, Vec3::Zero());
+  const Vec3 w_eb = n.w - n.C.transpose() * es.omega_ie_n_radps;
+  const Vec3 l_n = n.C * n.p.lever_outer_m;
+  MeasurementPoint mp;
+  mp.C_b_n = n.C;
+  mp.v_n_mps = n.C * w_eb.cross(n.p.lever_outer_m);
+  mp.lat_rad = n.L + l_n.y() / (nav::meridian_radius_m(n.L) + n.h);
+  mp.lon_rad = n.lam + l_n.x() / ((nav::prime_vertical_radius_m(n.L) + n.h) * std::cos(n.L));
+  mp.h_m = n.h + l_n.z();
+  mp.w_ib_b_radps = n.w;
+  MeasVec z;
+  MeasMat H;
+  base_measurement(mp, site, m, &z, &H);
+  EXPECT_LT(z.head<3>().cwiseAbs().maxCoeff(), 1e-14);
+  EXPECT_LT(z.tail<3>().cwiseAbs().maxCoeff(), 1e-9);  // metres (radius variation over 3 cm)
+}
