@@ -54,9 +54,17 @@ std::size_t LinkServer::take_tx(std::uint8_t* out, std::size_t cap) {
   const std::size_t n = tx_len_ < cap ? tx_len_ : cap;
   if (n == 0) return 0;
   std::memcpy(out, tx_, n);
+  consume_tx(n);
+  return n;
+}
+
+void LinkServer::consume_tx(std::size_t n) {
+  if (n >= tx_len_) {
+    tx_len_ = 0;
+    return;
+  }
   std::memmove(tx_, tx_ + n, tx_len_ - n);
   tx_len_ -= n;
-  return n;
 }
 
 void LinkServer::send(std::uint8_t msg_id, std::uint8_t flags, std::uint16_t seq, const std::uint8_t* p,

@@ -58,6 +58,10 @@ class LinkServer {
   // Board time in microseconds; emits telemetry when due.
   void tick(std::uint64_t t_us);
   std::size_t take_tx(std::uint8_t* out, std::size_t cap);
+  // Zero-copy alternative for a non-blocking byte stream that may accept fewer bytes than offered
+  // (hal::ByteStream::write): n = stream.write(tx_data(), tx_pending()); consume_tx(n);
+  const std::uint8_t* tx_data() const { return tx_; }
+  void consume_tx(std::size_t n);
   std::size_t tx_pending() const { return tx_len_; }
 
   float telemetry_rate_hz() const { return telemetry_rate_hz_; }

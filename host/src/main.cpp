@@ -1,0 +1,353 @@
+// rins: host tool for the navigation board (or rins-emu hil). docs/host-tools.md describes every
+// subcommand. Exit status (interfaces.md section 1): 0 ok, 2 bad usage or input, 1 other failures;
+// every failure is one line on stderr.
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <thread>
+
+#include "calib_json.h"
+#include "client.h"
+#include "common/imu_params.h"
+#include "link/sha256.h"
+#include "report.h"
+#include "transport.h"
+
+using namespace rins;
+using namespace rins::host;
+
+namespace {
+
+struct Globals {
+  std::string link = "tcp://127.0.0.1:5760";
+  std::string key_file;
+  int timeout_ms = 2000;
+};
+
+LinkClient connect(const Globals& g) {
+  Key key = g.key_file.empty() ? default_dev_key() : load_key_file(g.key_file);
+  return LinkClient(open_transport(g.link), std::move(key), g.timeout_ms);
+}
+
+void progress_bar(const char* what, double frac, const std::string& extra) {
+  frac = std::min(1.0, std::max(0.0, frac));
+  const int width = 40, fill = static_cast<int>(frac * width + 0.5);
+  std::string bar(static_cast<std::size_t>(fill), '#');
+  bar.append(static_cast<std::size_t>(width - fill), '.');
+  if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\r%s [%s] %5.1f%% %s   ", what, bar.c_str(), 100.0 * frac, extra.c_str());
+  else std::fprintf(stderr, "%s [%s] %5.1f%% %s\n", what, bar.c_str(), 100.0 * frac, extra.c_str());
+  std::fflush(stderr);
+}
+
+void print_status(const link::StatusInfo& s) {
+  std::printf("firmware      %u.%u.%u (protocol %u)\n", s.fw_version >> 16, (s.fw_version >> 8) & 0xFF,
+              s.fw_version & 0xFF, s.protocol);
+  std::printf("board id      0x%08X\n", s.board_id);
+  std::printf("mode          %s\n", link::link_mode_name(s.mode));
+  std::printf("calibration   %s, %.1f %% (%.0f of %.0f s)\n", link::cal_state_name(s.cal_state),
+              100.0 * s.cal_progress, s.cal_elapsed_s, s.cal_total_s);
+  std::printf("uptime        %.3f s\n", s.uptime_ms / 1000.0);
+  std::printf("telemetry     %.1f Hz\n", s.telemetry_rate_hz);
+  std::printf("link          rx %u frames, %u bad CRC, %u refused auth, %u tx dropped\n", s.rx_frames,
+              s.rx_crc_errors, s.auth_failures, s.tx_dropped);
+  std::printf("auth counter  %llu\n", static_cast<unsigned long long>(s.auth_counter));
+}
+
+std::vector<std::uint8_t> read_file_bytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path + ": cannot open");
+  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  if (path == "-") {
+    std::cout << text;
+    return;
+  }
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot write");
+  f << text;
+}
+
+std::uint32_t parse_version(const std::string& v) {
+  unsigned a = 0, b = 0, c = 0;
+  char extra;
+  if (std::sscanf(v.c_str(), "%u.%u.%u%c", &a, &b, &c, &extra) != 3 || a > 255 || b > 255 || c > 255)
+    throw InputError("--version: expected MAJOR.MINOR.PATCH, got '" + v + "'");
+  return (a << 16) | (b << 8) | c;
+}
+
+bool cal_finished(std::uint8_t s) {
+  return s == static_cast<std::uint8_t>(link::CalState::kDone) ||
+         s == static_cast<std::uint8_t>(link::CalState::kAborted) ||
+         s == static_cast<std::uint8_t>(link::CalState::kFailed);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"rins: talk to the rotational-INS navigation board (or rins-emu hil) over TCP, USB or CAN"};
+  app.require_subcommand(1);
+  Globals g;
+  app.add_option("--link", g.link, "tcp://HOST:PORT | usb[://VID:PID] | can://IFACE[?tx=ID&rx=ID]")
+      ->envname("RINS_LINK")
+      ->capture_default_str();
+  app.add_option("--key", g.key_file, "MAC key file (32-64 raw bytes or hex); default: the development key")
+      ->envname("RINS_LINK_KEY");
+  app.add_option("--timeout-ms", g.timeout_ms, "answer timeout per request")->capture_default_str()->check(CLI::Range(1, 600000));
+
+  auto* status = app.add_subcommand("status", "Show the board's mode, calibration progress and link statistics");
+  status->callback([&] { print_status(connect(g).status()); });
+
+  auto* watch = app.add_subcommand("watch", "Stream telemetry (mode, navigation state, filter estimates)");
+  float watch_rate = 1.0f;
+  int watch_count = 0;
+  bool watch_all = false;
+  watch->add_option("--rate", watch_rate, "telemetry rate, Hz")->capture_default_str()->check(CLI::Range(0.01, 200.0));
+  watch->add_option("--count", watch_count, "stop after N messages (0 = until interrupted)");
+  watch->add_flag("--all", watch_all, "print all 34 estimates and sigmas");
+  watch->callback([&] {
+    LinkClient c = connect(g);
+    int n = 0;
+    c.on_telemetry = [&](const link::Telemetry& t) {
+      ++n;
+      std::printf("t=%9.2f s %-12s cal %5.1f%%  att r/p/h %8.4f %8.4f %9.4f deg  v %7.4f %7.4f %7.4f m/s", t.t_s,
+                  link::link_mode_name(t.mode), 100.0 * t.cal_progress, t.roll_deg, t.pitch_deg, t.heading_deg,
+                  t.vel_enu_mps[0], t.vel_enu_mps[1], t.vel_enu_mps[2]);
+      if (watch_all) {
+        for (int i = 0; i < link::kNumParams; ++i)
+          std::printf("\n    %-22s %12.5g +- %10.4g %s", imu_param_info(i).name, t.est[i], t.sigma[i], imu_param_info(i).unit);
+      } else {
+        std::printf("  gyro.bias %.4f %.4f %.4f deg/h", t.est[0], t.est[1], t.est[2]);
+      }
+      std::printf("\n");
+      std::fflush(stdout);
+    };
+    c.set_telemetry_rate(watch_rate);
+    const int silent_limit_ms = std::max(g.timeout_ms, static_cast<int>(3000.0 / watch_rate));
+    int silent_ms = 0;
+    while (watch_count == 0 || n < watch_count) {
+      if (c.poll(100)) silent_ms = 0;
+      else if ((silent_ms += 100) > silent_limit_ms)
+        throw LinkError(LinkErrorKind::kTimeout, c.transport().describe() + ": telemetry stopped");
+    }
+    c.set_telemetry_rate(0.0f);
+  });
+
+  auto* cal = app.add_subcommand("calibrate", "Start the online self-calibration (alignment + rotation path)");
+  bool cal_wait = false, cal_abort = false;
+  cal->add_flag("--wait", cal_wait, "wait for the end, with a progress bar; non-zero exit if it fails");
+  cal->add_flag("--abort", cal_abort, "abort a running calibration instead");
+  cal->callback([&] {
+    LinkClient c = connect(g);
+    if (cal_abort) {
+      c.abort_calibration();
+      std::printf("calibration aborted\n");
+      return;
+    }
+    c.start_calibration();
+    std::fprintf(stderr, "calibration started\n");
+    if (!cal_wait) return;
+    link::StatusInfo s;
+    double last_print = -1.0;
+    for (;;) {
+      s = c.status();
+      if (cal_finished(s.cal_state)) break;
+      const double shown = std::floor(s.cal_progress * 1000.0);
+      if (shown != last_print || isatty(STDERR_FILENO)) {
+        if (isatty(STDERR_FILENO) || shown - last_print >= 50.0 || last_print < 0) {
+          char extra[96];
+          std::snprintf(extra, sizeof extra, "%6.0f/%-6.0f s  %s", s.cal_elapsed_s, s.cal_total_s,
+                        link::link_mode_name(s.mode));
+          progress_bar("calibrating", s.cal_progress, extra);
+          last_print = shown;
+        }
+      }
+      c.poll(200);
+    }
+    char extra[96];
+    std::snprintf(extra, sizeof extra, "%6.0f/%-6.0f s  %s", s.cal_elapsed_s, s.cal_total_s, link::cal_state_name(s.cal_state));
+    progress_bar("calibrating", s.cal_state == static_cast<std::uint8_t>(link::CalState::kDone) ? 1.0 : s.cal_progress, extra);
+    std::fprintf(stderr, "\n");
+    if (s.cal_state != static_cast<std::uint8_t>(link::CalState::kDone))
+      throw std::runtime_error(std::string("calibration ended: ") + link::cal_state_name(s.cal_state));
+  });
+
+  auto* res = app.add_subcommand("results", "Fetch the calibration results");
+  bool res_json = false;
+  std::string res_out = "-";
+  res->add_flag("--json", res_json, "print calibration.json (interfaces.md section 4)");
+  res->add_option("--out", res_out, "write to FILE instead of stdout");
+  res->callback([&] {
+    LinkClient c = connect(g);
+    const link::Results r = c.results();
+    if (r.cal_state != static_cast<std::uint8_t>(link::CalState::kDone))
+      throw std::runtime_error(std::string("no calibration results on the board (calibration ") +
+                               link::cal_state_name(r.cal_state) + ")");
+    if (res_json) {
+      write_text(res_out, results_to_json(r).dump(2) + "\n");
+      return;
+    }
+    std::string t;
+    char line[160];
+    for (int i = 0; i < link::kNumParams; ++i) {
+      std::snprintf(line, sizeof line, "%-22s %14.6g +- %-12.4g %s\n", imu_param_info(i).name, r.params[i].value,
+                    r.params[i].sigma, imu_param_info(i).unit);
+      t += line;
+    }
+    std::snprintf(line, sizeof line, "alignment roll %.5f pitch %.5f heading %.5f deg\n", r.roll_deg.value,
+                  r.pitch_deg.value, r.heading_deg.value);
+    t += line;
+    write_text(res_out, t);
+  });
+
+  auto* params = app.add_subcommand("params", "Read or write the board's parameter store");
+  params->require_subcommand(1);
+  auto* pget = params->add_subcommand("get", "Write the parameter store to FILE (JSON, '-' = stdout)");
+  std::string pget_file, pset_file;
+  pget->add_option("FILE", pget_file)->required();
+  pget->callback([&] {
+    LinkClient c = connect(g);
+    write_text(pget_file, params_to_json(c.read_params()).dump(2) + "\n");
+  });
+  auto* pset = params->add_subcommand("set", "Write parameters from FILE (rins-params/1 or calibration.json); authenticated");
+  pset->add_option("FILE", pset_file)->required()->check(CLI::ExistingFile);
+  pset->callback([&] {
+    const auto values = params_from_file(pset_file);
+    LinkClient c = connect(g);
+    c.write_params(values);
+    const link::ParamValues back = c.read_params();
+    for (const auto& [i, v] : values)
+      if (back.value[i] != v)
+        throw std::runtime_error(std::string("parameter ") + imu_param_info(i).name + " reads back differently");
+    std::printf("%zu parameters written and verified\n", values.size());
+  });
+
+  auto* flash = app.add_subcommand("flash", "Update the firmware with IMAGE (see mkimage); authenticated");
+  std::string image;
+  flash->add_option("IMAGE", image)->required()->check(CLI::ExistingFile);
+  flash->callback([&] {
+    const auto bytes = read_file_bytes(image);
+    LinkClient c = connect(g);
+    c.flash(bytes, [](std::size_t done, std::size_t total) {
+      progress_bar("flashing", total ? static_cast<double>(done) / total : 1.0,
+                   std::to_string(done) + "/" + std::to_string(total) + " bytes");
+    });
+    std::fprintf(stderr, "\nfirmware image accepted (digest verified by the board)\n");
+  });
+
+  auto* reboot = app.add_subcommand("reboot", "Reboot the board");
+  reboot->callback([&] { connect(g).reboot(); });
+
+  auto* rec = app.add_subcommand("record", "Record the link traffic (telemetry) to FILE");
+  std::string rec_file;
+  float rec_rate = 10.0f, rec_duration = 0.0f;
+  bool rec_csv = false;
+  rec->add_option("FILE", rec_file)->required();
+  rec->add_option("--rate", rec_rate, "telemetry rate, Hz")->capture_default_str()->check(CLI::Range(0.01, 200.0));
+  rec->add_option("--duration", rec_duration, "stop after this many seconds of wall time (0 = until the link ends)");
+  rec->add_flag("--csv", rec_csv, "write telemetry as CSV instead of raw frames");
+  rec->callback([&] {
+    LinkClient c = connect(g);
+    std::ofstream f(rec_file, std::ios::binary);
+    if (!f) throw std::runtime_error(rec_file + ": cannot write");
+    const auto t0 = std::chrono::steady_clock::now();
+    std::size_t frames = 0;
+    if (rec_csv) {
+      f << "t_s,mode,cal_state,cal_progress,lat_rad,lon_rad,height_m,vel_e_mps,vel_n_mps,vel_u_mps,roll_deg,pitch_deg,heading_deg";
+      for (int i = 0; i < link::kNumParams; ++i) f << ',' << imu_param_info(i).name << ',' << imu_param_info(i).name << ".sigma";
+      f << '\n';
+      f.precision(10);
+      c.on_telemetry = [&](const link::Telemetry& t) {
+        ++frames;
+        f << t.t_s << ',' << int(t.mode) << ',' << int(t.cal_state) << ',' << t.cal_progress << ',' << t.lat_rad << ','
+          << t.lon_rad << ',' << t.height_m << ',' << t.vel_enu_mps[0] << ',' << t.vel_enu_mps[1] << ','
+          << t.vel_enu_mps[2] << ',' << t.roll_deg << ',' << t.pitch_deg << ',' << t.heading_deg;
+        for (int i = 0; i < link::kNumParams; ++i) f << ',' << t.est[i] << ',' << t.sigma[i];
+        f << '\n';
+      };
+    } else {
+      f.write("RINSLNK1", 8);  // capture: per frame u64 host time (us since start), u32 length, frame bytes
+      c.on_frame = [&](const RawFrame&, const std::uint8_t* raw, std::size_t len) {
+        ++frames;
+        const std::uint64_t us = static_cast<std::uint64_t>(
+            std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count());
+        std::uint8_t hdr[12];
+        for (int i = 0; i < 8; ++i) hdr[i] = static_cast<std::uint8_t>(us >> (8 * i));
+        for (int i = 0; i < 4; ++i) hdr[8 + i] = static_cast<std::uint8_t>(len >> (8 * i));
+        f.write(reinterpret_cast<const char*>(hdr), 12);
+        f.write(reinterpret_cast<const char*>(raw), static_cast<std::streamsize>(len));
+      };
+    }
+    c.set_telemetry_rate(rec_rate);
+    try {
+      while (rec_duration <= 0.0f ||
+             std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(rec_duration))
+        c.poll(100);
+      c.on_frame = nullptr;
+      c.set_telemetry_rate(0.0f);
+    } catch (const LinkError& e) {
+      if (e.kind != LinkErrorKind::kDeviceLost || rec_duration > 0.0f) throw;
+    }
+    std::fprintf(stderr, "recorded %zu frames to %s\n", frames, rec_file.c_str());
+  });
+
+  auto* mk = app.add_subcommand("mkimage", "Wrap a firmware binary into a flashable image (64-byte header + SHA-256)");
+  std::string mk_in, mk_out, mk_version = "0.1.0";
+  std::uint32_t mk_target = 1;
+  mk->add_option("BINARY", mk_in)->required()->check(CLI::ExistingFile);
+  mk->add_option("--out", mk_out, "image file to write")->required();
+  mk->add_option("--version", mk_version, "firmware version MAJOR.MINOR.PATCH")->capture_default_str();
+  mk->add_option("--target", mk_target, "board type id the image is built for")->capture_default_str();
+  mk->callback([&] {
+    const auto body = read_file_bytes(mk_in);
+    link::ImageHeader h;
+    h.image_bytes = static_cast<std::uint32_t>(body.size());
+    h.fw_version = parse_version(mk_version);
+    h.target_id = mk_target;
+    link::Sha256::hash(body.data(), body.size(), h.digest);
+    std::uint8_t hdr[link::kImageFileHeaderBytes];
+    link::encode_image_file_header(h, hdr);
+    std::ofstream f(mk_out, std::ios::binary);
+    if (!f) throw std::runtime_error(mk_out + ": cannot write");
+    f.write(reinterpret_cast<const char*>(hdr), sizeof hdr);
+    f.write(reinterpret_cast<const char*>(body.data()), static_cast<std::streamsize>(body.size()));
+    std::printf("%s: %zu bytes, version %s, target %u\n", mk_out.c_str(), body.size(), mk_version.c_str(), mk_target);
+  });
+
+  auto* rep = app.add_subcommand("report", "Calibration report (table + convergence plots, HTML) from DIR");
+  ReportOptions ro;
+  rep->add_option("DIR", ro.dir, "directory with calibration.json [truth.json] [convergence.csv]")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  rep->add_option("--out", ro.out_html, "HTML file (default DIR/report.html); PNGs go next to it in report_png/");
+  rep->callback([&] {
+    const ReportSummary s = write_report(ro);
+    std::printf("%s: %zu plots, %d of 34 parameters outside 3 sigma\n", s.html_path.c_str(), s.png_paths.size(),
+                s.outside_3sigma);
+  });
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "rins: error: %s\n", e.what());
+    return 2;
+  } catch (const LinkError& e) {
+    std::fprintf(stderr, "\nrins: %s: %s\n" + (isatty(STDERR_FILENO) ? 0 : 1),
+                 e.kind == LinkErrorKind::kUsage ? "error" : "failure", e.what());
+    return e.kind == LinkErrorKind::kUsage ? 2 : 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rins: failure: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
