@@ -74,7 +74,20 @@ void compensate_increments(const Vec3* dth, const Vec3* dv, int n, const Vec3* p
   const Vec3& th_last = dth[nn - 1];
   const Vec3& dv_last = dv[nn - 1];
   if (opt.coning) out->dphi_rad += c.cross(th_last);
-  if (opt.rotation) out->dv_b_mps += 0.5 * sth.cross(sdv);
+  if (opt.rotation) {
+    // First order: 1/2 dtheta x dv (its exact remainder is the sculling term below).
+    // Second order: 1/2 int alpha x (alpha x f) dt, alpha(t) the angle accumulated since the cycle
+    // start; midpoint sum over the samples plus the (1/24) term that makes it exact for a constant
+    // rate (for n = 1 this is 1/6 dtheta x (dtheta x dv)). docs/nav.md 3.3.
+    Vec3 second = Vec3::Zero();
+    Vec3 alpha = Vec3::Zero();
+    for (int k = 0; k < nn; ++k) {
+      const Vec3 a = alpha + 0.5 * dth[k];
+      second += 0.5 * a.cross(a.cross(dv[k])) + (1.0 / 24.0) * dth[k].cross(dth[k].cross(dv[k]));
+      alpha += dth[k];
+    }
+    out->dv_b_mps += 0.5 * sth.cross(sdv) + second;
+  }
   if (opt.sculling) out->dv_b_mps += c.cross(dv_last) + d.cross(th_last);
 }
 
