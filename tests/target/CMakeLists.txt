@@ -1,0 +1,78 @@
+# tests/target: the Cortex-M7 firmware images under QEMU (mps2-an500) against the host build.
+#   target_m7_build                builds the cortex-m7 preset into <build>/m7 (fixture; size + symbol
+#                                  checks run as post-link steps, so a forbidden symbol fails here)
+#   target_m7_symbol_check_fails   the check rejects an image that links malloc / operator new
+#   target_m7_selftest             boot, FPU (CPACR), binary64, SysTick 200 Hz, time stamp vs -icount
+#   target_m7_replay_matches_host  the replay of a 60 s recording: QEMU == host, and == truth
+#   target_m7_replay_bad_frame     the same with one corrupted frame: counted and bridged identically
+# All need arm-none-eabi-gcc and qemu-system-arm (scripts/deps.sh). Label "target"; the build takes
+# ~1 min, so they are also "slow" (Release CI pass only).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+
+# Host side of the comparison: the same replay core and the same firmware module sources, built
+# with the firmware rules plus the target's arithmetic: -ffp-contract=off and EIGEN_DONT_VECTORIZE
+# (the Cortex-M7 has no SIMD, so Eigen is scalar there; SSE2 packet code sums in another order).
+# The sources are compiled again here (not linked from rins_nav) so that no Eigen code of different
+# vectorization is mixed in one program.
+get_target_property(_nav_src rins_nav SOURCES)
+get_target_property(_nav_dir rins_nav SOURCE_DIR)
+get_target_property(_common_src rins_fw_common SOURCES)
+get_target_property(_common_dir rins_fw_common SOURCE_DIR)
+set(_ref_src ${PROJECT_SOURCE_DIR}/hal/mps2/replay/replay.cpp)
+foreach(s IN LISTS _nav_src)
+  list(APPEND _ref_src ${_nav_dir}/${s})
+endforeach()
+foreach(s IN LISTS _common_src)
+  list(APPEND _ref_src ${_common_dir}/${s})
+endforeach()
+add_library(rins_replay_host STATIC ${_ref_src})
+target_include_directories(rins_replay_host PUBLIC ${PROJECT_SOURCE_DIR}/hal/mps2
+                           ${PROJECT_SOURCE_DIR}/firmware)
+target_link_libraries(rins_replay_host PUBLIC Eigen3::Eigen)
+target_compile_definitions(rins_replay_host PUBLIC EIGEN_DONT_VECTORIZE)
+target_compile_options(rins_replay_host PRIVATE -ffp-contract=off)
+rins_firmware_target(rins_replay_host)
+
+add_executable(rins-replay-host replay_host.cpp)
+target_link_libraries(rins-replay-host PRIVATE rins_replay_host)
+rins_project_warnings(rins-replay-host)
+
+add_executable(rins-target-scenario scenario_gen.cpp)
+target_include_directories(rins-target-scenario PRIVATE ${PROJECT_SOURCE_DIR}/hal/mps2)
+target_link_libraries(rins-target-scenario PRIVATE rins_nav rins_fw_common)
+rins_project_warnings(rins-target-scenario)
+
+set(RINS_M7_DIR ${CMAKE_BINARY_DIR}/m7 CACHE INTERNAL "Cortex-M7 build used by the target tests")
+set(_py ${Python3_EXECUTABLE})
+set(_d ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_test(NAME target_m7_build
+         COMMAND bash ${_d}/build_m7.sh ${PROJECT_SOURCE_DIR} ${RINS_M7_DIR})
+set_tests_properties(target_m7_build PROPERTIES FIXTURES_SETUP m7_images LABELS "target;slow"
+                     TIMEOUT 900 RESOURCE_LOCK m7_build)
+
+add_test(NAME target_m7_symbol_check_fails
+         COMMAND bash ${_d}/expect_bad_image_fails.sh ${RINS_M7_DIR})
+set_tests_properties(target_m7_symbol_check_fails PROPERTIES FIXTURES_REQUIRED m7_images
+                     LABELS "target;slow" TIMEOUT 300 RESOURCE_LOCK m7_build)
+
+find_program(RINS_ARM_OBJDUMP arm-none-eabi-objdump)
+add_test(NAME target_m7_selftest
+         COMMAND ${_py} ${_d}/check_selftest.py ${RINS_M7_DIR}/bin/rins-m7-selftest.elf
+                 ${RINS_ARM_OBJDUMP})
+set_tests_properties(target_m7_selftest PROPERTIES FIXTURES_REQUIRED m7_images
+                     LABELS "target;slow" TIMEOUT 120)
+
+add_test(NAME target_m7_replay_matches_host
+         COMMAND ${_py} ${_d}/run_replay_compare.py $<TARGET_FILE:rins-target-scenario>
+                 $<TARGET_FILE:rins-replay-host> ${RINS_M7_DIR}/bin/rins-m7-replay.elf
+                 ${CMAKE_CURRENT_BINARY_DIR}/replay 60)
+set_tests_properties(target_m7_replay_matches_host PROPERTIES FIXTURES_REQUIRED m7_images
+                     LABELS "target;slow" TIMEOUT 600)
+
+add_test(NAME target_m7_replay_bad_frame
+         COMMAND ${_py} ${_d}/run_replay_compare.py $<TARGET_FILE:rins-target-scenario>
+                 $<TARGET_FILE:rins-replay-host> ${RINS_M7_DIR}/bin/rins-m7-replay.elf
+                 ${CMAKE_CURRENT_BINARY_DIR}/replay_bad 2 1234)
+set_tests_properties(target_m7_replay_bad_frame PROPERTIES FIXTURES_REQUIRED m7_images
+                     LABELS "target;slow" TIMEOUT 300)

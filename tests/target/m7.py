@@ -1,0 +1,70 @@
+"""Helpers of the Cortex-M7 target tests (tests/target, tests/timing): run an image under QEMU's
+mps2-an500 with semihosting and a deterministic instruction clock, read the replay's binary records.
+
+Clock: with `-icount shift=S,sleep=off` QEMU advances its virtual clock by exactly 2**S ns per
+executed guest instruction, independent of the host's speed. The image's time stamps are SysTick ticks
+of the 25 MHz CPU clock (40 ns), so instructions = ticks * 40 / 2**S. S = 6 (64 ns per instruction)
+makes one tick 0.625 instructions: the counts are resolved to better than one instruction.
+"""
+import os
+import struct
+import subprocess
+
+ICOUNT_SHIFT = 6
+SYSCLK_HZ = 25_000_000
+NS_PER_TICK = 1e9 / SYSCLK_HZ
+INSTR_PER_TICK = NS_PER_TICK / (1 << ICOUNT_SHIFT)
+
+STAGES = ["ingest", "pulse", "delay", "mech", "filter", "cycle", "frame"]
+RESULT_FMT = "<4I d 4d 3d 3d 3d"
+RESULT_SIZE = struct.calcsize(RESULT_FMT)
+SUMMARY_HEAD_FMT = "<8s 6I"
+STAGE_FMT = "<2I Q"
+
+
+def run_qemu(elf, semihost_args, timeout_s=600, cwd=None, shift=ICOUNT_SHIFT):
+    """Runs elf; returns (exit status, semihosting console text)."""
+    cfg = "enable=on,target=native"
+    for a in semihost_args:
+        if "," in a:
+            raise ValueError("semihosting argument may not contain ',': " + a)
+        cfg += ",arg=" + a
+    cmd = ["qemu-system-arm", "-machine", "mps2-an500", "-cpu", "cortex-m7", "-nographic",
+           "-monitor", "none", "-serial", "none", "-semihosting-config", cfg,
+           "-icount", "shift=%d,sleep=off" % shift, "-kernel", elf]
+    p = subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                       timeout=timeout_s, check=False)
+    return p.returncode, p.stdout.decode("utf-8", "replace")
+
+
+def read_results(path):
+    """Returns (list of result tuples, summary dict) of a replay output file."""
+    data = open(path, "rb").read()
+    head = struct.calcsize(SUMMARY_HEAD_FMT)
+    stage = struct.calcsize(STAGE_FMT)
+    sum_size = head + stage * len(STAGES)
+    # The summary struct is 8-byte aligned: 8 + 24 = 32 bytes before the stage array.
+    if len(data) < sum_size or (len(data) - sum_size) % RESULT_SIZE != 0:
+        raise ValueError("%s: %d bytes is not n * %d + %d" % (path, len(data), RESULT_SIZE, sum_size))
+    n = (len(data) - sum_size) // RESULT_SIZE
+    recs = [struct.unpack_from(RESULT_FMT, data, i * RESULT_SIZE) for i in range(n)]
+    s = data[n * RESULT_SIZE:]
+    magic, cycles, frames, bad, rejected, overhead, stack = struct.unpack_from(SUMMARY_HEAD_FMT, s)
+    if magic != b"RINSSUM1":
+        raise ValueError("%s: bad summary magic %r" % (path, magic))
+    stages = {}
+    for i, name in enumerate(STAGES):
+        worst, at, total = struct.unpack_from(STAGE_FMT, s, head + i * stage)
+        stages[name] = {"worst_ticks": worst, "worst_at": at, "total_ticks": total}
+    summary = {"cycles": cycles, "frames": frames, "bad_frames": bad, "rejected_cycles": rejected,
+               "stamp_overhead_ticks": overhead, "stack_peak_bytes": stack, "stages": stages}
+    return recs, summary
+
+
+def ticks_to_instructions(ticks, shift=ICOUNT_SHIFT):
+    return ticks * NS_PER_TICK / (1 << shift)
+
+
+def ensure_dir(path):
+    os.makedirs(path, exist_ok=True)
+    return path

@@ -1,0 +1,41 @@
+// rins-replay-host: the host build of the target replay core (hal/mps2/replay/replay.cpp, the same
+// source the Cortex-M7 image runs) with stdio as the frame source and result sink. Its output file is
+// compared with the QEMU run's by tests/target/compare_results.py.
+// Usage: rins-replay-host IN.rec OUT.bin        exit 0 ok, 2 bad arguments/files, 1 replay error
+#include <cstdio>
+
+#include "replay/replay.h"
+
+namespace {
+struct Files {
+  std::FILE* in;
+  std::FILE* out;
+};
+bool read_in(void* ctx, void* buf, std::size_t len) {
+  return std::fread(buf, 1, len, static_cast<Files*>(ctx)->in) == len;
+}
+bool write_out(void* ctx, const void* buf, std::size_t len) {
+  return std::fwrite(buf, 1, len, static_cast<Files*>(ctx)->out) == len;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 3) {
+    std::fprintf(stderr, "usage: rins-replay-host IN.rec OUT.bin\n");
+    return 2;
+  }
+  Files f{std::fopen(argv[1], "rb"), std::fopen(argv[2], "wb")};
+  if (f.in == nullptr || f.out == nullptr) {
+    std::fprintf(stderr, "rins-replay-host: cannot open %s\n", f.in == nullptr ? argv[1] : argv[2]);
+    return 2;
+  }
+  rins::replay::Io io = {&read_in, &write_out, nullptr, &f};
+  rins::replay::SummaryRecord sum;
+  const rins::replay::RunStatus st = rins::replay::run(io, &sum);
+  const bool wrote = std::fwrite(&sum, sizeof sum, 1, f.out) == 1;
+  std::fclose(f.in);
+  const bool closed = std::fclose(f.out) == 0;
+  std::printf("replay-host: status %d cycles %u frames %u bad_frames %u\n", static_cast<int>(st),
+              sum.cycles, sum.frames, sum.bad_frames);
+  return (st == rins::replay::RunStatus::kOk && wrote && closed) ? 0 : 1;
+}

@@ -1,0 +1,41 @@
+#!/usr/bin/env python3
+"""ctest driver: generate a recording, run the host build and the Cortex-M7 image (QEMU) of the
+replay on it, compare (compare_results.py).
+Usage: run_replay_compare.py SCENARIO_GEN HOST_REPLAY M7_ELF WORKDIR DURATION_S [CORRUPT_FRAME]"""
+import os
+import subprocess
+import sys
+import time
+
+import compare_results
+import m7
+
+
+def main(argv):
+    gen, host, elf, work, duration = argv[1:6]
+    corrupt = argv[6] if len(argv) > 6 else None
+    m7.ensure_dir(work)
+    rec = os.path.join(work, "scenario.rec")
+    truth = os.path.join(work, "truth.txt")
+    host_out = os.path.join(work, "host.bin")
+    m7_out = os.path.join(work, "m7.bin")
+    for f in (host_out, m7_out):
+        if os.path.exists(f):
+            os.remove(f)
+    subprocess.run([gen, rec, truth, duration] + ([corrupt] if corrupt else []), check=True)
+    subprocess.run([host, rec, host_out], check=True)
+    t0 = time.time()
+    rc, out = m7.run_qemu(elf, ["replay", rec, m7_out], cwd=work)
+    print(out.strip())
+    print("qemu: exit %d after %.1f s" % (rc, time.time() - t0))
+    if rc != 0:
+        print("FAIL: the Cortex-M7 replay exited with %d" % rc)
+        return 1
+    args = ["compare", host_out, m7_out, truth]
+    if corrupt:
+        args += ["--bad-frames", "1"]
+    return compare_results.main(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

@@ -1,0 +1,204 @@
+// rins-target-scenario: writes a "rins-target-recording/1" file (hal/mps2/replay/replay_format.h) for
+// the target replay tests, and a truth file with the true attitude at the replay's last cycle.
+//
+// Scenario (static base, ENU, known initial attitude): a level IMU at latitude 45 deg, heading 30 deg,
+// on a dual-axis turntable:  0-10 s static; 10-30 s inner axis (body z) +9 deg/s; 30-35 s static;
+// 35-55 s outer axis (body x) +9 deg/s; 55-60 s static (longer runs repeat the profile).
+// Increments are the exact integrals of omega_ib_b = omega_nb_b + C_n_b omega_ie_n and of
+// f_b = C_n_b (0, 0, g) (composite Simpson, 16 sub-intervals per 250 us sample), quantised the way
+// the FPGA does it: FOG counts are differences of the rounded cumulative angle (no lost LSBs) and
+// arrive 16 samples (4 ms) late; PIGA counters are floor(cumulative dv / LSB) + offset modulo
+// 2^24 (the offset makes them wrap during the run).
+//
+// Usage: rins-target-scenario OUT.rec TRUTH.txt [duration_s] [corrupt_frame_index]
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "common/fpga_frame.h"
+#include "nav/attitude.h"
+#include "nav/earth.h"
+#include "replay/replay_format.h"
+
+namespace {
+
+using rins::Mat3;
+using rins::Vec3;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+constexpr double kDt = 250e-6;
+constexpr double kLat = 45.0 * kDeg, kLon = 10.0 * kDeg, kH = 100.0;
+constexpr double kFogLsb = 1.0e-7;   // rad per count (0.02 arcsec)
+constexpr double kPigaLsb = 2.0e-6;  // m/s per pulse
+constexpr std::uint32_t kPigaBits = 24;
+constexpr std::uint32_t kFogDelay = 16;
+constexpr double kRate = 9.0 * kDeg;  // turntable rate, rad/s
+constexpr double kPeriod = 60.0;      // profile period, s
+
+// Stage of the profile at time t (s): axis (0 none, 1 inner z, 2 outer x) and start time.
+struct Stage {
+  double t0, t1;
+  int axis;
+};
+const Stage kStages[] = {{10.0, 30.0, 1}, {35.0, 55.0, 2}};
+
+Mat3 table_rotation(double t, Vec3* omega_nb_b) {
+  // Rotation of the body relative to its initial attitude (body axes, composed in order).
+  Mat3 R = Mat3::Identity();
+  *omega_nb_b = Vec3::Zero();
+  if (t <= 0.0) return R;
+  const double n_per = std::floor(t / kPeriod);
+  // Completed periods: each period is Rz(180) then Rx(180) in body axes.
+  const Mat3 per = rins::nav::rot_z(kRate * 20.0) * rins::nav::rot_x(kRate * 20.0);
+  for (int i = 0; i < static_cast<int>(n_per) && i < 100; ++i) R = R * per;
+  const double tp = t - n_per * kPeriod;
+  for (const Stage& s : kStages) {
+    if (tp <= s.t0) break;
+    const double dur = std::min(tp, s.t1) - s.t0;
+    const Mat3 r = s.axis == 1 ? rins::nav::rot_z(kRate * dur) : rins::nav::rot_x(kRate * dur);
+    R = R * r;
+    if (tp < s.t1) *omega_nb_b = s.axis == 1 ? Vec3(0, 0, kRate) : Vec3(kRate, 0, 0);
+  }
+  return R;
+}
+
+struct Truth {
+  Mat3 C_b_n0;
+  Vec3 w_ie_n;
+  double g;
+};
+
+void rates(const Truth& tr, double t, Vec3* w_ib_b, Vec3* f_b) {
+  Vec3 w_nb_b;
+  const Mat3 C_b_n = tr.C_b_n0 * table_rotation(t, &w_nb_b);
+  *w_ib_b = w_nb_b + C_b_n.transpose() * tr.w_ie_n;
+  *f_b = C_b_n.transpose() * Vec3(0, 0, tr.g);
+}
+
+// Exact-enough integral of omega and f over (a, b] (composite Simpson, stage changes are on sample
+// boundaries so the integrand is smooth inside).
+void integrate(const Truth& tr, double a, double b, Vec3* dth, Vec3* dv) {
+  constexpr int kN = 16;
+  const double h = (b - a) / kN;
+  *dth = Vec3::Zero();
+  *dv = Vec3::Zero();
+  for (int i = 0; i <= kN; ++i) {
+    const double w = (i == 0 || i == kN) ? 1.0 : (i % 2 == 1 ? 4.0 : 2.0);
+    Vec3 wi, fi;
+    // Evaluate just inside the interval at the ends (rates are right-continuous at stage edges).
+    const double t = i == 0 ? a + 1e-12 : (i == kN ? b - 1e-12 : a + i * h);
+    rates(tr, t, &wi, &fi);
+    *dth += w * wi;
+    *dv += w * fi;
+  }
+  *dth *= h / 3.0;
+  *dv *= h / 3.0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: rins-target-scenario OUT.rec TRUTH.txt [duration_s] [corrupt_frame]\n");
+    return 2;
+  }
+  const double duration = argc > 3 ? std::atof(argv[3]) : 60.0;
+  const long corrupt = argc > 4 ? std::atol(argv[4]) : -1;
+  if (!(duration >= 0.1 && duration <= 600.0)) {
+    std::fprintf(stderr, "rins-target-scenario: duration_s must be in [0.1, 600], got %s\n", argv[3]);
+    return 2;
+  }
+  Truth tr;
+  rins::nav::Euler e0;
+  e0.heading_rad = 30.0 * kDeg;
+  tr.C_b_n0 = rins::nav::dcm_from_euler(e0);
+  tr.w_ie_n = Vec3(0, rins::nav::wgs84::kOmegaIe_radps * std::cos(kLat),
+                   rins::nav::wgs84::kOmegaIe_radps * std::sin(kLat));
+  tr.g = rins::nav::normal_gravity_mps2(kLat, kH);
+
+  const std::uint32_t n_frames = static_cast<std::uint32_t>(std::lround(duration / kDt / 20.0)) * 20u;
+  rins::replay::RecordingHeader h;
+  std::memset(&h, 0, sizeof h);
+  std::memcpy(h.magic, rins::replay::kRecordingMagic, 8);
+  h.version = rins::replay::kRecordingVersion;
+  h.n_frames = n_frames;
+  h.fog_lsb_rad = kFogLsb;
+  h.piga_lsb_mps = kPigaLsb;
+  h.piga_counter_bits = kPigaBits;
+  h.fog_delay_samples = kFogDelay;
+  h.sample_dt_s = kDt;
+  h.lat0_rad = kLat;
+  h.lon0_rad = kLon;
+  h.h0_m = kH;
+  const rins::Quat q0(tr.C_b_n0);
+  h.q0_b_n[0] = q0.w();
+  h.q0_b_n[1] = q0.x();
+  h.q0_b_n[2] = q0.y();
+  h.q0_b_n[3] = q0.z();
+  h.t0_s = (20.0 - kFogDelay) * kDt;
+
+  std::FILE* out = std::fopen(argv[1], "wb");
+  if (out == nullptr) {
+    std::fprintf(stderr, "rins-target-scenario: cannot write %s\n", argv[1]);
+    return 1;
+  }
+  std::fwrite(&h, sizeof h, 1, out);
+
+  // Samples j = -kFogDelay .. n_frames-1 (negative: before the recording, static).
+  const long n_samples = static_cast<long>(n_frames) + kFogDelay;
+  std::vector<std::int32_t> fog(3 * static_cast<std::size_t>(n_samples));
+  Vec3 th_cum = Vec3::Zero(), v_cum = Vec3::Zero();
+  long long fog_q_prev[3] = {0, 0, 0};
+  const std::uint32_t mask = (1u << kPigaBits) - 1u;
+  const long long piga_offset = (1ll << kPigaBits) - 5000;  // wraps within the first second
+  std::vector<std::uint32_t> piga(3 * static_cast<std::size_t>(n_frames));
+  for (long j = -static_cast<long>(kFogDelay); j < static_cast<long>(n_frames); ++j) {
+    Vec3 dth, dv;
+    integrate(tr, j * kDt, (j + 1) * kDt, &dth, &dv);
+    th_cum += dth;
+    const std::size_t js = static_cast<std::size_t>(j + static_cast<long>(kFogDelay));
+    for (int i = 0; i < 3; ++i) {
+      const long long q = std::llround(th_cum[i] / kFogLsb);
+      fog[3 * js + static_cast<std::size_t>(i)] = static_cast<std::int32_t>(q - fog_q_prev[i]);
+      fog_q_prev[i] = q;
+    }
+    if (j >= 0) {
+      v_cum += dv;
+      for (int i = 0; i < 3; ++i) {
+        const long long q = static_cast<long long>(std::floor(v_cum[i] / kPigaLsb)) + piga_offset;
+        piga[3 * static_cast<std::size_t>(j) + static_cast<std::size_t>(i)] =
+            static_cast<std::uint32_t>(q) & mask;
+      }
+    }
+  }
+  for (std::uint32_t k = 0; k < n_frames; ++k) {
+    rins::FpgaFrame f{};
+    f.seq = static_cast<std::uint16_t>(k);
+    f.seq_tail = f.seq;
+    for (int i = 0; i < 3; ++i) {
+      f.fog_counts[i] = fog[3 * k + static_cast<std::size_t>(i)];  // sample k - 16: 4 ms late
+      f.fog_status[i] = 1u;
+      f.piga_count[i] = piga[3 * k + static_cast<std::size_t>(i)];
+    }
+    f.time_us = static_cast<std::uint32_t>(std::lround((k + 1) * kDt * 1e6));
+    std::uint8_t buf[rins::kFrameBytes];
+    rins::encode_frame(f, buf);
+    if (static_cast<long>(k) == corrupt) buf[10] ^= 0x40u;  // CRC no longer matches
+    std::fwrite(buf, sizeof buf, 1, out);
+  }
+  if (std::fclose(out) != 0) return 1;
+
+  // Truth at the replay's last navigated cycle: t = t0 + (cycles - 1) * 5 ms.
+  const double t_end = h.t0_s + (n_frames / 20.0 - 1.0) * 20.0 * kDt;
+  Vec3 w_dummy;
+  const rins::Quat q_end(tr.C_b_n0 * table_rotation(t_end, &w_dummy));
+  std::FILE* tf = std::fopen(argv[2], "w");
+  if (tf == nullptr) return 1;
+  std::fprintf(tf, "t_s %.17g\nq_b_n %.17g %.17g %.17g %.17g\nlat_rad %.17g\nlon_rad %.17g\nh_m %.17g\n",
+               t_end, q_end.w(), q_end.x(), q_end.y(), q_end.z(), kLat, kLon, kH);
+  return std::fclose(tf) == 0 ? 0 : 1;
+}
