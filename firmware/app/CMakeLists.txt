@@ -1,0 +1,6 @@
+# firmware/app: the 200 Hz loop, mode machine, rotation-path scheduler, compensation, parameter
+# store (docs/firmware.md). Firmware rules apply.
+add_library(rins_app STATIC compensation.cpp param_store.cpp rotation_scheduler.cpp firmware.cpp)
+target_include_directories(rins_app PUBLIC ${PROJECT_SOURCE_DIR}/firmware)
+target_link_libraries(rins_app PUBLIC rins_io rins_nav rins_hal rins_fw_common)
+rins_firmware_target(rins_app)

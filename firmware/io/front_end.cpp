@@ -1,0 +1,187 @@
+#include "io/front_end.h"
+
+namespace rins {
+namespace io {
+
+bool FrontEnd::configure(const FrontEndConfig& cfg) {
+  if (cfg.piga_counter_bits < 8 || cfg.piga_counter_bits > 32) return false;
+  if (cfg.fog_delay_samples < 0 || cfg.fog_delay_samples > kMaxFogDelay) return false;
+  if (cfg.max_bridged_per_cycle < 0 || cfg.max_bridged_per_cycle > kSamplesPerCycle) return false;
+  PulseCounter probe;
+  probe.configure(cfg.piga_counter_bits);
+  if (cfg.max_pulses_per_sample <= 0 || cfg.max_pulses_per_sample > probe.max_unambiguous()) return false;
+  if (!(cfg.fog_lsb_rad > 0.0)) return false;
+  for (int i = 0; i < 3; ++i)
+    if (!(cfg.piga_lsb_mps[i] > 0.0)) return false;
+  cfg_ = cfg;
+  for (int i = 0; i < 3; ++i) counter_[i].configure(cfg.piga_counter_bits);
+  reset();
+  return true;
+}
+
+void FrontEnd::reset() {
+  for (int i = 0; i < 3; ++i) {
+    counter_[i].reset();
+    last_fog_[i] = 0;
+    fog_total_[i] = 0;
+    piga_out_[i] = 0;
+  }
+  line_len_ = 0;
+  line_head_ = 0;
+  missing_run_ = 0;
+  have_last_ = false;
+  last_seq_ = 0;
+  last_time_us_ = 0;
+  last_enc_outer_ = last_enc_inner_ = 0;
+  c_ = FrontEndCounters();
+}
+
+std::int64_t FrontEnd::piga_in_line(int axis) const {
+  std::int64_t s = 0;
+  for (int k = 0; k < line_len_; ++k) s += line_[(line_head_ + k) % (kMaxFogDelay + 1)].pulses[axis];
+  return s;
+}
+
+void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
+  constexpr int kRing = kMaxFogDelay + 1;
+  LineEntry e = {};
+  std::uint16_t fog_flags = 0;
+  std::int32_t fog[3] = {last_fog_[0], last_fog_[1], last_fog_[2]};
+  e.seq = slot.seq;
+  if (slot.present) {
+    const FpgaFrame& f = slot.frame;
+    // Span of this counter difference in samples (gap + 1), from the sequence numbers.
+    const int span = have_last_ ? static_cast<int>(static_cast<std::uint16_t>(f.seq - last_seq_)) : 1;
+    std::int64_t d[3];
+    bool ambiguous = false, overrange = (f.flags & kFlagPigaOverrange) != 0u;
+    for (int i = 0; i < 3; ++i) {
+      bool upper = false;
+      d[i] = counter_[i].update(f.piga_count[i], &upper);
+      if (upper) ++c_.counter_upper_bits;
+      const std::int64_t bound = static_cast<std::int64_t>(cfg_.max_pulses_per_sample) * (span < 1 ? 1 : span);
+      if (bound > counter_[i].max_unambiguous()) ambiguous = true;
+      if (d[i] > bound || d[i] < -bound) overrange = true;
+    }
+    // Spread d over the missing entries still in the line (the newest missing_run_ ones) + this one.
+    int fill = missing_run_ < line_len_ ? missing_run_ : line_len_;
+    const int parts = fill + 1;
+    for (int i = 0; i < 3; ++i) {
+      const std::int64_t share = d[i] / parts;  // truncation toward zero; remainder on this sample
+      for (int k = 0; k < fill; ++k) {
+        LineEntry& m = line_[(line_head_ + line_len_ - 1 - k) % kRing];
+        m.pulses[i] = static_cast<std::int32_t>(share);
+      }
+      e.pulses[i] = static_cast<std::int32_t>(d[i] - share * fill);
+    }
+    e.enc_outer = f.enc_outer;
+    e.enc_inner = f.enc_inner;
+    e.time_us = f.time_us;
+    e.flags = 0;
+    if (overrange) e.flags |= kSamplePigaOverrange;
+    if (ambiguous && missing_run_ > 0) e.flags |= kSamplePulseAmbiguous;
+    if ((f.flags & kFlagEncoderStale) != 0u || f.enc_outer_age_us > cfg_.encoder_max_age_us ||
+        f.enc_inner_age_us > cfg_.encoder_max_age_us)
+      e.flags |= kSampleEncoderStale;
+    if ((f.flags & kFlagSerialError) != 0u) e.flags |= kSampleSerialError;
+    if ((f.flags & kFlagFifoOverflow) != 0u) e.flags |= kSampleFifoOverflow;
+    // FOG: valid status (bit0) on all three and no FPGA FOG-invalid flag, else hold the last good.
+    bool fog_ok = (f.flags & kFlagFogInvalid) == 0u;
+    for (int i = 0; i < 3; ++i) fog_ok = fog_ok && (f.fog_status[i] & 1u) != 0u;
+    if (fog_ok) {
+      for (int i = 0; i < 3; ++i) fog[i] = last_fog_[i] = f.fog_counts[i];
+    } else {
+      fog_flags |= kSampleFogInvalid | kSampleFogBridged;
+    }
+    have_last_ = true;
+    last_seq_ = f.seq;
+    last_time_us_ = f.time_us;
+    last_enc_outer_ = f.enc_outer;
+    last_enc_inner_ = f.enc_inner;
+    missing_run_ = 0;
+  } else {
+    for (int i = 0; i < 3; ++i) e.pulses[i] = 0;  // filled when the next frame arrives
+    e.enc_outer = last_enc_outer_;
+    e.enc_inner = last_enc_inner_;
+    last_time_us_ += 250u;  // nominal sample period, us
+    e.time_us = last_time_us_;
+    e.flags = kSamplePigaBridged;
+    fog_flags |= kSampleFogBridged;
+    ++missing_run_;
+  }
+  // Push into the delay line; pop the entry that is fog_delay_samples old.
+  line_[(line_head_ + line_len_) % kRing] = e;
+  ++line_len_;
+  for (int i = 0; i < 3; ++i) out->fog_counts[i] = fog[i];
+  if (line_len_ > cfg_.fog_delay_samples) {
+    const LineEntry& o = line_[line_head_];
+    for (int i = 0; i < 3; ++i) out->piga_pulses[i] = o.pulses[i];
+    out->enc_outer = o.enc_outer;
+    out->enc_inner = o.enc_inner;
+    out->time_us = o.time_us;
+    out->seq = o.seq;
+    out->flags = static_cast<std::uint16_t>(o.flags | fog_flags);
+    line_head_ = (line_head_ + 1) % kRing;
+    --line_len_;
+  } else {
+    for (int i = 0; i < 3; ++i) {
+      out->piga_pulses[i] = 0;
+      out->fog_counts[i] = 0;
+    }
+    out->enc_outer = e.enc_outer;
+    out->enc_inner = e.enc_inner;
+    out->time_us = e.time_us;
+    out->seq = e.seq;
+    out->flags = kSamplePriming;
+  }
+}
+
+void FrontEnd::process(const Slot in[kSamplesPerCycle], std::uint16_t take_flags, AlignedCycle* out) {
+  std::uint16_t cf = 0;
+  int bridged = 0;
+  if ((take_flags & kTakeResync) != 0u) cf |= kCycleResync;
+  if ((take_flags & kTakeOverflow) != 0u) cf |= kCycleOverflow;
+  for (int k = 0; k < kSamplesPerCycle; ++k) push_slot(in[k], &out->s[k]);
+  // Flags are final only now: a later frame of the cycle can back-fill earlier missing PIGA entries,
+  // but those entries are still in the delay line (they leave it 16 samples later), so what left the
+  // line in this cycle is final.
+  for (int k = 0; k < kSamplesPerCycle; ++k) {
+    AlignedSample& s = out->s[k];
+    const std::uint16_t f = s.flags;
+    for (int i = 0; i < 3; ++i) {
+      fog_total_[i] += s.fog_counts[i];
+      piga_out_[i] += s.piga_pulses[i];
+    }
+    if ((f & kSamplePriming) != 0u) cf |= kCyclePriming;
+    if ((f & (kSampleFogBridged | kSamplePigaBridged)) != 0u) ++bridged;
+    if ((f & kSampleFogInvalid) != 0u) {
+      cf |= kCycleFogInvalid;
+      ++c_.fog_invalid_samples;
+    }
+    if ((f & kSampleEncoderStale) != 0u) {
+      cf |= kCycleEncoderStale;
+      ++c_.encoder_stale_samples;
+    }
+    if ((f & kSamplePigaOverrange) != 0u) {
+      cf |= kCyclePigaOverrange;
+      ++c_.piga_overrange_samples;
+    }
+    if ((f & kSamplePulseAmbiguous) != 0u) {
+      cf |= kCyclePulseAmbiguous;
+      ++c_.pulse_ambiguous;
+    }
+    if ((f & kSampleSerialError) != 0u) cf |= kCycleSerialError;
+    if ((f & kSampleFifoOverflow) != 0u) cf |= kCycleOverflow;
+  }
+  if (bridged > 0) cf |= kCycleBridged;
+  if (bridged > cfg_.max_bridged_per_cycle || (cf & (kCyclePriming | kCycleResync | kCyclePulseAmbiguous)) != 0u)
+    cf |= kCycleInvalid;
+  out->flags = cf;
+  out->n_bridged = static_cast<std::uint8_t>(bridged);
+  ++c_.cycles;
+  if ((cf & kCycleInvalid) != 0u) ++c_.invalid_cycles;
+  if (bridged > 0) ++c_.bridged_cycles;
+  c_.bridged_samples += static_cast<std::uint32_t>(bridged);
+}
+
+}  // namespace io
+}  // namespace rins

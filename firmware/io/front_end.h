@@ -1,0 +1,156 @@
+// The IMU front end: the 20 slots of a cycle (from EmifLatchReader) -> 20 aligned samples of integer
+// FOG counts, PIGA pulses and encoder angles, every channel referring to the same 250 us interval
+// (docs/firmware.md "Front end").
+//
+// FOG delay compensation: the FOG increments arrive kFogDelaySamples (16 = 4 ms) late, so the PIGA
+// pulses, encoder angles and their flags go through a bounded delay line of that many samples and are
+// paired with the FOG increment that arrives 16 samples later. The aligned sample's time stamp is the
+// end of the PIGA interval. The residual lag (a fraction of a sample) is the filter's
+// timing.accel_lag state.
+//
+// Recovery rule (documented, tested):
+//  - A missing slot is bridged: its FOG increment holds the last good one, its PIGA pulses are filled
+//    in when the next frame arrives: the counter difference across the gap (which carries all pulses)
+//    is spread evenly over the missing samples still in the delay line and that frame, remainder on the
+//    frame. No pulse is ever lost: sum of output pulses + pulses in the line == counter total.
+//  - A FOG sample whose status word is not valid is bridged the same way (hold last good).
+//  - A cycle with more than max_bridged_per_cycle bridged samples, a resync, an ambiguous counter
+//    difference or a priming delay line is INVALID (navigation still propagates it with the bridged
+//    data; the calibration filter must not use it). A cycle with 1..max bridged samples is valid and
+//    flagged kCycleBridged.
+#pragma once
+
+#include <cstdint>
+
+#include "common/types.h"
+#include "io/emif_latch_reader.h"
+#include "io/pulse_counter.h"
+
+namespace rins {
+namespace io {
+
+constexpr int kFogDelaySamples = 16;  // 4 ms at 4 kHz, docs/conventions.md
+constexpr int kMaxFogDelay = 32;
+constexpr double kSamplePeriod_s = 250e-6;
+
+enum SampleFlag : std::uint16_t {
+  kSampleFogBridged = 1u << 0,     // FOG increment held (missing frame or FOG status invalid)
+  kSamplePigaBridged = 1u << 1,    // PIGA pulses/encoders of a missing frame, filled from the next one
+  kSampleFogInvalid = 1u << 2,     // FOG status word not valid
+  kSampleEncoderStale = 1u << 3,   // encoder age above the limit or FPGA stale flag
+  kSamplePigaOverrange = 1u << 4,  // FPGA overrange flag, or pulses above the plausible maximum
+  kSamplePulseAmbiguous = 1u << 5, // counter difference could have wrapped (span too long)
+  kSamplePriming = 1u << 6,        // delay line not yet full: no data
+  kSampleSerialError = 1u << 7,    // FPGA encoder-link error flag
+  kSampleFifoOverflow = 1u << 8,   // frame carried the FPGA overflow flag
+};
+
+enum CycleFlag : std::uint16_t {
+  kCycleInvalid = 1u << 0,
+  kCycleBridged = 1u << 1,
+  kCyclePriming = 1u << 2,
+  kCycleResync = 1u << 3,
+  kCycleOverflow = 1u << 4,
+  kCycleFogInvalid = 1u << 5,
+  kCycleEncoderStale = 1u << 6,
+  kCyclePigaOverrange = 1u << 7,
+  kCyclePulseAmbiguous = 1u << 8,
+  kCycleSerialError = 1u << 9,
+};
+
+struct FrontEndConfig {
+  int piga_counter_bits = 32;           // 8..32
+  double fog_lsb_rad = 1e-9;            // FOG angle per count
+  double piga_lsb_mps[3] = {1e-6, 1e-6, 1e-6};  // velocity increment per pulse, per axis
+  int fog_delay_samples = kFogDelaySamples;     // 0..kMaxFogDelay
+  int max_bridged_per_cycle = 4;
+  std::uint16_t encoder_max_age_us = 1000;
+  std::int32_t max_pulses_per_sample = 1 << 20;  // plausibility bound, also for the wrap check
+};
+
+struct AlignedSample {
+  std::int32_t fog_counts[3];
+  std::int32_t piga_pulses[3];
+  std::uint32_t enc_outer;  // LSB 2^-32 rev
+  std::uint32_t enc_inner;
+  std::uint32_t time_us;    // FPGA time at the end of the (PIGA) interval
+  std::uint16_t seq;        // sequence number of the PIGA/encoder frame
+  std::uint16_t flags;      // SampleFlag
+};
+
+struct AlignedCycle {
+  AlignedSample s[kSamplesPerCycle];
+  std::uint16_t flags = 0;   // CycleFlag
+  std::uint8_t n_bridged = 0;
+  bool valid() const { return (flags & kCycleInvalid) == 0u; }
+};
+
+struct FrontEndCounters {
+  std::uint32_t cycles = 0;
+  std::uint32_t invalid_cycles = 0;
+  std::uint32_t bridged_cycles = 0;
+  std::uint32_t bridged_samples = 0;
+  std::uint32_t fog_invalid_samples = 0;
+  std::uint32_t encoder_stale_samples = 0;
+  std::uint32_t piga_overrange_samples = 0;
+  std::uint32_t pulse_ambiguous = 0;
+  std::uint32_t counter_upper_bits = 0;
+};
+
+class FrontEnd {
+ public:
+  // Returns false (and keeps defaults) if the configuration is out of range: counter width, delay,
+  // or a max_pulses_per_sample that does not fit half the counter range.
+  bool configure(const FrontEndConfig& cfg);
+  void reset();
+  // Processes one cycle of slots (in sequence order) into *out.
+  void process(const Slot in[kSamplesPerCycle], std::uint16_t take_flags, AlignedCycle* out);
+  // Exact totals: FOG counts and PIGA pulses handed out, and PIGA pulses still in the delay line.
+  std::int64_t fog_total(int axis) const { return fog_total_[axis]; }
+  std::int64_t piga_total_out(int axis) const { return piga_out_[axis]; }
+  std::int64_t piga_in_line(int axis) const;
+  std::int64_t piga_counted(int axis) const { return counter_[axis].total(); }
+  const FrontEndConfig& config() const { return cfg_; }
+  const FrontEndCounters& counters() const { return c_; }
+
+ private:
+  struct LineEntry {
+    std::int32_t pulses[3];
+    std::uint32_t enc_outer, enc_inner, time_us;
+    std::uint16_t seq, flags;
+  };
+  void push_slot(const Slot& s, AlignedSample* out);
+
+  FrontEndConfig cfg_;
+  PulseCounter counter_[3];
+  LineEntry line_[kMaxFogDelay + 1];
+  int line_len_ = 0;   // entries in the line
+  int line_head_ = 0;  // index of the oldest entry
+  int missing_run_ = 0;
+  bool have_last_ = false;
+  std::uint16_t last_seq_ = 0;
+  std::uint32_t last_time_us_ = 0;
+  std::int32_t last_fog_[3] = {0, 0, 0};
+  std::uint32_t last_enc_outer_ = 0, last_enc_inner_ = 0;
+  std::int64_t fog_total_[3] = {0, 0, 0};
+  std::int64_t piga_out_[3] = {0, 0, 0};
+  FrontEndCounters c_;
+};
+
+// Integer sample -> SI increments (no compensation): FOG counts * lsb, pulses * lsb.
+inline void to_increments(const AlignedSample& s, const FrontEndConfig& cfg, Vec3* dtheta_rad, Vec3* dv_mps) {
+  for (int i = 0; i < 3; ++i) {
+    (*dtheta_rad)[i] = static_cast<double>(s.fog_counts[i]) * cfg.fog_lsb_rad;
+    (*dv_mps)[i] = static_cast<double>(s.piga_pulses[i]) * cfg.piga_lsb_mps[i];
+  }
+}
+
+// Encoder word (2^-32 rev) -> angle in (-pi, pi] rad.
+inline double encoder_to_rad(std::uint32_t enc) {
+  const std::int64_t s = enc >= 0x80000000u ? static_cast<std::int64_t>(enc) - 4294967296LL
+                                            : static_cast<std::int64_t>(enc);
+  return static_cast<double>(s) * (6.283185307179586476925 / 4294967296.0);
+}
+
+}  // namespace io
+}  // namespace rins

@@ -1,0 +1,174 @@
+#include "hal_emu/fpga_model.h"
+
+#include <cstring>
+
+namespace rins::hal_emu {
+
+namespace fpga = hal::fpga;
+
+void FpgaModel::modify(std::uint64_t n, std::uint8_t bytes[kFrameBytes]) {
+  FpgaFrame f;
+  const bool ok = decode_frame(bytes, &f) == FrameDecode::kOk;
+  if (!ok) return;  // source frame already damaged: pass through as is
+  bool changed = false;
+  if (flag_next_overflow_) {
+    f.flags |= kFlagFifoOverflow;
+    flag_next_overflow_ = false;
+    changed = true;
+  }
+  if (n >= faults_.seq_jump_at) {
+    f.seq = static_cast<std::uint16_t>(f.seq + faults_.seq_jump);
+    f.seq_tail = static_cast<std::uint16_t>(f.seq_tail + faults_.seq_jump);
+    changed = true;
+  }
+  if (faults_.fog_invalid.count(n)) {
+    f.fog_status[0] = static_cast<std::uint16_t>(f.fog_status[0] & ~1u);
+    changed = true;
+  }
+  if (n >= faults_.stale_encoder_from && n < faults_.stale_encoder_to) {
+    if (!have_frozen_enc_) {
+      have_frozen_enc_ = true;
+      frozen_outer_ = f.enc_outer;
+      frozen_inner_ = f.enc_inner;
+      frozen_time_us_ = f.time_us - f.enc_outer_age_us;
+    }
+    f.enc_outer = frozen_outer_;
+    f.enc_inner = frozen_inner_;
+    const std::uint32_t age = f.time_us - frozen_time_us_;
+    f.enc_outer_age_us = f.enc_inner_age_us = static_cast<std::uint16_t>(age > 0xFFFFu ? 0xFFFFu : age);
+    if (age > faults_.stale_age_flag_us) f.flags |= kFlagEncoderStale;
+    changed = true;
+  } else {
+    have_frozen_enc_ = false;
+  }
+  if (changed) {
+    encode_frame(f, bytes);
+    ++c_.faults_applied;
+  }
+  if (faults_.corrupt_check.count(n)) {
+    bytes[5] ^= 0x10u;  // one bit of fog_counts[0]; the check word no longer matches
+    ++c_.faults_applied;
+  }
+}
+
+void FpgaModel::push(const Entry& e) {
+  if (static_cast<int>(fifo_.size()) >= depth_) {
+    overflow_ = true;
+    if (drop_count_ < 0xFFFFu) ++drop_count_;
+    flag_next_overflow_ = true;
+    ++c_.overflow_drops;
+    return;
+  }
+  Entry x = e;
+  modify(e.index, x.bytes);
+  fifo_.push_back(x);
+  ++c_.pushed;
+  FpgaFrame f;
+  if (decode_frame(x.bytes, &f) == FrameDecode::kOk) {
+    last_ = f;
+    have_last_ = true;
+  }
+}
+
+bool FpgaModel::latch() {
+  if (!running_ || src_ == nullptr) return false;
+  Entry e;
+  if (!src_->next(e.bytes)) {
+    running_ = false;
+    if (have_held_) {
+      push(held_);
+      have_held_ = false;
+    }
+    return false;
+  }
+  e.index = n_++;
+  ++c_.latched;
+  if (faults_.drop.count(e.index)) {
+    ++c_.faults_applied;
+  } else if (faults_.swap_with_next.count(e.index) && !have_held_) {
+    held_ = e;
+    have_held_ = true;
+    ++c_.faults_applied;
+  } else {
+    push(e);
+    if (faults_.repeat.count(e.index)) {
+      push(e);
+      ++c_.faults_applied;
+    }
+    if (have_held_) {
+      push(held_);
+      have_held_ = false;
+    }
+  }
+  return true;
+}
+
+std::uint16_t FpgaModel::read16(std::uint16_t addr) {
+  switch (addr) {
+    case fpga::kRegId:
+      return fpga::kFpgaId;
+    case fpga::kRegStatus: {
+      std::uint16_t s = 0;
+      if (overflow_) s |= fpga::kStatusOverflow;
+      if (running_) s |= fpga::kStatusRunning;
+      if (!fifo_.empty()) s |= fpga::kStatusNotEmpty;
+      overflow_ = false;  // clear on read
+      return s;
+    }
+    case fpga::kRegFifoLevel:
+      return static_cast<std::uint16_t>(fifo_.size());
+    case fpga::kRegDropCount: {
+      const std::uint16_t d = drop_count_;
+      drop_count_ = 0;  // clear on read
+      return d;
+    }
+    case fpga::kRegFifoDepth:
+      return static_cast<std::uint16_t>(depth_);
+    default:
+      break;
+  }
+  if (addr >= fpga::kRegWindow && addr < fpga::kRegWindow + fpga::kWindowWords) {
+    ++c_.word_reads;
+    if (fifo_.empty()) return 0;
+    const int w = addr - fpga::kRegWindow;
+    if (w == 0) ++head_pass_;
+    const Entry& h = fifo_.front();
+    const std::uint8_t* b = h.bytes;
+    std::uint8_t tmp[kFrameBytes];
+    const bool torn = (faults_.torn_always.count(h.index) != 0) ||
+                      (faults_.torn_once.count(h.index) != 0 && head_pass_ <= 1);
+    if (torn && w >= 16) {
+      // The second half of the window was updated by the next sample before it was read: take
+      // that half from the next frame in the FIFO, or from this frame with seq_tail advanced.
+      if (fifo_.size() > 1) {
+        b = fifo_[1].bytes;
+      } else {
+        std::memcpy(tmp, h.bytes, kFrameBytes);
+        tmp[56] = static_cast<std::uint8_t>(tmp[56] + 1u);
+        b = tmp;
+      }
+    }
+    std::uint16_t v = static_cast<std::uint16_t>(b[2 * w] | (b[2 * w + 1] << 8));
+    if (w == 3 && faults_.corrupt_read_once.count(h.index) != 0 && head_pass_ <= 1) v ^= 0x0100u;
+    return v;
+  }
+  return 0;  // unmapped: reads 0
+}
+
+void FpgaModel::write16(std::uint16_t addr, std::uint16_t value) {
+  if (addr != fpga::kRegCtrl) return;
+  if ((value & fpga::kCtrlFifoReset) != 0u) {
+    fifo_.clear();
+    overflow_ = false;
+    drop_count_ = 0;
+    head_pass_ = 0;
+    return;
+  }
+  if ((value & fpga::kCtrlPop) != 0u && !fifo_.empty()) {
+    fifo_.pop_front();
+    head_pass_ = 0;
+    ++c_.popped;
+  }
+}
+
+}  // namespace rins::hal_emu

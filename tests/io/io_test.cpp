@@ -1,0 +1,453 @@
+// firmware/io: pulse counter wrap-around and exact accounting, latch reader anomalies (each bad-input
+// case separately: detected, counted, flagged, handled by the documented rule), FOG delay line.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "../io/synth_frames.h"
+#include "hal_emu/fpga_model.h"
+#include "io/emif_latch_reader.h"
+#include "io/front_end.h"
+#include "io/pulse_counter.h"
+
+using namespace rins;
+using rins::test::SynthConfig;
+using rins::test::SynthFrames;
+
+// ---------------------------------------------------------------------------------------------
+TEST(PulseCounter, RefusesWidthOutside8To32) {
+  io::PulseCounter c;
+  EXPECT_FALSE(c.configure(7));
+  EXPECT_FALSE(c.configure(33));
+  EXPECT_TRUE(c.configure(8));
+  EXPECT_TRUE(c.configure(32));
+}
+
+TEST(PulseCounter, WrapAroundAtEveryWidthIsExact) {
+  std::mt19937_64 rng(42);
+  for (int w = 8; w <= 32; ++w) {
+    io::PulseCounter c;
+    ASSERT_TRUE(c.configure(w));
+    const std::int64_t lim = c.max_unambiguous();
+    EXPECT_EQ(lim, (std::int64_t{1} << (w - 1)) - 1);
+    const std::uint64_t mask = w == 32 ? 0xFFFFFFFFull : ((1ull << w) - 1ull);
+    // Start near the top so the first steps wrap, then random steps up to the full half range,
+    // including the extremes +-lim.
+    std::int64_t truth = static_cast<std::int64_t>(mask) - 3;
+    c.update(static_cast<std::uint32_t>(static_cast<std::uint64_t>(truth) & mask));
+    std::int64_t sum = 0;
+    std::uniform_int_distribution<std::int64_t> d(-lim, lim);
+    int wraps = 0;
+    for (int k = 0; k < 20000; ++k) {
+      const std::int64_t step = k == 0 ? lim : (k == 1 ? -lim : (k == 2 ? lim : d(rng)));
+      const std::int64_t before = truth;
+      truth += step;
+      if ((static_cast<std::uint64_t>(before) & ~mask) != (static_cast<std::uint64_t>(truth) & ~mask)) ++wraps;
+      const std::int64_t got = c.update(static_cast<std::uint32_t>(static_cast<std::uint64_t>(truth) & mask));
+      ASSERT_EQ(got, step) << "width " << w << " step " << k;
+      sum += step;
+    }
+    EXPECT_EQ(c.total(), sum) << "width " << w;
+    EXPECT_GT(wraps, 100) << "width " << w;
+  }
+}
+
+TEST(PulseCounter, UpperBitsAreFlaggedAndIgnored) {
+  io::PulseCounter c;
+  c.configure(12);
+  c.update(0x0FF0u);
+  bool upper = false;
+  EXPECT_EQ(c.update(0xF0000FF5u, &upper), 5);
+  EXPECT_TRUE(upper);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Harness: synthetic frames -> FpgaModel (faults) -> EmifLatchReader -> FrontEnd, cycle by cycle
+// (20 latches, one poll + take, as the 200 Hz ISR does).
+struct Chain {
+  SynthConfig sc;
+  std::unique_ptr<SynthFrames> src;
+  hal_emu::FpgaModel fpga;
+  io::EmifLatchReader reader{fpga};
+  io::FrontEnd fe;
+  std::vector<io::AlignedCycle> out;
+  explicit Chain(SynthConfig c = SynthConfig(), int depth = 64,
+                 SynthFrames::IncFn inc = nullptr) : sc(c), fpga(depth) {
+    if (!inc) {
+      inc = [](std::int64_t n, Vec3* dth, Vec3* dv) {
+        const double t = static_cast<double>(n) * 250e-6;
+        *dth = Vec3(1e-5 * std::sin(3.0 * t) + 2e-6, 3e-6 * std::cos(1.3 * t), 8e-5) ;
+        *dv = Vec3(1e-3 * std::sin(2.0 * t), 4e-4 + 1e-4 * std::cos(7.0 * t), 2.45e-3);
+      };
+    }
+    src = std::make_unique<SynthFrames>(sc, inc);
+    fpga.set_source(src.get());
+    io::FrontEndConfig fc;
+    fc.piga_counter_bits = sc.counter_bits;
+    fc.fog_lsb_rad = sc.fog_lsb_rad;
+    for (double& l : fc.piga_lsb_mps) l = sc.piga_lsb_mps;
+    const std::int32_t half = static_cast<std::int32_t>((std::int64_t{1} << (sc.counter_bits - 1)) - 1);
+    fc.max_pulses_per_sample = half < 2000 ? half : 2000;
+    EXPECT_TRUE(fe.configure(fc));
+  }
+  void cycle(bool do_poll = true) {
+    for (int i = 0; i < io::kSamplesPerCycle; ++i) fpga.latch();
+    if (!do_poll) return;
+    reader.poll();
+    // As the firmware's ISR: one cycle, two when a backlog of two whole cycles is buffered.
+    const int n = reader.ready_cycles() >= 2 ? 2 : 1;
+    for (int k = 0; k < n; ++k) {
+      io::Slot s[io::kSamplesPerCycle];
+      const std::uint16_t tf = reader.take_cycle(s);
+      io::AlignedCycle c;
+      fe.process(s, tf, &c);
+      out.push_back(c);
+    }
+  }
+  void run(int cycles) {
+    for (int k = 0; k < cycles; ++k) cycle();
+  }
+  // Every pulse counted is either handed out or still in the delay line.
+  void expect_pulses_conserved() const {
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(fe.piga_total_out(i) + fe.piga_in_line(i), fe.piga_counted(i)) << i;
+  }
+  std::int64_t pulses_emitted_by_source_up_to(std::uint64_t frames, int axis) const {
+    std::int64_t s = 0;
+    for (std::uint64_t n = 1; n < frames; ++n) s += src->pulses(axis)[n];  // frame 0 sets the reference
+    return s;
+  }
+};
+
+TEST(FrontEnd, CleanStreamAlignsFogWithPigaAndKeepsEveryPulse) {
+  Chain c;
+  c.run(50);
+  // Cycle 0: 16 samples priming (FOG delay), invalid. Later cycles: valid, no flags.
+  EXPECT_TRUE(c.out[0].flags & io::kCyclePriming);
+  EXPECT_FALSE(c.out[0].valid());
+  for (std::size_t k = 1; k < c.out.size(); ++k) ASSERT_EQ(c.out[k].flags, 0u) << k;
+  // Alignment: aligned sample j of cycle k carries the FOG count of true sample n and the PIGA pulses
+  // of the same sample n = 20 k + j - 16.
+  // Compare with the source's own quantization of sample n.
+  for (int k = 2; k < 50; ++k)
+    for (int j = 0; j < io::kSamplesPerCycle; ++j) {
+      const std::int64_t n = 20 * k + j - 16;
+      const io::AlignedSample& s = c.out[k].s[j];
+      EXPECT_EQ(s.seq, static_cast<std::uint16_t>(n));
+      EXPECT_EQ(s.time_us, static_cast<std::uint32_t>((n + 1) * 250));
+      for (int i = 0; i < 3; ++i) EXPECT_EQ(s.piga_pulses[i], c.src->pulses(i)[n]);
+    }
+  const io::ReaderCounters& rc = c.reader.counters();
+  EXPECT_EQ(rc.frames_accepted, 1000u);
+  EXPECT_EQ(rc.missing, 0u);
+  c.expect_pulses_conserved();
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(c.fe.piga_counted(i), c.pulses_emitted_by_source_up_to(1000, i));
+}
+
+TEST(FrontEnd, FogCountsAreDelayedBySixteenSamples) {
+  // A FOG step at sample 100 and a PIGA step at sample 100 must come out in the same aligned sample.
+  SynthConfig sc;
+  auto inc = [](std::int64_t n, Vec3* dth, Vec3* dv) {
+    *dth = Vec3::Zero();
+    *dv = Vec3::Zero();
+    if (n == 100) {
+      (*dth)[2] = 1000 * 4.84813681109536e-9;
+      (*dv)[1] = 77e-5;
+    }
+  };
+  Chain c(sc, 64, inc);
+  c.run(10);
+  int found = 0;
+  for (const auto& cy : c.out)
+    for (const auto& s : cy.s)
+      if (s.fog_counts[2] != 0 || s.piga_pulses[1] != 0) {
+        ++found;
+        EXPECT_EQ(s.fog_counts[2], 1000);
+        EXPECT_EQ(s.piga_pulses[1], 77);
+        EXPECT_EQ(s.seq, 100);
+      }
+  EXPECT_EQ(found, 1);
+}
+
+TEST(LatchReader, DroppedFrameIsBridgedFlaggedAndLosesNoPulse) {
+  Chain c;
+  c.fpga.faults().drop = {205};
+  c.run(30);
+  EXPECT_EQ(c.reader.counters().missing, 1u);
+  // Frame 205 is cycle 10 slot 5; its PIGA entry comes out 16 samples later (cycle 11), its FOG slot
+  // in cycle 10 (aligned sample 189).
+  EXPECT_TRUE(c.out[10].flags & io::kCycleBridged);
+  EXPECT_TRUE(c.out[10].valid());  // 1 bridged <= 4: valid
+  EXPECT_TRUE(c.out[11].flags & io::kCycleBridged);
+  c.expect_pulses_conserved();
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(c.fe.piga_counted(i), c.pulses_emitted_by_source_up_to(600, i));
+  // The two samples sharing the gap (205 missing, 206 carries both) sum to the true pulses.
+  for (int i = 0; i < 3; ++i) {
+    const auto& s = c.out[11].s;  // aligned j = 205 + 16 - 220 = 1 and 2
+    EXPECT_EQ(s[1].piga_pulses[i] + s[2].piga_pulses[i], c.src->pulses(i)[205] + c.src->pulses(i)[206]);
+  }
+}
+
+TEST(LatchReader, MoreMissingThanTheBridgeLimitMarksTheCycleInvalid) {
+  Chain c;
+  c.fpga.faults().drop = {300, 301, 302, 303, 304, 305};
+  c.run(30);
+  EXPECT_EQ(c.reader.counters().missing, 6u);
+  // Cycle 15 holds the 6 held FOG samples (aligned 284..289) and 4 of the 6 bridged PIGA samples
+  // (300..303): 10 > 4 -> invalid. Cycle 16 has the other 2 PIGA samples: valid, flagged.
+  EXPECT_FALSE(c.out[15].valid());
+  EXPECT_EQ(c.out[15].n_bridged, 10);
+  EXPECT_TRUE(c.out[16].valid());
+  EXPECT_EQ(c.out[16].n_bridged, 2);
+  EXPECT_EQ(c.fe.counters().invalid_cycles, 2u);  // priming + cycle 15
+  c.expect_pulses_conserved();
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(c.fe.piga_counted(i), c.pulses_emitted_by_source_up_to(600, i));
+}
+
+TEST(LatchReader, RepeatedFrameIsDroppedAndCounted) {
+  Chain clean, c;
+  c.fpga.faults().repeat = {77};
+  clean.run(20);
+  c.run(20);
+  EXPECT_EQ(c.reader.counters().repeats, 1u);
+  EXPECT_EQ(c.reader.counters().missing, 0u);
+  for (std::size_t k = 0; k < c.out.size(); ++k)
+    for (int j = 0; j < io::kSamplesPerCycle; ++j)
+      for (int i = 0; i < 3; ++i) {
+        ASSERT_EQ(c.out[k].s[j].piga_pulses[i], clean.out[k].s[j].piga_pulses[i]);
+        ASSERT_EQ(c.out[k].s[j].fog_counts[i], clean.out[k].s[j].fog_counts[i]);
+      }
+}
+
+TEST(LatchReader, OutOfOrderWithinACycleIsReorderedExactly) {
+  Chain clean, c;
+  c.fpga.faults().swap_with_next = {83};
+  clean.run(20);
+  c.run(20);
+  EXPECT_EQ(c.reader.counters().reordered, 1u);
+  EXPECT_EQ(c.reader.counters().missing, 0u);
+  for (std::size_t k = 0; k < c.out.size(); ++k) {
+    EXPECT_EQ(c.out[k].flags, clean.out[k].flags);
+    for (int j = 0; j < io::kSamplesPerCycle; ++j)
+      for (int i = 0; i < 3; ++i) ASSERT_EQ(c.out[k].s[j].piga_pulses[i], clean.out[k].s[j].piga_pulses[i]);
+  }
+}
+
+TEST(LatchReader, OutOfOrderAcrossTheCycleEdgeIsLateBridgedAndLosesNoPulse) {
+  Chain c;
+  c.fpga.faults().swap_with_next = {99};  // last sample of cycle 4 arrives after the first of cycle 5
+  c.run(20);
+  EXPECT_EQ(c.reader.counters().late, 1u);
+  EXPECT_EQ(c.reader.counters().missing, 1u);
+  EXPECT_TRUE(c.out[4].flags & io::kCycleBridged);
+  c.expect_pulses_conserved();
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(c.fe.piga_counted(i), c.pulses_emitted_by_source_up_to(400, i));
+}
+
+TEST(LatchReader, FifoOverflowIsDetectedFromStatusAndFrameFlag) {
+  Chain c(SynthConfig(), 30);
+  c.run(5);
+  c.cycle(false);  // the ISR misses one poll: 40 frames into a 30-frame FIFO, 10 dropped
+  c.run(10);
+  const io::ReaderCounters& rc = c.reader.counters();
+  EXPECT_EQ(rc.overflow_events, 1u);
+  EXPECT_EQ(rc.fpga_dropped, 10u);
+  EXPECT_EQ(c.fpga.counters().overflow_drops, 10u);
+  bool flagged = false, invalid = false;
+  for (const auto& cy : c.out) {
+    flagged = flagged || (cy.flags & io::kCycleOverflow);
+    invalid = invalid || !cy.valid();
+  }
+  EXPECT_TRUE(flagged);
+  EXPECT_TRUE(invalid);
+  // Clear-on-read: a second STATUS read shows no overflow.
+  EXPECT_EQ(c.fpga.read16(hal::fpga::kRegStatus) & hal::fpga::kStatusOverflow, 0);
+  c.expect_pulses_conserved();
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(c.fe.piga_counted(i), c.pulses_emitted_by_source_up_to(320, i));
+}
+
+TEST(LatchReader, BadCheckWordIsDroppedCountedAndBridged) {
+  Chain c;
+  c.fpga.faults().corrupt_check = {150};
+  c.run(20);
+  EXPECT_EQ(c.reader.counters().bad_check, 1u);
+  EXPECT_EQ(c.reader.counters().missing, 1u);
+  EXPECT_TRUE(c.out[7].flags & io::kCycleBridged);
+  c.expect_pulses_conserved();
+}
+
+TEST(LatchReader, TransientBadReadIsRecoveredByReRead) {
+  Chain clean, c;
+  c.fpga.faults().corrupt_read_once = {150};
+  clean.run(20);
+  c.run(20);
+  EXPECT_EQ(c.reader.counters().check_recovered, 1u);
+  EXPECT_EQ(c.reader.counters().missing, 0u);
+  for (std::size_t k = 1; k < c.out.size(); ++k) EXPECT_EQ(c.out[k].flags, 0u);
+}
+
+TEST(LatchReader, TornReadIsRecoveredByReRead) {
+  Chain clean, c;
+  c.fpga.faults().torn_once = {45, 160, 161};
+  clean.run(20);
+  c.run(20);
+  EXPECT_EQ(c.reader.counters().torn_recovered, 3u);
+  EXPECT_EQ(c.reader.counters().missing, 0u);
+  for (std::size_t k = 0; k < c.out.size(); ++k)
+    for (int j = 0; j < io::kSamplesPerCycle; ++j)
+      for (int i = 0; i < 3; ++i) ASSERT_EQ(c.out[k].s[j].fog_counts[i], clean.out[k].s[j].fog_counts[i]);
+}
+
+TEST(LatchReader, PersistentlyTornFrameIsDroppedAndBridged) {
+  Chain c;
+  c.fpga.faults().torn_always = {160};
+  c.run(20);
+  EXPECT_EQ(c.reader.counters().torn_lost, 1u);
+  EXPECT_EQ(c.reader.counters().missing, 1u);
+  c.expect_pulses_conserved();
+}
+
+TEST(LatchReader, LongGapInvalidatesCyclesAndStillCountsEveryPulse) {
+  Chain c;
+  for (std::uint64_t n = 400; n < 520; ++n) c.fpga.faults().drop.insert(n);  // 120 samples lost
+  c.run(40);
+  EXPECT_EQ(c.reader.counters().missing, 120u);
+  EXPECT_EQ(c.reader.counters().resyncs, 0u);  // time went on: the frames after the gap fit
+  int invalid = 0;
+  for (const auto& cy : c.out) invalid += cy.valid() ? 0 : 1;
+  EXPECT_EQ(invalid, 1 + 7);  // priming + the cycles holding the gap
+  c.expect_pulses_conserved();
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(c.fe.piga_counted(i), c.pulses_emitted_by_source_up_to(800, i));
+}
+
+TEST(LatchReader, SequenceJumpResynchronisesAndStillCountsEveryPulse) {
+  Chain c;
+  c.fpga.faults().seq_jump_at = 300;
+  c.fpga.faults().seq_jump = 1000;  // FPGA sequence counter glitch: +1000 from frame 300 on
+  c.run(40);
+  EXPECT_EQ(c.reader.counters().resyncs, 1u);
+  bool resync_flag = false;
+  for (const auto& cy : c.out) resync_flag = resync_flag || ((cy.flags & io::kCycleResync) && !cy.valid());
+  EXPECT_TRUE(resync_flag);
+  c.expect_pulses_conserved();
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(c.fe.piga_counted(i), c.pulses_emitted_by_source_up_to(800, i));
+}
+
+TEST(LatchReader, GapTooLongForTheCounterWidthIsFlaggedAmbiguous) {
+  SynthConfig sc;
+  sc.counter_bits = 12;  // +-2047 pulses unambiguous; 10 missing samples at up to 300/sample is not
+  Chain c(sc);
+  io::FrontEndConfig fc = c.fe.config();
+  fc.max_pulses_per_sample = 300;
+  ASSERT_TRUE(c.fe.configure(fc));
+  for (std::uint64_t n = 200; n < 210; ++n) c.fpga.faults().drop.insert(n);
+  c.run(20);
+  EXPECT_EQ(c.fe.counters().pulse_ambiguous, 1u);
+  bool flagged = false;
+  for (const auto& cy : c.out) flagged = flagged || ((cy.flags & io::kCyclePulseAmbiguous) && !cy.valid());
+  EXPECT_TRUE(flagged);
+}
+
+TEST(FrontEnd, InvalidFogStatusHoldsTheLastGoodIncrement) {
+  Chain c;
+  c.fpga.faults().fog_invalid = {130};
+  c.run(20);
+  EXPECT_EQ(c.fe.counters().fog_invalid_samples, 1u);
+  // Frame 130 carries the FOG of sample 114 = cycle 6, j = 10: held from j = 9.
+  const auto& s = c.out[6].s;
+  EXPECT_TRUE(s[10].flags & io::kSampleFogInvalid);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(s[10].fog_counts[i], s[9].fog_counts[i]);
+  EXPECT_TRUE(c.out[6].flags & io::kCycleFogInvalid);
+}
+
+TEST(FrontEnd, StaleEncoderIsFlaggedPerSample) {
+  Chain c;
+  c.fpga.faults().stale_encoder_from = 200;
+  c.fpga.faults().stale_encoder_to = 260;
+  c.run(20);
+  EXPECT_GT(c.fe.counters().encoder_stale_samples, 40u);
+  EXPECT_LT(c.fe.counters().encoder_stale_samples, 61u);
+  EXPECT_TRUE(c.out[11].flags & io::kCycleEncoderStale);
+  EXPECT_FALSE(c.out[19].flags & io::kCycleEncoderStale);
+}
+
+TEST(FrontEnd, RefusesBadConfiguration) {
+  io::FrontEnd fe;
+  io::FrontEndConfig fc;
+  fc.piga_counter_bits = 8;
+  fc.max_pulses_per_sample = 200;  // > 127: a sample could wrap an 8-bit counter
+  EXPECT_FALSE(fe.configure(fc));
+  fc.max_pulses_per_sample = 100;
+  EXPECT_TRUE(fe.configure(fc));
+  fc.fog_delay_samples = 40;
+  EXPECT_FALSE(fe.configure(fc));
+}
+
+TEST(FrontEnd, GarbageFramesNeverCrashAndAreCounted) {
+  // Random bytes as frames (sync, torn, check all wrong in random combinations).
+  struct Garbage final : hal_emu::FrameSource {
+    std::mt19937 r{7};
+    bool next(std::uint8_t out[kFrameBytes]) override {
+      for (std::size_t i = 0; i < kFrameBytes; ++i) out[i] = static_cast<std::uint8_t>(r());
+      if (r() % 2) { out[0] = 0x5A; out[1] = 0xA5; }
+      return true;
+    }
+  } g;
+  hal_emu::FpgaModel fpga;
+  fpga.set_source(&g);
+  io::EmifLatchReader reader(fpga);
+  io::FrontEnd fe;
+  ASSERT_TRUE(fe.configure(io::FrontEndConfig()));
+  for (int k = 0; k < 50; ++k) {
+    for (int i = 0; i < 20; ++i) fpga.latch();
+    reader.poll();
+    io::Slot s[20];
+    io::AlignedCycle cy;
+    fe.process(s, reader.take_cycle(s), &cy);
+  }
+  const io::ReaderCounters& rc = reader.counters();
+  EXPECT_EQ(rc.frames_accepted, 0u);
+  EXPECT_EQ(rc.bad_sync + rc.torn_lost + rc.bad_check, 1000u);
+}
+
+// 1 h of pulse accounting (14.4 million samples) with wrap-around, random gaps and repeats: zero lost.
+static void run_accounting(double seconds, int bits, double max_rate) {
+  SynthConfig sc;
+  sc.counter_bits = bits;
+  sc.piga_lsb_mps = 1e-5;
+  std::mt19937_64 rng(3);
+  auto inc = [max_rate](std::int64_t n, Vec3* dth, Vec3* dv) {
+    const double t = static_cast<double>(n) * 250e-6;
+    *dth = Vec3(1e-6, 0.0, 0.0);
+    const double a = max_rate * 1e-5;  // pulses/sample -> m/s
+    *dv = Vec3(a * std::sin(0.01 * t), a * std::cos(0.37 * t), a * (0.5 + 0.5 * std::sin(1.7 * t)));
+  };
+  Chain c(sc, 64, inc);
+  io::FrontEndConfig fc = c.fe.config();
+  fc.max_pulses_per_sample = static_cast<std::int32_t>(max_rate) + 2;
+  ASSERT_TRUE(c.fe.configure(fc));
+  const int cycles = static_cast<int>(seconds * 200.0);
+  std::uniform_int_distribution<int> pick(0, 999);
+  for (int k = 0; k < cycles; ++k) {
+    if (pick(rng) == 0) c.fpga.faults().drop.insert(static_cast<std::uint64_t>(k) * 20 + 20 + pick(rng) % 20);
+    if (pick(rng) == 1) c.fpga.faults().repeat.insert(static_cast<std::uint64_t>(k) * 20 + 20 + pick(rng) % 20);
+    c.cycle();
+    if (c.out.size() > 4) c.out.clear();
+  }
+  const std::uint64_t frames = static_cast<std::uint64_t>(cycles) * 20;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(c.fe.piga_counted(i), c.pulses_emitted_by_source_up_to(frames, i)) << "axis " << i;
+    EXPECT_EQ(c.fe.piga_total_out(i) + c.fe.piga_in_line(i), c.fe.piga_counted(i));
+  }
+  EXPECT_GT(c.reader.counters().missing, 0u);
+  EXPECT_GT(c.reader.counters().repeats, 0u);
+}
+
+#ifndef RINS_SLOW_TESTS
+TEST(PulseAccounting, OneMinuteAt24And8BitsZeroLost) {
+  run_accounting(60.0, 24, 1500.0);
+  run_accounting(60.0, 8, 20.0);
+}
+#else
+TEST(PulseAccountingSlow, OneHourAt24BitsZeroLost) { run_accounting(3600.0, 24, 1500.0); }
+TEST(PulseAccountingSlow, OneHourAt8BitsZeroLost) { run_accounting(3600.0, 8, 20.0); }
+#endif
