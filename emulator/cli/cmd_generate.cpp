@@ -1,0 +1,68 @@
+// rins-emu generate: synthesize a recording of FPGA frames from a scenario.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "commands.h"
+#include "emu/frame_generator.h"
+#include "emu/recording.h"
+#include "emu/scenario.h"
+
+namespace {
+
+using namespace rins::emu;
+
+struct GenerateArgs {
+  std::string scenario, out;
+  double duration_s = 0.0;
+  std::uint64_t seed = 0;
+  bool have_seed = false;
+  bool quiet = false;
+};
+
+void run(const GenerateArgs& a) {
+  Scenario s;
+  try {
+    s = load_scenario(a.scenario);
+  } catch (const ScenarioError& e) {
+    throw cli::InputError(e.what());
+  }
+  if (a.duration_s < 0.0 || !std::isfinite(a.duration_s))
+    throw cli::InputError("--duration-s: must be a positive number of seconds");
+  const std::uint64_t seed = a.have_seed ? a.seed : s.seed;
+  GeneratorOptions opt;
+  opt.duration_s = a.duration_s;
+  opt.fill_truth_state = false;
+  FrameGenerator gen(s, seed, opt);
+  const auto t0 = std::chrono::steady_clock::now();
+  {
+    RecordingWriter w(a.out, make_header(s, seed));
+    std::uint8_t frame[rins::kFrameBytes];
+    while (gen.next(frame)) w.write(frame);
+    w.close();
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!a.quiet)
+      std::printf("%s: %llu frames, %.3f s of emulated time, %llu bytes, scenario digest %08x, seed %llu (%.2f s wall)\n",
+                  a.out.c_str(), static_cast<unsigned long long>(w.frames_written()),
+                  static_cast<double>(gen.frames_done()) * gen.sample_period_s(),
+                  static_cast<unsigned long long>(w.bytes_written()), scenario_digest(s),
+                  static_cast<unsigned long long>(seed), wall);
+  }
+}
+
+void setup(CLI::App& sub) {
+  auto* a = new GenerateArgs();  // lives as long as the app (one per process)
+  sub.add_option("--scenario", a->scenario, "scenario TOML file (docs/emulator.md)")->required();
+  sub.add_option("--out", a->out, "recording file to write (docs/recording-format.md)")->required();
+  sub.add_option("--duration-s", a->duration_s, "emulated duration, s [scenario total: coarse + fine + path]");
+  sub.add_option("--seed", a->seed, "noise seed, overrides the scenario's seed")->each([a](const std::string&) {
+    a->have_seed = true;
+  });
+  sub.add_flag("--quiet", a->quiet, "no summary line");
+  sub.callback([a] { run(*a); });
+}
+
+rins::emu::cli::RegisterCommand reg("generate", "Synthesize a recording of 4 kHz FPGA frames from a scenario", &setup);
+
+}  // namespace
