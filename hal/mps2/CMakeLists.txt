@@ -5,7 +5,7 @@ if(NOT RINS_TARGET_CPU STREQUAL "cortex-m7")
   return()
 endif()
 
-option(RINS_TIMING_SLOWDOWN "Add a busy loop to every 200 Hz cycle (proves the timing test fails)" OFF)
+option(RINS_TIMING_SLOWDOWN "Add a busy loop to every 200 Hz cycle of rins-m7-replay (to see the timing test fail)" OFF)
 set(RINS_MPS2_FLASH_BYTES 4194304 CACHE STRING "mps2-an500 code memory (ZBT SSRAM1), bytes")
 set(RINS_MPS2_RAM_BYTES 4194304 CACHE STRING "mps2-an500 data memory (ZBT SSRAM2/3), bytes")
 
@@ -47,15 +47,18 @@ rins_mps2_image(rins-m7-selftest SOURCES apps/selftest.cpp LIBS rins_fw_common)
 # QEMU-vs-host agreement test and the timing budget (tests/target, tests/timing).
 set(_replay_defs "")
 if(RINS_TIMING_SLOWDOWN)
-  set(_replay_defs RINS_TIMING_SLOWDOWN=1)
+  set(_replay_defs RINS_TIMING_SLOWDOWN=200000)
 endif()
 set(RINS_REPLAY_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/replay/replay.cpp)
 rins_mps2_image(rins-m7-replay SOURCES apps/replay_main.cpp ${RINS_REPLAY_SOURCES}
                 LIBS rins_nav rins_fw_common DEFINES ${_replay_defs})
-# The same image with the deliberate busy loop, always built: tests/timing proves with it that the
-# budget check fails on a slowed build.
+# The same image with deliberate busy loops, always built: tests/timing proves with them that the
+# budget check fails on a slowed build: ~1.2 M extra instructions per cycle (over the 25 % budget)
+# and ~120 k (under the budget, but far over the baseline + 10 %).
 rins_mps2_image(rins-m7-replay-slowed SOURCES apps/replay_main.cpp ${RINS_REPLAY_SOURCES}
-                LIBS rins_nav rins_fw_common DEFINES RINS_TIMING_SLOWDOWN=1)
+                LIBS rins_nav rins_fw_common DEFINES RINS_TIMING_SLOWDOWN=200000)
+rins_mps2_image(rins-m7-replay-slowed-growth SOURCES apps/replay_main.cpp ${RINS_REPLAY_SOURCES}
+                LIBS rins_nav rins_fw_common DEFINES RINS_TIMING_SLOWDOWN=20000)
 
 # Deliberately bad image (malloc + operator new): only built on request, by the test that proves the
 # post-link symbol check fails (tests/target: target_m7_symbol_check_fails).

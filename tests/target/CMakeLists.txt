@@ -5,6 +5,8 @@
 #   target_m7_selftest             boot, FPU (CPACR), binary64, SysTick 200 Hz, time stamp vs -icount
 #   target_m7_replay_matches_host  the replay of a 60 s recording: QEMU == host, and == truth
 #   target_m7_replay_bad_frame     the same with one corrupted frame: counted and bridged identically
+#   target_host_replay             host build only (no cross tools; label fast, runs under ASan):
+#                                  2 s with a corrupted frame, deterministic, truth checks
 # All need arm-none-eabi-gcc and qemu-system-arm (scripts/deps.sh). Label "target"; the build takes
 # ~1 min, so they are also "slow" (Release CI pass only).
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
@@ -76,3 +78,8 @@ add_test(NAME target_m7_replay_bad_frame
                  ${CMAKE_CURRENT_BINARY_DIR}/replay_bad 2 1234)
 set_tests_properties(target_m7_replay_bad_frame PROPERTIES FIXTURES_REQUIRED m7_images
                      LABELS "target;slow" TIMEOUT 300)
+
+add_test(NAME target_host_replay
+         COMMAND ${_py} ${_d}/run_replay_compare.py $<TARGET_FILE:rins-target-scenario>
+                 $<TARGET_FILE:rins-replay-host> - ${CMAKE_CURRENT_BINARY_DIR}/replay_host 2 1234)
+set_tests_properties(target_host_replay PROPERTIES LABELS "fast;target" TIMEOUT 120)

@@ -16,5 +16,6 @@ cmake -S "$src" -B "$bin" --preset cortex-m7 "$@" >"$bin.configure.log" 2>&1 ||
 # images (each links its libraries; post-link size + forbidden-symbol checks). hal/ ports other than
 # mps2 are not built here (hal/emu is host code).
 make -C "$bin/firmware" -j 2 --no-print-directory
-cmake --build "$bin" -j 2 --target rins-m7-selftest rins-m7-replay rins-m7-replay-slowed
+cmake --build "$bin" -j 2 --target rins-m7-selftest rins-m7-replay rins-m7-replay-slowed \
+  rins-m7-replay-slowed-growth
 for f in "$bin"/bin/*.size.json; do cat "$f"; done

@@ -31,7 +31,7 @@ def run_qemu(elf, semihost_args, timeout_s=600, cwd=None, shift=ICOUNT_SHIFT):
         cfg += ",arg=" + a
     cmd = ["qemu-system-arm", "-machine", "mps2-an500", "-cpu", "cortex-m7", "-nographic",
            "-monitor", "none", "-serial", "none", "-semihosting-config", cfg,
-           "-icount", "shift=%d,sleep=off" % shift, "-kernel", elf]
+           "-icount", "shift=%d,sleep=off" % shift, "-kernel", os.path.abspath(elf)]
     p = subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                        timeout=timeout_s, check=False)
     return p.returncode, p.stdout.decode("utf-8", "replace")

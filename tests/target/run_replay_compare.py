@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """ctest driver: generate a recording, run the host build and the Cortex-M7 image (QEMU) of the
 replay on it, compare (compare_results.py).
-Usage: run_replay_compare.py SCENARIO_GEN HOST_REPLAY M7_ELF WORKDIR DURATION_S [CORRUPT_FRAME]"""
+Usage: run_replay_compare.py SCENARIO_GEN HOST_REPLAY M7_ELF WORKDIR DURATION_S [CORRUPT_FRAME]
+M7_ELF "-" runs the host build only (twice: the runs must be identical) with the truth checks; that
+variant needs no cross toolchain and runs in the sanitizer build too."""
 import os
 import subprocess
 import sys
@@ -25,9 +27,12 @@ def main(argv):
     subprocess.run([gen, rec, truth, duration] + ([corrupt] if corrupt else []), check=True)
     subprocess.run([host, rec, host_out], check=True)
     t0 = time.time()
-    rc, out = m7.run_qemu(elf, ["replay", rec, m7_out], cwd=work)
-    print(out.strip())
-    print("qemu: exit %d after %.1f s" % (rc, time.time() - t0))
+    if elf == "-":
+        rc = subprocess.run([host, rec, m7_out], check=False).returncode
+    else:
+        rc, out = m7.run_qemu(elf, ["replay", rec, m7_out], cwd=work)
+        print(out.strip())
+        print("qemu: exit %d after %.1f s" % (rc, time.time() - t0))
     if rc != 0:
         print("FAIL: the Cortex-M7 replay exited with %d" % rc)
         return 1

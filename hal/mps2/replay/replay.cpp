@@ -71,10 +71,10 @@ bool header_ok(const RecordingHeader& h) {
 }
 
 #ifdef RINS_TIMING_SLOWDOWN
-// Deliberately slowed build (CMake option RINS_TIMING_SLOWDOWN): a busy loop in the cycle, so the
-// timing-budget test can prove that it fails. ~4 instructions per iteration.
+// Deliberately slowed build: RINS_TIMING_SLOWDOWN = iterations of a busy loop added to every cycle
+// (~6 instructions each), so the timing-budget test can prove that it fails (tests/timing).
 void slowdown() {
-  for (volatile std::uint32_t i = 0; i < 200000u; i = i + 1u) {
+  for (volatile std::uint32_t i = 0; i < static_cast<std::uint32_t>(RINS_TIMING_SLOWDOWN); i = i + 1u) {
   }
 }
 #endif
