@@ -1,2 +1,19 @@
-rins_add_gtest(host_client_test SOURCES client_tcp_test.cpp can_test.cpp LIBS rins_host Threads::Threads)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+rins_add_gtest(host_client_test SOURCES client_tcp_test.cpp can_test.cpp LIBS rins_host Threads::Threads)
+
+
+# libusb backend against umockdev (runs under umockdev-wrapper, which preloads libumockdev-preload).
+pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
+find_program(UMOCKDEV_WRAPPER umockdev-wrapper)
+if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
+  add_executable(host_usb_test usb_umockdev_test.cpp)
+  rins_project_warnings(host_usb_test)
+  target_link_libraries(host_usb_test PRIVATE rins_host PkgConfig::UMOCKDEV GTest::gtest GTest::gtest_main)
+  add_test(NAME host_usb_umockdev COMMAND ${UMOCKDEV_WRAPPER} $<TARGET_FILE:host_usb_test>)
+  # glib/umockdev keep global allocations; the preload library comes before the ASan runtime
+  set_tests_properties(host_usb_umockdev PROPERTIES LABELS fast TIMEOUT 120
+    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:verify_asan_link_order=0:abort_on_error=1")
+else()
+  message(STATUS "umockdev not found: the libusb backend test is not built")
+endif()
