@@ -122,7 +122,12 @@ DelayFir::DelayFir(double D, double fc) {
     const double sinc = std::fabs(x) < 1e-12 ? 1.0 : std::sin(units::kPi * x) / (units::kPi * x);
     h_[j] = w[j] * sinc;
   }
-  // Enforce sum h = 1 and sum u h = 0 exactly (DC gain 1, group delay D at DC): h += (al + be u) w.
+  // Normalize to DC gain 1, then enforce sum u h = 0 exactly (group delay D at DC; only a small
+  // correction for fractional D, none for integer D where the taps are symmetric):
+  // h += (al + be u) w with al, be from the two linear conditions.
+  double S0 = 0;
+  for (int j = 0; j < N; ++j) S0 += h_[j];
+  for (int j = 0; j < N; ++j) h_[j] /= S0;
   double Sh = 0, Suh = 0, Sw = 0, Suw = 0, Suuw = 0;
   for (int j = 0; j < N; ++j) {
     Sh += h_[j];

@@ -1,0 +1,225 @@
+// Frame generator: frame fields, FOG delay measured from the frames, encoders with age, PIGA
+// counters against truth, determinism, hardware-in-the-loop commands.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <vector>
+
+#include "common/fpga_frame.h"
+#include "common/units.h"
+#include "emu/frame_generator.h"
+#include "emu/recording.h"
+
+using namespace rins;
+using namespace rins::emu;
+using units::kDeg_rad;
+
+namespace {
+Scenario ideal_scenario() {
+  Scenario s = default_scenario();
+  s.noise = Noise{0.0, 0.0, 0.0, 0.0};
+  return s;
+}
+// The path without the alignment phases and with 1 s initial static: stage 0 (O+90) runs 1..6.5 s
+// (accelerate 1..2 s, cruise 2..5.5 s, decelerate 5.5..6.5 s).
+Scenario fast_path(Scenario s) {
+  s.timeline.coarse_alignment_s = 0.0;
+  s.timeline.fine_alignment_s = 0.0;
+  s.path.initial_static_s = 1.0;
+  return s;
+}
+std::vector<std::uint8_t> file_bytes(const std::string& p) {
+  std::ifstream f(p, std::ios::binary);
+  return std::vector<std::uint8_t>(std::istreambuf_iterator<char>(f), {});
+}
+}  // namespace
+
+TEST(Generator, FrameFieldsSequenceAndTime) {
+  Scenario s = default_scenario();
+  GeneratorOptions o;
+  o.duration_s = 20.0;
+  FrameGenerator g(s, 1, o);
+  EXPECT_EQ(g.total_frames(), 80000u);
+  std::uint8_t b[kFrameBytes];
+  FpgaFrame f;
+  std::uint64_t n = 0;
+  while (g.next(b)) {
+    ASSERT_EQ(decode_frame(b, &f), FrameDecode::kOk);
+    ASSERT_EQ(f.seq, static_cast<std::uint16_t>(n & 0xFFFF));  // wraps after 65536 frames
+    ASSERT_EQ(f.time_us, static_cast<std::uint32_t>((n + 1) * 250));
+    ASSERT_EQ(f.fog_status[0] & 1u, 1u);
+    ASSERT_EQ(f.flags, 0u);
+    ASSERT_LT(f.piga_count[2], 1u << 24);
+    ++n;
+  }
+  EXPECT_EQ(n, 80000u);
+  EXPECT_DOUBLE_EQ(g.time_s(), 20.0);
+  EXPECT_FALSE(g.next(b));
+}
+
+// The FOG output delay measured from the frames: during a constant-rate rotation the cumulative
+// output angle lags the cumulative true angle by rate * delay.
+double measure_fog_delay_s(double delay_s) {
+  Scenario s = fast_path(ideal_scenario());
+  s.board.fog_delay_s = delay_s;
+  GeneratorOptions o;
+  o.duration_s = 5.4;
+  FrameGenerator g(s, 1, o);
+  std::uint8_t b[kFrameBytes];
+  FpgaFrame f;
+  std::int64_t cum_counts = 0;
+  double cum_true = 0.0, sum_d = 0.0;
+  int n = 0;
+  while (g.next(b)) {
+    decode_frame(b, &f);
+    cum_counts += f.fog_counts[0];
+    cum_true += g.last_truth().dtheta_rad.x();
+    const double t = g.last_truth().t_s;
+    if (t > 2.1 && t < 5.4) {
+      const double lag_angle = cum_true - cum_counts * s.board.fog_lsb_rad;
+      sum_d += lag_angle / g.last_truth().omega_ib_b_radps.x();
+      ++n;
+    }
+  }
+  return sum_d / n;
+}
+
+TEST(Generator, FogDelayMeasuredFromFramesIs4msWithin1us) {
+  const double d = measure_fog_delay_s(0.004);
+  EXPECT_NEAR(d, 0.004, 1e-6);
+  // Configurable, also a fractional number of samples (1.3 ms = 5.2 samples).
+  EXPECT_NEAR(measure_fog_delay_s(0.0013), 0.0013, 1e-6);
+  EXPECT_NEAR(measure_fog_delay_s(0.0), 0.0, 1e-6);
+}
+
+TEST(Generator, EncodersCarryTheAngleAtTheirAge) {
+  Scenario s = fast_path(ideal_scenario());
+  GeneratorOptions o;
+  o.duration_s = 7.0;  // through stage 0 (O+90, 1..6.5 s)
+  FrameGenerator g(s, 1, o);
+  std::uint8_t b[kFrameBytes];
+  FpgaFrame f;
+  const double lsb = 2.0 * units::kPi / std::ldexp(1.0, 23);
+  int checked = 0;
+  while (g.next(b)) {
+    const double t = g.last_truth().t_s;
+    decode_frame(b, &f);
+    const double age = f.enc_outer_age_us * 1e-6;
+    ASSERT_GE(age, 200e-6 - 1e-9);
+    ASSERT_LE(age, 200e-6 + 500e-6 + 1e-9);
+    double o_true, i_true;
+    g.truth().gimbal_angles(t - age, &o_true, &i_true);
+    double wrapped = std::fmod(o_true, 2 * units::kPi);
+    if (wrapped < 0) wrapped += 2 * units::kPi;
+    const double enc = f.enc_outer * (2.0 * units::kPi / 4294967296.0);
+    ASSERT_GE(wrapped - enc, -1e-12) << t;  // floor quantization
+    ASSERT_LT(wrapped - enc, lsb) << t;
+    ASSERT_EQ(f.enc_inner, 0u);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 28000);
+}
+
+TEST(Generator, PigaCountersMatchTrueVelocityIncrementsWithLag) {
+  Scenario s = fast_path(ideal_scenario());
+  s.truth.lever_outer_m = Vec3(0.03, -0.02, 0.04);
+  s.truth.accel_lag_s = 0.3e-3;
+  GeneratorOptions o;
+  o.duration_s = 8.0;
+  FrameGenerator g(s, 1, o);
+  std::uint8_t b[kFrameBytes];
+  FpgaFrame f;
+  std::uint32_t prev[3];
+  bool first = true;
+  std::int64_t pulses[3] = {0, 0, 0};
+  Vec3 true_sum = Vec3::Zero();
+  while (g.next(b)) {
+    decode_frame(b, &f);
+    const double ta = g.last_truth().t_s - g.sample_period_s();
+    if (!first) {
+      for (int a = 0; a < 3; ++a) {
+        const std::uint32_t d = (f.piga_count[a] - prev[a]) & 0xFFFFFFu;
+        pulses[a] += d >= 0x800000u ? static_cast<std::int64_t>(d) - 0x1000000 : d;
+      }
+      true_sum += g.truth().interval_len(ta - 0.3e-3, g.sample_period_s()).dv_mps;
+    }
+    first = false;
+    for (int a = 0; a < 3; ++a) prev[a] = f.piga_count[a];
+  }
+  for (int a = 0; a < 3; ++a) EXPECT_LE(std::abs(pulses[a] * 1e-5 - true_sum[a]), 1e-5) << a;
+}
+
+TEST(Generator, SameSeedSameBytesOtherSeedDifferent) {
+  const Scenario s = fast_path(load_scenario(std::string(RINS_SOURCE_DIR) + "/scenarios/paper-table2.toml"));
+  auto record = [&](std::uint64_t seed, const std::string& path) {
+    GeneratorOptions o;
+    o.duration_s = 8.0;  // includes the first rotation
+    FrameGenerator g(s, seed, o);
+    RecordingWriter w(path, make_header(s, seed));
+    std::uint8_t b[kFrameBytes];
+    while (g.next(b)) w.write(b);
+    w.close();
+    return file_bytes(path);
+  };
+  const std::string base = ::testing::TempDir() + "emu_det_" + std::to_string(::getpid());
+  const auto a = record(1, base + "_a.rec"), b = record(1, base + "_b.rec"), c = record(2, base + "_c.rec");
+  std::remove((base + "_a.rec").c_str());
+  std::remove((base + "_b.rec").c_str());
+  std::remove((base + "_c.rec").c_str());
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_TRUE(a == b);
+  ASSERT_EQ(a.size(), c.size());
+  std::size_t diff = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) diff += a[i] != c[i];
+  EXPECT_GT(diff, a.size() / 10);  // noise differs nearly everywhere
+}
+
+TEST(Generator, HardwareInTheLoopCommandsMoveTheGimbal) {
+  Scenario s = ideal_scenario();
+  GeneratorOptions o;
+  o.motion = MotionSource::kCommands;
+  o.duration_s = 20.0;
+  FrameGenerator g(s, 1, o);
+  std::uint8_t b[kFrameBytes];
+  FpgaFrame f;
+  for (int k = 0; k < 4000; ++k) g.next(b);  // 1 s static
+  EXPECT_THROW(g.truth().command_move(GimbalAxis::kInner, 1.0, 0.3, 0.5), std::logic_error);
+  const double end = g.truth().command_move(GimbalAxis::kInner, 90.0 * kDeg_rad, 20.0 * kDeg_rad, 2.0);
+  EXPECT_NEAR(end, 7.5, 1e-12);
+  std::int64_t cum = 0;
+  double cum_true = 0;
+  while (g.next(b)) {
+    decode_frame(b, &f);
+    cum += f.fog_counts[2];
+    cum_true += g.last_truth().dtheta_rad.z();
+  }
+  decode_frame(b, &f);
+  EXPECT_EQ(f.enc_inner, 0x40000000u);  // 90 deg
+  // Integrated FOG z equals 90 deg plus the earth-rate share (within one pulse after 4 ms).
+  EXPECT_NEAR(cum * s.board.fog_lsb_rad, cum_true, 2 * s.board.fog_lsb_rad);
+  EXPECT_NEAR(cum_true, 90.0 * kDeg_rad + 19.0 * g.truth().omega_ie_n().z(), 1e-9);
+}
+
+TEST(Generator, TruthStreamEqualsGeneratorTruth) {
+  Scenario s = fast_path(default_scenario());
+  s.truth.lever_outer_m = Vec3(0.03, -0.02, 0.04);
+  GeneratorOptions o;
+  o.duration_s = 4.0;
+  FrameGenerator g(s, 1, o);
+  TruthIncrementStream ts(s);
+  std::uint8_t b[kFrameBytes];
+  TruthSample t;
+  while (g.next(b)) {
+    ASSERT_TRUE(ts.next(&t));
+    ASSERT_EQ(t.index, g.last_truth().index);
+    ASSERT_EQ(t.dtheta_rad, g.last_truth().dtheta_rad);
+    ASSERT_EQ(t.dv_mps, g.last_truth().dv_mps);
+    ASSERT_EQ(t.C_b_n, g.last_truth().C_b_n);
+  }
+}
