@@ -1,12 +1,13 @@
 // Per-sample sensor compensation with the current parameter estimates (ImuParams, forward sense of
 // interfaces.md section 3), the first-order inverse of the forward model (docs/firmware.md):
 //   gyro:  w  = (I + S_g)^-1 (w_m - b_g)
-//   accel: f1 = (I + S_a)^-1 (f_m - b_a - K2 .* (f_m/g0)^2 - Kw .* w)   (K2 with the measured force:
-//          error ~ K2 * 2 S_a, below 1e-9 g for the paper's magnitudes)
+//   accel: f1 = (I + S_a)^-1 (f_m - b_a - K2 .* (f1/g0)^2 - Kw .* w), solved by two passes (the
+//          quadratic term first at the measured force, then at the first-pass force: residual
+//          ~ (2 K2 f / g0^2)^2 |f_m - f|, below 1e-10 m/s^2 for the paper's magnitudes)
 //   lag:   f2 = f1 - dt_a (w x f1)            (accel data refer to t - dt_a)
 //   size:  f  = f2 - wdot x r - w x (w x r),  r = lever.inner (accel-triad centre -> IMU centre)
 // applied in increment form (w_m = dtheta/T, f_m = dv/T), wdot from consecutive samples. The
-// inverses are computed once per parameter set (set()), so a sample costs three 3x3 products.
+// inverses are computed once per parameter set (set()), so a sample costs four 3x3 products.
 // Firmware code: C++14, no heap.
 #pragma once
 

@@ -108,22 +108,26 @@ void Firmware::background() {
 void Firmware::on_cycle_irq() {
   const std::uint32_t t0 = b_.clock.cycles();
   ++c_.isr_runs;
+  int edges = 1;
   if (have_entry_ && period_cycles_ > 0u) {
     const std::uint32_t since = t0 - last_entry_cycles_;
     if (since > period_cycles_ + period_cycles_ / 2u) {
       ++c_.overrun_late;
       out_flags_ |= kOutOverrun;
+      const std::uint32_t e = (since + period_cycles_ / 2u) / period_cycles_;  // rounded
+      edges = e > 4u ? 4 : static_cast<int>(e);
     }
   }
   have_entry_ = true;
   last_entry_cycles_ = t0;
+  cycles_owed_ += edges;
+  if (cycles_owed_ > 4) cycles_owed_ = 4;  // further behind: the FIFO has overflowed anyway
   reader_.poll();
-  int n = reader_.ready_cycles();
-  if (n < 1) n = 1;
-  if (n > 2) n = 2;  // bounded catch-up
+  const int n = cycles_owed_ > 2 ? 2 : cycles_owed_;  // bounded catch-up
   for (int k = 0; k < n; ++k) {
     const std::uint16_t tf = reader_.take_cycle(slots_);
     process_cycle(slots_, tf);
+    --cycles_owed_;
     if (k > 0) ++c_.catchup_cycles;
   }
   const std::uint32_t d = b_.clock.cycles() - t0;

@@ -1,8 +1,10 @@
 // The navigation firmware: boot, the 200 Hz interrupt loop, the mode machine, the rotation path,
 // the parameter store and the output records (docs/firmware.md). Written against hal::Board only.
 //
-// ISR (GPIO edge, every 5 ms): poll the latch FIFO; take one cycle of 20 slots (two when a backlog of
-// two whole cycles is buffered after a late ISR: bounded catch-up); front end (pulse counting, FOG
+// ISR (GPIO edge, every 5 ms): poll the latch FIFO; take the cycles owed: one per edge, the number of
+// edges estimated from the entry-to-entry interval (an ISR that comes 10 ms after the previous one
+// owes two cycles: an edge was lost while the previous ISR overran), at most two per ISR (bounded
+// catch-up, the rest in the next ISR, at most 4 owed); front end (pulse counting, FOG
 // delay line, bridging); per-sample compensation with the current parameters; the mode's work
 // (coarse accumulation / fine-alignment step / strapdown update + calibration on_cycle); loop
 // accounting. Background (main loop after every ISR): watchdog, rotation-path scheduler (serial),
@@ -167,6 +169,7 @@ class Firmware {
   bool enc_stale_ = false;
   // loop accounting
   bool have_entry_ = false;
+  int cycles_owed_ = 0;  // GPIO edges (cycles) seen but not yet processed
   std::uint32_t last_entry_cycles_ = 0;
   std::uint32_t period_cycles_ = 0, budget_cycles_ = 0;
   // background requests (set in ISR, served in background)

@@ -282,6 +282,11 @@ void EmuBoard::reply_to_dsp(const std::uint8_t* data, std::size_t len) {
 
 void EmuBoard::uart_deliver_rx(std::uint8_t b) {
   ++c_.uart_rx_bytes;
+  const std::uint64_t now = clock_.now_ns();
+  if (now >= faults_.uart_rx_drop_from_ns && now < faults_.uart_rx_drop_to_ns) {
+    ++c_.uart_rx_dropped;
+    return;
+  }
   if (uart_rx_.size() >= cfg_.uart_rx_fifo) {
     ++c_.uart_rx_overruns;
     ++uart_rx_errors_;

@@ -73,6 +73,13 @@ void MotionController::handle(const m::Message& msg) {
       }
       const m::AxisId ax = msg.letter[0] == 'O' ? m::AxisId::kOuter : m::AxisId::kInner;
       Axis& a = axis_[static_cast<int>(ax)];
+      if (a.active && a.id == id) {  // a resend of the move in progress (its ack was lost): re-ack
+        m::LineWriter ack('A');
+        ack.field(static_cast<std::int64_t>(id));
+        ++c_.acks;
+        reply(out, ack.finish(out, sizeof out));
+        return;
+      }
       if (a.active && state(ax) == m::AxisState::kMoving) {
         w.field(static_cast<std::int64_t>(1));
         ++c_.nacks;

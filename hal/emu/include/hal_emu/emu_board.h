@@ -47,11 +47,13 @@ struct BoardFaults {
   std::map<std::uint64_t, std::uint64_t> isr_stall_ns; // edge index k: ISR stalled this long
   std::vector<std::pair<std::uint64_t, std::vector<std::uint8_t>>> uart_garbage;  // (t_ns, bytes) into RX
   std::uint64_t power_cut_ns = UINT64_MAX;             // board (and flash) lose power at this time
+  std::uint64_t uart_rx_drop_from_ns = UINT64_MAX;     // bytes toward the DSP lost in [from, to)
+  std::uint64_t uart_rx_drop_to_ns = 0;
 };
 
 struct BoardCounters {
   std::uint64_t edges = 0, isr_runs = 0, edges_lost_pending = 0, edges_lost_fault = 0;
-  std::uint64_t uart_rx_bytes = 0, uart_tx_bytes = 0, uart_rx_overruns = 0, uart_tx_refused = 0;
+  std::uint64_t uart_rx_bytes = 0, uart_rx_dropped = 0, uart_tx_bytes = 0, uart_rx_overruns = 0, uart_tx_refused = 0;
   std::uint64_t watchdog_resets = 0;
   std::uint64_t max_isr_ns = 0;
 };

@@ -1,0 +1,2 @@
+rins_add_gtest(app_param_store_test SOURCES param_store_test.cpp LIBS rins_app rins_hal_emu)
+rins_add_gtest(app_firmware_test SOURCES firmware_test.cpp LIBS rins_app rins_hal_emu rins_nav)

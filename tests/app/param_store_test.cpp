@@ -1,0 +1,155 @@
+// Parameter store: round trip, empty store, and power cuts at every flash operation index of a write
+// and at thousands of random points (with random partial effects): after the reboot the store holds
+// the old or the new set, complete, never neither.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "app/param_store.h"
+#include "common/units.h"
+#include "hal_emu/emu_flash.h"
+
+using namespace rins;
+using app::ParamMeta;
+using app::ParamStore;
+using app::StoredParams;
+using app::StoreStatus;
+
+static ImuParams make_params(double k) {
+  ImuParams p;
+  for (int i = 0; i < kNumImuParams; ++i) imu_param_si(p, i) = k * (i + 1) * 1e-6;
+  return p;
+}
+static bool same(const ImuParams& a, const ImuParams& b) {
+  for (int i = 0; i < kNumImuParams; ++i)
+    if (imu_param_si(a, i) != imu_param_si(b, i)) return false;
+  return true;
+}
+
+TEST(ParamStore, EmptyFlashLoadsNothing) {
+  hal_emu::EmuFlash fl;
+  ParamStore st(fl);
+  StoredParams sp;
+  EXPECT_EQ(st.load(&sp), StoreStatus::kEmpty);
+  EXPECT_EQ(st.valid_copies(), 0);
+}
+
+TEST(ParamStore, SaveLoadRoundTripAlternatesSlotsAndIncrementsSequence) {
+  hal_emu::EmuFlash fl;
+  ParamStore st(fl);
+  ParamMeta m;
+  m.source = 1;
+  m.duration_s = 2100.0;
+  for (int k = 1; k <= 5; ++k) {
+    m.run_count = static_cast<std::uint32_t>(k);
+    ASSERT_EQ(st.save(make_params(k), m), StoreStatus::kOk);
+    StoredParams sp;
+    ParamStore fresh(fl);  // as after a reboot
+    ASSERT_EQ(fresh.load(&sp), StoreStatus::kOk);
+    EXPECT_TRUE(same(sp.params, make_params(k)));
+    EXPECT_EQ(sp.seq, static_cast<std::uint32_t>(k));
+    EXPECT_EQ(sp.meta.run_count, static_cast<std::uint32_t>(k));
+    EXPECT_EQ(sp.meta.duration_s, 2100.0);
+    EXPECT_EQ(fresh.valid_copies(), k == 1 ? 1 : 2);
+  }
+  EXPECT_EQ(fl.refused_double_program(), 0u);
+}
+
+TEST(ParamStore, CorruptedNewestCopyFallsBackToTheOther) {
+  hal_emu::EmuFlash fl;
+  ParamStore st(fl);
+  ASSERT_EQ(st.save(make_params(1), ParamMeta()), StoreStatus::kOk);  // slot 0, seq 1
+  ASSERT_EQ(st.save(make_params(2), ParamMeta()), StoreStatus::kOk);  // slot 1, seq 2
+  // Flip one bit of slot 1's payload by programming a 0 over a 1 bit (allowed on NOR only via the
+  // raw image: simulate by erasing the sector and writing a truncated record).
+  fl.erase_sector(1);
+  StoredParams sp;
+  ASSERT_EQ(st.load(&sp), StoreStatus::kOk);
+  EXPECT_TRUE(same(sp.params, make_params(1)));
+  EXPECT_EQ(st.valid_copies(), 1);
+}
+
+// Count the flash operations of one save (on a store that already holds two copies).
+static std::uint64_t ops_of_one_save() {
+  hal_emu::EmuFlash fl;
+  ParamStore st(fl);
+  st.save(make_params(1), ParamMeta());
+  st.save(make_params(2), ParamMeta());
+  const std::uint64_t before = fl.operations();
+  st.save(make_params(3), ParamMeta());
+  return fl.operations() - before;
+}
+
+TEST(ParamStore, PowerCutAtEveryOperationIndexKeepsOldOrNew) {
+  const std::uint64_t n_ops = ops_of_one_save();
+  // erase + ceil(312 / 256) = 2 programs
+  EXPECT_EQ(n_ops, 1u + (app::kParamRecordBytes + 255u) / 256u);
+  int old_seen = 0, new_seen = 0;
+  for (std::uint64_t k = 0; k <= n_ops; ++k) {
+    for (std::uint64_t seed = 0; seed < 50; ++seed) {
+      hal_emu::EmuFlash fl;
+      ParamStore st(fl);
+      ASSERT_EQ(st.save(make_params(1), ParamMeta()), StoreStatus::kOk);
+      ASSERT_EQ(st.save(make_params(2), ParamMeta()), StoreStatus::kOk);
+      fl.cut_power_at_operation(k, seed);
+      const StoreStatus s = st.save(make_params(3), ParamMeta());
+      fl.power_on();
+      ParamStore after(fl);
+      StoredParams sp;
+      ASSERT_EQ(after.load(&sp), StoreStatus::kOk) << "cut at op " << k;
+      const bool is_old = same(sp.params, make_params(2)) && sp.seq == 2;
+      const bool is_new = same(sp.params, make_params(3)) && sp.seq == 3;
+      ASSERT_TRUE(is_old || is_new) << "cut at op " << k << " seed " << seed;
+      if (k + 1 < n_ops) {
+        EXPECT_EQ(s, StoreStatus::kPowerLost);
+        EXPECT_TRUE(is_old);  // the new record's last bytes (its CRC) were never programmed
+      } else if (k + 1 == n_ops) {
+        EXPECT_EQ(s, StoreStatus::kPowerLost);  // cut in the last program: old or new, both complete
+      } else {
+        EXPECT_EQ(s, StoreStatus::kOk);  // cut armed past the write: complete
+        EXPECT_TRUE(is_new);
+      }
+      old_seen += is_old;
+      new_seen += is_new;
+      // The store keeps working after the reboot: the next save succeeds and is loaded.
+      ASSERT_EQ(after.save(make_params(4), ParamMeta()), StoreStatus::kOk);
+      ASSERT_EQ(after.load(&sp), StoreStatus::kOk);
+      EXPECT_TRUE(same(sp.params, make_params(4)));
+    }
+  }
+  EXPECT_GT(old_seen, 0);
+  EXPECT_GT(new_seen, 0);
+}
+
+TEST(ParamStore, ThousandsOfRandomPowerCutsNeverLoseBothSets) {
+  std::mt19937_64 rng(2026);
+  hal_emu::EmuFlash fl;
+  {
+    ParamStore st(fl);
+    ASSERT_EQ(st.save(make_params(1), ParamMeta()), StoreStatus::kOk);
+  }
+  double last_good = 1;  // the set that must be there (or its successor)
+  int cuts = 0, completed = 0;
+  for (int trial = 0; trial < 5000; ++trial) {
+    const double next = last_good + 1;
+    // Random cut in [0, 2 saves' worth of operations]: sometimes none of this save is hit.
+    fl.cut_power_at_operation(rng() % 8, rng());
+    ParamStore st(fl);
+    const StoreStatus s = st.save(make_params(next), ParamMeta());
+    fl.power_on();
+    ParamStore after(fl);
+    StoredParams sp;
+    ASSERT_EQ(after.load(&sp), StoreStatus::kOk) << "trial " << trial;
+    const bool is_old = same(sp.params, make_params(last_good));
+    const bool is_new = same(sp.params, make_params(next));
+    ASSERT_TRUE(is_old || is_new) << "trial " << trial;
+    if (s == StoreStatus::kOk) {
+      ASSERT_TRUE(is_new);
+    }
+    if (is_new) last_good = next;
+    cuts += s == StoreStatus::kPowerLost;
+    completed += s == StoreStatus::kOk;
+  }
+  EXPECT_GT(cuts, 1000);
+  EXPECT_GT(completed, 1000);
+}
