@@ -86,6 +86,27 @@ void FineAlignment::start(const Quat& q_b_n, double lat_rad, double h_m, double 
     P_(FineIdx::kBg + i, FineIdx::kBg + i) = cfg_.gyro_bias_sigma_radps * cfg_.gyro_bias_sigma_radps;
     P_(FineIdx::kBa + i, FineIdx::kBa + i) = cfg_.accel_bias_sigma_mps2 * cfg_.accel_bias_sigma_mps2;
   }
+  if (cfg_.start_after_coarse) {
+    // phi0 = J b + independent part, b = [b_g; b_a] (body), see FineConfig.
+    const Mat3 C = q_b_n_.toRotationMatrix();
+    const double g = earth_.g_mps2;
+    const double Wc = wgs84::kOmegaIe_radps * std::cos(lat_rad);
+    const double tl = std::tan(lat_rad);
+    Mat3 Ja_n = Mat3::Zero();  // phi from the accel bias in n
+    Ja_n(0, 1) = -1.0 / g;
+    Ja_n(1, 0) = 1.0 / g;
+    Ja_n(2, 0) = tl / g;
+    Mat3 Jg_n = Mat3::Zero();  // phi from the gyro bias in n
+    Jg_n(2, 0) = -1.0 / Wc;
+    MatRC<3, 6> J;
+    J.block<3, 3>(0, 0) = Jg_n * C;
+    J.block<3, 3>(0, 3) = Ja_n * C;
+    const MatRC<6, 6> Pb = P_.block<6, 6>(FineIdx::kBg, FineIdx::kBg);
+    const MatRC<3, 6> JPb = J * Pb;
+    P_.block<3, 3>(FineIdx::kPhi, FineIdx::kPhi) += JPb * J.transpose();
+    P_.block<3, 6>(FineIdx::kPhi, FineIdx::kBg) = JPb;
+    P_.block<6, 3>(FineIdx::kBg, FineIdx::kPhi) = JPb.transpose();
+  }
   t_s_ = t_s;
   t0_s_ = t_s;
   T_since_kf_s_ = 0.0;

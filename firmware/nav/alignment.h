@@ -69,8 +69,14 @@ struct FineConfig {
   double gyro_arw_rad_per_sqrt_s = 2.908882086657216e-8;   // 1e-4 deg/sqrt(h)
   double accel_vrw_mps_per_sqrt_s = 9.80665e-6;             // 1 ug/sqrt(Hz)
   double zero_velocity_sigma_mps = 1e-5;  // measurement noise (base vibration, quantisation)
-  double init_tilt_sigma_rad = 2.908882086657216e-4;   // 1 arcmin
-  double init_heading_sigma_rad = 1.7453292519943295e-2;  // 1 deg
+  // Initial attitude uncertainty. With start_after_coarse (default) the initial phi is modelled
+  // as the coarse alignment's error on the same static base: the bias-induced part
+  // (tilt = accel bias / g, heading = -east gyro bias / (W cos L) + tan L east accel bias / g) is
+  // correlated with the bias states, and these sigmas are the independent (noise) part on top.
+  // Without it they are the whole, uncorrelated, initial sigma (e.g. 1 arcmin / 1 deg).
+  bool start_after_coarse = true;
+  double init_tilt_sigma_rad = 9.69627362e-6;          // 2 arcsec
+  double init_heading_sigma_rad = 2.908882086657216e-4;  // 1 arcmin
   double init_vel_sigma_mps = 1e-3;
   double gyro_bias_sigma_radps = 4.84813681109536e-8;  // 0.01 deg/h prior (1 sigma)
   double accel_bias_sigma_mps2 = 4.903325e-4;          // 50 ug prior (1 sigma)
