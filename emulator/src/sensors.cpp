@@ -51,12 +51,19 @@ double Rng::normal() {
     has_spare_ = false;
     return spare_;
   }
-  const double u1 = uniform(), u2 = uniform();
-  const double r = std::sqrt(-2.0 * std::log(u1));
-  const double a = kTwoPi * u2;
-  spare_ = r * std::sin(a);
+  // Marsaglia's polar method: no trigonometry, one log and one sqrt per pair; the rejection loop
+  // accepts with probability pi/4 and is bounded (a run of 64 rejections has probability < 1e-42).
+  double u = 0.0, v = 0.0, r2 = 0.0;
+  for (int guard = 0; guard < 64; ++guard) {
+    u = 2.0 * uniform() - 1.0;
+    v = 2.0 * uniform() - 1.0;
+    r2 = u * u + v * v;
+    if (r2 < 1.0 && r2 > 0.0) break;
+  }
+  const double f = std::sqrt(-2.0 * std::log(r2) / r2);
+  spare_ = v * f;
   has_spare_ = true;
-  return r * std::cos(a);
+  return u * f;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -165,6 +172,7 @@ FogTriad::FogTriad(const Scenario& s, std::uint64_t seed)
   b_dt_ = s.truth.b_g_radps * ts_;
   for (auto& q : q_) q.lsb = s.board.fog_lsb_rad;
   for (auto& h : hist_) h.assign(2 * fir_.taps().size(), 0.0);
+  taps_rev_.assign(fir_.taps().rbegin(), fir_.taps().rend());  // taps_rev_[j] weighs the j-th oldest input
 }
 
 Vec3 FogTriad::apply_errors(const Vec3& dth) {
@@ -186,18 +194,23 @@ void FogTriad::prime(const Vec3& dth) {
 void FogTriad::step(const Vec3& dth, std::int32_t counts[3]) {
   last_x_ = apply_errors(dth);
   const std::size_t N = fir_.taps().size();
-  const double* h = fir_.taps().data();
   // hist_[a] has 2N entries, buf[i] == buf[i + N]; the window buf[pos+1 .. pos+N] holds the last N
-  // inputs, oldest first, so the loop reads contiguous memory.
+  // inputs, oldest first, so the loop reads contiguous memory against the reversed taps.
   pos_ = (pos_ + 1) % N;
+  const double* hr = taps_rev_.data();
   for (int a = 0; a < 3; ++a) {
     double* buf = hist_[a].data();
     buf[pos_] = last_x_[a];
     buf[pos_ + N] = last_x_[a];
-    const double* newest = buf + pos_ + N;
-    double y = 0.0;
-    for (std::size_t j = 0; j < N; ++j) y += h[j] * newest[-static_cast<std::ptrdiff_t>(j)];
-    counts[a] = static_cast<std::int32_t>(q_[a].step(y));
+    const double* win = buf + pos_ + 1;
+    double y0 = 0.0, y1 = 0.0;
+    std::size_t j = 0;
+    for (; j + 1 < N; j += 2) {
+      y0 += hr[j] * win[j];
+      y1 += hr[j + 1] * win[j + 1];
+    }
+    if (j < N) y0 += hr[j] * win[j];
+    counts[a] = static_cast<std::int32_t>(q_[a].step(y0 + y1));
   }
 }
 

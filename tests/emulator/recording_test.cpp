@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "common/crc32.h"
 #include "common/recording.h"
 #include "emu/frame_generator.h"
 #include "emu/recording.h"
@@ -279,4 +280,23 @@ TEST(Recording, FirmwareBlockReaderOverMemory) {
   // Too small a work buffer is refused, not overrun.
   rec::BlockReader small(rec::ByteSource{&m, &mem_read}, g_work, 100);
   EXPECT_NE(small.open(&h), rec::HeaderStatus::kOk);
+}
+
+// The slicing-by-8 CRC-32 (common/crc32.cpp) against the plain bitwise definition, every length and
+// alignment up to 300 bytes, and split updates.
+TEST(Recording, Crc32MatchesBitwiseReference) {
+  auto ref = [](const std::uint8_t* p, std::size_t n) {
+    std::uint32_t c = 0xFFFFFFFFu;
+    for (std::size_t i = 0; i < n; ++i) {
+      c ^= p[i];
+      for (int k = 0; k < 8; ++k) c = (c & 1u) ? (0xEDB88320u ^ (c >> 1)) : (c >> 1);
+    }
+    return c ^ 0xFFFFFFFFu;
+  };
+  std::vector<std::uint8_t> buf(320);
+  Rng r(9);
+  for (auto& b : buf) b = static_cast<std::uint8_t>(r.next_u64());
+  for (std::size_t off = 0; off < 8; ++off)
+    for (std::size_t n = 0; n <= 300; ++n) ASSERT_EQ(crc32(buf.data() + off, n), ref(buf.data() + off, n)) << off << " " << n;
+  EXPECT_EQ(crc32_update(crc32(buf.data(), 77), buf.data() + 77, 200), crc32(buf.data(), 277));
 }

@@ -25,7 +25,7 @@
 
 namespace rins::emu {
 
-// xoshiro256** seeded with splitmix64; normals by the Box-Muller transform (both outputs used).
+// xoshiro256** seeded with splitmix64; normals by Marsaglia's polar method (both outputs used).
 class Rng {
  public:
   explicit Rng(std::uint64_t seed, std::uint64_t stream = 0);
@@ -102,7 +102,8 @@ class FogTriad {
   Vec3 b_dt_;  // b_g * Ts
   double ts_, arw_sd_;
   DelayFir fir_;
-  std::vector<double> hist_[3];  // circular, length = taps
+  std::vector<double> hist_[3];  // circular, 2 x taps (mirrored)
+  std::vector<double> taps_rev_;
   std::size_t pos_ = 0;
   PulseQuantizer q_[3];
   FlickerBias3 flicker_;

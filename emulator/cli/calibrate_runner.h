@@ -1,0 +1,569 @@
+// The emulated online self-calibration, in-process (used by `rins-emu calibrate`, `rins-emu
+// montecarlo`, tests/calib and tests/bench/bench_calib.cpp). Header-only so every user links only
+// libraries (rins_emulator, rins_io, rins_nav, rins_calib).
+//
+// Chain (the firmware path): FrameGenerator (4 kHz encoded FPGA frames) -> decode_frame -> io::FrontEnd
+// (pulse counting, FOG delay line) -> calib::SensorCompensation (current estimates, per sample) ->
+// nav (coarse 120 s, fine 180 s, Strapdown with coning/sculling) -> calib::CalibrationFilter (43
+// states, time-sliced, closed loop: nav corrections to the strapdown, estimates to the compensation).
+// With an IMU CSV (interfaces.md section 5) the increments replace the first three stages.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "calib/compensation.h"
+#include "calib/filter.h"
+#include "common/fpga_frame.h"
+#include "common/imu_params.h"
+#include "common/units.h"
+#include "emu/frame_generator.h"
+#include "emu/scenario.h"
+#include "io/front_end.h"
+#include "nav/alignment.h"
+#include "nav/attitude.h"
+#include "nav/earth.h"
+#include "nav/strapdown.h"
+
+namespace rins::emu::calrun {
+
+// Bad input (file, line, field named in the message): the CLI maps it to exit status 2.
+struct CalibInputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+// The procedure failed (alignment impossible, filter diverged beyond recovery): exit status 1.
+struct CalibFailure : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct RunOptions {
+  calib::CalibModel model = calib::CalibModel::kPaper;
+  std::uint64_t seed = 1;
+  std::string imu_csv;           // non-empty: process this increment log instead of frames
+  bool convergence = true;       // keep the 1 Hz history
+  bool time_sliced = true;
+  int cycles_per_step = 20;
+  double duration_s = 0.0;       // > 0: stop earlier (tests; the result is then marked partial)
+};
+
+struct AttitudeResult {
+  double roll_rad = 0, pitch_rad = 0, heading_rad = 0;
+  double roll_sigma_rad = 0, pitch_sigma_rad = 0, heading_sigma_rad = 0;
+};
+
+struct RunResult {
+  std::string model;
+  ImuParams estimate;
+  double sigma_si[kNumImuParams] = {};
+  bool has_truth = false;
+  ImuParams truth;
+  AttitudeResult alignment;       // end of fine alignment, as the firmware found it
+  AttitudeResult alignment_truth;
+  double duration_s = 0.0;        // data processed
+  double path_s = 0.0;            // rotation-path time with the filter
+  // lever.outer + lever.inner (the only combination the data determine), value and sigma (m)
+  Vec3 lever_sum_m = Vec3::Zero(), lever_sum_sigma_m = Vec3::Zero();
+  std::vector<std::vector<double>> convergence;  // t_s, then (value, sigma) per parameter, report units
+  calib::CalibDiagnostics diag;
+  std::uint32_t invalid_cycles = 0, priming_cycles = 0, nav_rejected = 0;
+};
+
+// ---------------------------------------------------------------------------------------------
+namespace detail {
+
+inline AttitudeResult attitude_of(const Quat& q, const Mat3& P_phi) {
+  AttitudeResult a;
+  const nav::Euler e = nav::euler_from_quat(q);
+  a.roll_rad = e.roll_rad;
+  a.pitch_rad = e.pitch_rad;
+  a.heading_rad = e.heading_rad;
+  // phi (n frame) -> Euler: for a near-level body, pitch ~ rotation about the body x axis, roll about
+  // body y, heading = -phi_U. Project the covariance on the horizontal body axes.
+  const Mat3 C = nav::dcm_from_quat(q);
+  Vec3 xh = C.col(0);
+  xh.z() = 0;
+  Vec3 yh = C.col(1);
+  yh.z() = 0;
+  if (xh.norm() > 1e-6) xh.normalize();
+  if (yh.norm() > 1e-6) yh.normalize();
+  a.pitch_sigma_rad = std::sqrt(std::max(0.0, double(xh.transpose() * P_phi * xh)));
+  a.roll_sigma_rad = std::sqrt(std::max(0.0, double(yh.transpose() * P_phi * yh)));
+  a.heading_sigma_rad = std::sqrt(std::max(0.0, P_phi(2, 2)));
+  return a;
+}
+
+// The per-cycle processing, common to frames and CSV input.
+class Pipeline {
+ public:
+  Pipeline(const Scenario& s, const RunOptions& o) : scn_(s), opt_(o) {
+    site_.lat_rad = s.site.lat_deg * units::kDeg_rad;
+    site_.lon_rad = s.site.lon_deg * units::kDeg_rad;
+    site_.h_m = s.site.height_m;
+    comp_.set_params(s.prior);
+    t_coarse_end_ = s.timeline.coarse_alignment_s;
+    t_fine_end_ = s.timeline.coarse_alignment_s + s.timeline.fine_alignment_s;
+    t_path_end_ = s.total_duration_s();
+    const double arw = s.noise.gyro_arw_dpsh * units::kDpsh_radps;
+    const double vrw = s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2;
+    cfg_ = calib::default_calib_config(arw, vrw, s.noise.gyro_bias_instability_dph * units::kDph_radps,
+                                       s.noise.accel_bias_instability_ug * units::kUg_mps2);
+    cfg_.model = o.model;
+    if (const char* e = std::getenv("RINS_CALIB_RV")) cfg_.vel_meas_sigma_mps = std::atof(e);
+    if (const char* e = std::getenv("RINS_CALIB_RP")) cfg_.pos_meas_sigma_m = std::atof(e);
+    if (const char* e = std::getenv("RINS_CALIB_QS")) {
+      cfg_.gyro_arw_rad_per_sqrt_s *= std::atof(e);
+      cfg_.accel_vrw_mps_per_sqrt_s *= std::atof(e);
+    }
+    if (const char* e = std::getenv("RINS_CALIB_RI")) cfg_.prior_sigma.lever_inner_m.setConstant(std::atof(e));
+    if (const char* e = std::getenv("RINS_CALIB_ARW")) cfg_.gyro_arw_rad_per_sqrt_s = std::atof(e);
+    if (const char* e = std::getenv("RINS_CALIB_VRW")) cfg_.accel_vrw_mps_per_sqrt_s = std::atof(e);
+    if (const char* e = std::getenv("RINS_CALIB_BS")) {
+      cfg_.gyro_bias_rw_radps_per_sqrt_s *= std::atof(e);
+      cfg_.accel_bias_rw_mps2_per_sqrt_s *= std::atof(e);
+    }
+    cfg_.time_sliced = o.time_sliced;
+    cfg_.cycles_per_step = o.cycles_per_step;
+    nav::StrapdownConfig sc;
+    sc.height_mode = nav::HeightMode::kFree;
+    nav_.set_config(sc);
+    nav::FineConfig fc;
+    fc.gyro_arw_rad_per_sqrt_s = arw;
+    fc.accel_vrw_mps_per_sqrt_s = vrw;
+    fine_.set_config(fc);
+    coarse_.reset();
+    // Uncalibrated sensors: up to ~1000 ppm scale + ~2000 ug bias on |f| (3e-3 relative).
+    nav::CoarseConfig cc;
+    cc.gravity_tol_rel = 1e-2;
+    coarse_.set_config(cc);
+  }
+
+  void set_cycles_per_step(int n) { cfg_.cycles_per_step = n; }
+
+  // One navigation cycle of n raw (aligned, uncompensated) samples of length dt, ending at t_end
+  // (scenario time axis). Returns false when the procedure is complete.
+  bool cycle(const Vec3* dth_raw, const Vec3* dv_raw, int n, double dt, double t_end, bool valid) {
+    if (done_) return false;
+    Vec3 dth[64], dv[64];
+    calib::CycleSums sums;
+    comp_.compensate_cycle(dth_raw, dv_raw, n, dt, dth, dv, &sums);
+    const double T = sums.T_s;
+    t_last_ = t_end;
+    if (t_end <= t_coarse_end_ + 1e-9) {
+      coarse_.add_cycle(sums.dtheta_rad, sums.dv_mps, T);
+      return true;
+    }
+    if (!fine_.started()) {
+      Quat q;
+      const nav::CoarseStatus st = coarse_.solve(site_.lat_rad, site_.h_m, &q);
+      if (st != nav::CoarseStatus::kOk)
+        throw CalibFailure("coarse alignment failed (status " + std::to_string(int(st)) +
+                           "): the base is not static or the data are not an IMU at rest");
+      fine_.start(q, site_.lat_rad, site_.h_m, t_end - T);
+    }
+    if (t_end <= t_fine_end_ + 1e-9) {
+      nav::CompensatedIncrements ci;
+      nav::compensate_increments(dth, dv, n, have_prev_ ? &prev_dth_ : nullptr,
+                                 have_prev_ ? &prev_dv_ : nullptr, nav::CompensationOptions(), &ci);
+      prev_dth_ = dth[n - 1];
+      prev_dv_ = dv[n - 1];
+      have_prev_ = true;
+      fine_.step(ci.dphi_rad, ci.dv_b_mps, T);
+      return true;
+    }
+    if (!path_started_) start_path(t_end - T);
+    path_cycle(dth, dv, n, dt, sums, t_end, valid);
+    if (opt_.duration_s > 0.0 && t_end >= opt_.duration_s - 1e-9) done_ = true;
+    if (t_end >= t_path_end_ - 1e-9) done_ = true;
+    return !done_;
+  }
+
+  void finish(RunResult* r) {
+    if (!path_started_) throw CalibInputError("input too short: ends at t = " + fmt_s(t_last_) +
+                                              " s, before the end of fine alignment (" +
+                                              fmt_s(t_fine_end_) + " s)");
+    r->model = cfg_.model == calib::CalibModel::kPaper ? "paper" : "traditional";
+    r->estimate = filter_.estimate();
+    for (int i = 0; i < kNumImuParams; ++i) r->sigma_si[i] = filter_.param_sigma(i);
+    r->alignment = align_;
+    r->duration_s = t_last_;
+    r->path_s = t_last_ - t_fine_end_;
+    r->diag = filter_.diagnostics();
+    r->nav_rejected = nav_.rejected_cycles();
+    const calib::CovMat& P = filter_.covariance();
+    for (int i = 0; i < 3; ++i) {
+      r->lever_sum_m[i] = r->estimate.lever_outer_m[i] + r->estimate.lever_inner_m[i];
+      const int a = calib::kLox + i, b = calib::kRix + i;
+      r->lever_sum_sigma_m[i] = std::sqrt(std::max(0.0, P(a, a) + P(b, b) + 2 * P(a, b)));
+    }
+    r->convergence = std::move(conv_);
+  }
+
+  double fine_end_s() const { return t_fine_end_; }
+  const calib::CalibrationFilter& filter() const { return filter_; }
+  double last_time_s() const { return t_last_; }
+
+ private:
+  static std::string fmt_s(double t) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.3f", t);
+    return b;
+  }
+
+  void start_path(double t0) {
+    path_started_ = true;
+    const Mat3 P_align = fine_.attitude_covariance();
+    // Honest alignment sigma: the fine alignment's own covariance plus what the uncalibrated
+    // sensor errors (prior sigmas of bias) do to a static alignment: tilt ~ b_a/g, heading ~ b_g,E/(W cos L).
+    Mat3 P_att = P_align;
+    const double g = nav::normal_gravity_mps2(site_.lat_rad, site_.h_m);
+    const double tilt = cfg_.prior_sigma.b_a_mps2.norm() / std::sqrt(3.0) / g;
+    const double head = cfg_.prior_sigma.b_g_radps.norm() / std::sqrt(3.0) /
+                        (nav::wgs84::kOmegaIe_radps * std::cos(site_.lat_rad));
+    P_att(0, 0) += tilt * tilt;
+    P_att(1, 1) += tilt * tilt;
+    P_att(2, 2) += head * head;
+    align_ = attitude_of(fine_.q_b_n(), P_att);
+    nav::NavState s;
+    s.q_b_n = fine_.q_b_n();
+    s.v_n_mps.setZero();
+    // IMU centre = rotation centre + C_b_n l_outer (prior lever arm).
+    const Vec3 l_n = nav::dcm_from_quat(s.q_b_n) * scn_.prior.lever_outer_m;
+    const double RMh = nav::meridian_radius_m(site_.lat_rad) + site_.h_m;
+    const double RNh = nav::prime_vertical_radius_m(site_.lat_rad) + site_.h_m;
+    s.lat_rad = site_.lat_rad + l_n.y() / RMh;
+    s.lon_rad = site_.lon_rad + l_n.x() / (RNh * std::cos(site_.lat_rad));
+    s.h_m = site_.h_m + l_n.z();
+    nav_.init(s, t0);
+    filter_.init(cfg_, comp_.params(), site_);
+    next_conv_t_ = std::floor(t0) + 1.0;
+  }
+
+  void path_cycle(const Vec3* dth, const Vec3* dv, int n, double dt, const calib::CycleSums& sums,
+                  double t_end, bool valid) {
+    const nav::UpdateStatus st = nav_.update(dth, dv, n, dt);
+    if (st != nav::UpdateStatus::kOk) return;
+    const nav::CycleData& cd = nav_.last_cycle();
+    const nav::NavState& s = nav_.state();
+    const double T = sums.T_s;
+    const Vec3 w = sums.dtheta_rad / T;
+    Vec3 wdot = Vec3::Zero();
+    const int n1 = (n + 1) / 2, n2 = n - n1;
+    if (n1 > 0 && n2 > 0) {
+      wdot = (sums.dtheta_second_half_rad / (n2 * dt) - sums.dtheta_first_half_rad / (n1 * dt)) /
+             (0.5 * n * dt);
+    } else if (have_w_prev_) {
+      wdot = (w - w_prev_) / T;
+    }
+    w_prev_ = w;
+    have_w_prev_ = true;
+    calib::ErrorModelPoint pt;
+    pt.C_b_n = cd.C_b_n_mid;
+    pt.v_n_mps = s.v_n_mps;
+    pt.lat_rad = s.lat_rad;
+    pt.h_m = s.h_m;
+    pt.w_ib_b_radps = w;
+    pt.wdot_ib_b_radps2 = wdot;
+    pt.f1_b_mps2 = sums.dv_point_mps / T;
+    pt.f_b_mps2 = sums.dv_mps / T;
+    calib::MeasurementPoint mp;
+    mp.C_b_n = nav::dcm_from_quat(s.q_b_n);
+    mp.v_n_mps = s.v_n_mps;
+    mp.lat_rad = s.lat_rad;
+    mp.lon_rad = s.lon_rad;
+    mp.h_m = s.h_m;
+    mp.w_ib_b_radps = w + 0.5 * T * wdot;
+    (void)valid;  // invalid (bridged) cycles still propagate; their data error is in the nav error
+    if (debug_ && (++dbg_n_ % 20) == 0) {
+      calib::MeasVec z;
+      calib::MeasMat H;
+      calib::base_measurement(mp, site_, filter_.matrices(), &z, &H);
+      std::fprintf(stderr, "DBG t=%.3f z_v=%.3e %.3e %.3e z_p=%.3e %.3e %.3e nis=%.2f w=%.3f %.3f %.3f\n", t_end,
+                   z(0), z(1), z(2), z(3), z(4), z(5), filter_.diagnostics().last_nis, w.x(), w.y(), w.z());
+    }
+    if (filter_.cycle(pt, mp, T)) {
+      const calib::NavFeedback& fb = filter_.feedback();
+      nav_.correct(fb.phi_rad, fb.dv_mps, fb.dlat_rad, fb.dlon_rad, fb.dh_m);
+      if (fb.params_changed) comp_.set_params(filter_.estimate());
+    }
+    if (opt_.convergence && t_end >= next_conv_t_ - 1e-9) {
+      std::vector<double> row;
+      row.reserve(1 + 2 * kNumImuParams);
+      row.push_back(next_conv_t_);
+      for (int i = 0; i < kNumImuParams; ++i) {
+        const double k = imu_param_info(i).si_per_unit;
+        row.push_back(imu_param_si(filter_.estimate(), i) / k);
+        row.push_back(filter_.param_sigma(i) / k);
+      }
+      conv_.push_back(std::move(row));
+      next_conv_t_ += 1.0;
+    }
+  }
+
+  Scenario scn_;
+  RunOptions opt_;
+  calib::BaseSite site_;
+  calib::CalibConfig cfg_;
+  calib::SensorCompensation comp_;
+  nav::CoarseAlignment coarse_;
+  nav::FineAlignment fine_;
+  nav::Strapdown nav_;
+  calib::CalibrationFilter filter_;
+  AttitudeResult align_;
+  double t_coarse_end_, t_fine_end_, t_path_end_;
+  double t_last_ = 0.0;
+  bool path_started_ = false, done_ = false, have_prev_ = false, have_w_prev_ = false;
+  Vec3 prev_dth_ = Vec3::Zero(), prev_dv_ = Vec3::Zero(), w_prev_ = Vec3::Zero();
+  double next_conv_t_ = 0.0;
+  std::vector<std::vector<double>> conv_;
+  bool debug_ = std::getenv("RINS_CALIB_DEBUG") != nullptr;
+  long dbg_n_ = 0;
+};
+
+inline void fill_truth(const Scenario& s, RunResult* r, const TruthModel& truth, double t_align) {
+  r->has_truth = true;
+  r->truth = s.truth;
+  const Quat q(truth.C_b_n(t_align));
+  r->alignment_truth = attitude_of(q, Mat3::Zero());
+}
+
+}  // namespace detail
+
+// Synthetic run: frames from the emulator through the firmware chain.
+inline RunResult run_synthetic(const Scenario& s, const RunOptions& o) {
+  if (std::fabs(s.board.frame_rate_hz / s.board.nav_rate_hz - io::kSamplesPerCycle) > 1e-9)
+    throw CalibInputError(s.source + ": [board] frame_rate_hz / nav_rate_hz must be " +
+                          std::to_string(io::kSamplesPerCycle) + " for the firmware front end");
+  auto pipe = std::make_unique<detail::Pipeline>(s, o);
+  GeneratorOptions go;
+  go.fill_truth_state = false;
+  if (o.duration_s > 0.0) go.duration_s = o.duration_s + 0.1;
+  auto gen = std::make_unique<FrameGenerator>(s, o.seed, go);
+  io::FrontEndConfig fc;
+  fc.piga_counter_bits = s.board.piga_counter_bits;
+  fc.fog_lsb_rad = s.board.fog_lsb_rad;
+  for (int i = 0; i < 3; ++i) fc.piga_lsb_mps[i] = s.board.piga_lsb_mps;
+  fc.fog_delay_samples = static_cast<int>(std::lround(s.board.fog_delay_s * s.board.frame_rate_hz));
+  io::FrontEnd fe;
+  if (!fe.configure(fc)) throw CalibInputError(s.source + ": [board] not accepted by the front end");
+  const double Ts = s.sample_period_s();
+  io::Slot slots[io::kSamplesPerCycle];
+  std::uint8_t bytes[kFrameBytes];
+  io::AlignedCycle ac;
+  Vec3 dth[io::kSamplesPerCycle], dv[io::kSamplesPerCycle];
+  std::uint32_t priming = 0, invalid = 0;
+  std::uint64_t cyc = 0;
+  bool more = true;
+  while (more) {
+    int k = 0;
+    for (; k < io::kSamplesPerCycle; ++k) {
+      if (!gen->next(bytes)) break;
+      FpgaFrame f;
+      const FrameDecode d = decode_frame(bytes, &f);
+      slots[k].present = d == FrameDecode::kOk;
+      slots[k].seq = f.seq;
+      slots[k].frame = f;
+    }
+    if (k < io::kSamplesPerCycle) break;
+    fe.process(slots, 0, &ac);
+    ++cyc;
+    if ((ac.flags & io::kCyclePriming) != 0u) {
+      ++priming;
+      continue;
+    }
+    if (!ac.valid()) ++invalid;
+    for (int j = 0; j < io::kSamplesPerCycle; ++j) io::to_increments(ac.s[j], fe.config(), &dth[j], &dv[j]);
+    // Aligned cycle c holds the PIGA intervals of frames 20c-16 .. 20c+3 (FOG delay line).
+    const double t_end = (static_cast<double>(cyc) * io::kSamplesPerCycle - fc.fog_delay_samples) * Ts;
+    more = pipe->cycle(dth, dv, io::kSamplesPerCycle, Ts, t_end, ac.valid());
+  }
+  RunResult r;
+  pipe->finish(&r);
+  r.priming_cycles = priming;
+  r.invalid_cycles = invalid;
+  detail::fill_truth(s, &r, gen->truth(), pipe->fine_end_s());
+  return r;
+}
+
+// IMU CSV (interfaces.md section 5): any constant rate. Streams the file.
+inline RunResult run_csv(const Scenario& s, const RunOptions& o) {
+  std::ifstream in(o.imu_csv);
+  if (!in) throw CalibInputError(o.imu_csv + ": cannot open");
+  auto pipe = std::make_unique<detail::Pipeline>(s, o);
+  std::string line;
+  long lineno = 0;
+  std::vector<Vec3> dth, dv;
+  double t_prev = 0.0, dt = 0.0, t0 = 0.0;
+  long rows = 0;
+  int n_per_cycle = 0;
+  bool more = true;
+  while (more && std::getline(in, line)) {
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    if (std::isalpha(static_cast<unsigned char>(line[0])) || line[0] == '#') {
+      if (rows == 0) continue;
+      throw CalibInputError(o.imu_csv + ":" + std::to_string(lineno) + ": header line after data");
+    }
+    double v[7];
+    int nf = 0;
+    const char* p = line.c_str();
+    while (nf < 8) {
+      char* end = nullptr;
+      const double x = std::strtod(p, &end);
+      if (end == p) break;
+      if (nf < 7) v[nf] = x;
+      ++nf;
+      p = end;
+      while (*p == ' ' || *p == '\t') ++p;
+      if (*p == ',') ++p;
+      else break;
+    }
+    while (*p == ' ' || *p == '\t') ++p;
+    if (nf != 7 || *p != '\0')
+      throw CalibInputError(o.imu_csv + ":" + std::to_string(lineno) +
+                            ": expected 7 numeric columns t_s,dtheta_x_rad,dtheta_y_rad,dtheta_z_rad,"
+                            "dv_x_mps,dv_y_mps,dv_z_mps");
+    for (double x : v)
+      if (!std::isfinite(x))
+        throw CalibInputError(o.imu_csv + ":" + std::to_string(lineno) + ": non-finite value");
+    const Vec3 a(v[1], v[2], v[3]), b(v[4], v[5], v[6]);
+    if (a.cwiseAbs().maxCoeff() > 1.0 || b.cwiseAbs().maxCoeff() > 100.0)
+      throw CalibInputError(o.imu_csv + ":" + std::to_string(lineno) +
+                            ": increment out of range (|dtheta| > 1 rad or |dv| > 100 m/s per row)");
+    if (rows == 1) {
+      dt = v[0] - t_prev;
+      if (!(dt > 1e-6) || dt > 0.1)
+        throw CalibInputError(o.imu_csv + ":" + std::to_string(lineno) +
+                              ": sample interval " + std::to_string(dt) + " s not in (1e-6, 0.1]");
+      const double rate = 1.0 / dt;
+      n_per_cycle = rate >= 200.0 ? static_cast<int>(std::lround(rate / 200.0)) : 1;
+      if (n_per_cycle > 64) n_per_cycle = 64;
+      const double Tc = n_per_cycle * dt;
+      pipe->set_cycles_per_step(std::max(5, static_cast<int>(std::lround(0.1 / Tc))));
+      t0 = t_prev - dt;  // start of the first interval = scenario time 0
+    } else if (rows > 1) {
+      const double d = v[0] - t_prev;
+      if (std::fabs(d - dt) > 0.01 * dt)
+        throw CalibInputError(o.imu_csv + ":" + std::to_string(lineno) + ": time step " +
+                              std::to_string(d) + " s differs from the rate's " +
+                              std::to_string(dt) + " s (rate must be constant, no gaps)");
+    }
+    t_prev = v[0];
+    ++rows;
+    dth.push_back(a);
+    dv.push_back(b);
+    if (rows == 1) continue;  // the rate is known from the second row
+    while (static_cast<int>(dth.size()) >= n_per_cycle) {
+      const double t_end = (v[0] - t0) - (static_cast<double>(dth.size()) - n_per_cycle) * dt;
+      more = pipe->cycle(dth.data(), dv.data(), n_per_cycle, dt, t_end, true);
+      dth.erase(dth.begin(), dth.begin() + n_per_cycle);
+      dv.erase(dv.begin(), dv.begin() + n_per_cycle);
+      if (!more) break;
+    }
+  }
+  if (rows < 2) throw CalibInputError(o.imu_csv + ": fewer than two data rows");
+  const double need = o.duration_s > 0.0 ? o.duration_s : s.total_duration_s();
+  if (pipe->last_time_s() < need - 2.0 * n_per_cycle * dt)
+    throw CalibInputError(o.imu_csv + ": input too short: data end at t = " +
+                          std::to_string(pipe->last_time_s()) + " s, the scenario's timeline needs " +
+                          std::to_string(need) + " s");
+  RunResult r;
+  pipe->finish(&r);
+  return r;
+}
+
+inline RunResult run_calibration(const Scenario& s, const RunOptions& o) {
+  return o.imu_csv.empty() ? run_synthetic(s, o) : run_csv(s, o);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output files (interfaces.md section 4).
+inline nlohmann::json attitude_json(const AttitudeResult& a, bool with_sigma) {
+  auto one = [&](double v, double s) {
+    nlohmann::json j;
+    j["value"] = v / units::kDeg_rad;
+    if (with_sigma) j["sigma"] = s / units::kDeg_rad;
+    j["unit"] = "deg";
+    return j;
+  };
+  nlohmann::json j;
+  j["roll_deg"] = one(a.roll_rad, a.roll_sigma_rad);
+  j["pitch_deg"] = one(a.pitch_rad, a.pitch_sigma_rad);
+  j["heading_deg"] = one(a.heading_rad, a.heading_sigma_rad);
+  return j;
+}
+
+inline nlohmann::json calibration_json(const RunResult& r, bool truth) {
+  nlohmann::json j;
+  j["schema"] = "rins-calibration/1";
+  j["model"] = r.model;
+  j["duration_s"] = r.duration_s;
+  nlohmann::json p = nlohmann::json::object();
+  const ImuParams& src = truth ? r.truth : r.estimate;
+  for (int i = 0; i < kNumImuParams; ++i) {
+    const ImuParamInfo& info = imu_param_info(i);
+    nlohmann::json e;
+    e["value"] = imu_param_si(src, i) / info.si_per_unit;
+    if (!truth) e["sigma"] = r.sigma_si[i] / info.si_per_unit;
+    e["unit"] = info.unit;
+    p[info.name] = e;
+  }
+  j["parameters"] = p;
+  j["alignment"] = attitude_json(truth ? r.alignment_truth : r.alignment, !truth);
+  if (!truth) {
+    nlohmann::json ls;
+    const char* ax[3] = {"x", "y", "z"};
+    for (int i = 0; i < 3; ++i)
+      ls[std::string("lever.total.") + ax[i]] = {{"value", r.lever_sum_m[i] / units::kMm_m},
+                                                 {"sigma", r.lever_sum_sigma_m[i] / units::kMm_m},
+                                                 {"unit", "mm"}};
+    j["derived"] = ls;
+    j["filter"] = {{"epochs", r.diag.epochs},          {"scalar_updates", r.diag.updates},
+                   {"gated", r.diag.gated},            {"recoveries", r.diag.recoveries},
+                   {"covariance_resets", r.diag.covariance_resets},
+                   {"late_slices", r.diag.late_slices}, {"bad_inputs", r.diag.bad_inputs},
+                   {"invalid_cycles", r.invalid_cycles}, {"path_s", r.path_s}};
+  }
+  return j;
+}
+
+inline void write_text(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot write");
+  f << text;
+  if (!f) throw std::runtime_error(path + ": write failed");
+}
+
+inline std::string convergence_csv(const RunResult& r) {
+  std::string s = "t_s";
+  for (int i = 0; i < kNumImuParams; ++i) {
+    s += ",";
+    s += imu_param_info(i).name;
+    s += ",";
+    s += imu_param_info(i).name;
+    s += ".sigma";
+  }
+  s += "\n";
+  char b[40];
+  for (const auto& row : r.convergence) {
+    for (std::size_t k = 0; k < row.size(); ++k) {
+      std::snprintf(b, sizeof b, k == 0 ? "%.1f" : ",%.9g", row[k]);
+      s += b;
+    }
+    s += "\n";
+  }
+  return s;
+}
+
+}  // namespace rins::emu::calrun

@@ -1,0 +1,79 @@
+// rins-emu calibrate: the whole online self-calibration procedure on the emulated board
+// (shared/spec/interfaces.md section 2): coarse alignment, fine alignment, the rotation path with the
+// 43-state filter (firmware/calib), results to DIR/calibration.json, truth.json, convergence.csv.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "calibrate_runner.h"
+#include "commands.h"
+
+namespace {
+
+using namespace rins;
+using namespace rins::emu;
+
+struct CalibrateArgs {
+  std::string scenario, out, model = "paper", imu_csv;
+  std::uint64_t seed = 0;
+  bool have_seed = false;
+  bool quiet = false;
+};
+
+void run(const CalibrateArgs& a) {
+  Scenario s;
+  try {
+    s = load_scenario(a.scenario);
+  } catch (const ScenarioError& e) {
+    throw cli::InputError(e.what());
+  }
+  calrun::RunOptions o;
+  if (a.model == "paper")
+    o.model = calib::CalibModel::kPaper;
+  else if (a.model == "traditional")
+    o.model = calib::CalibModel::kTraditional;
+  else
+    throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
+  o.seed = a.have_seed ? a.seed : s.seed;
+  o.imu_csv = a.imu_csv;
+  std::error_code ec;
+  std::filesystem::create_directories(a.out, ec);
+  if (ec) throw cli::InputError("--out: cannot create directory " + a.out + ": " + ec.message());
+  const auto t0 = std::chrono::steady_clock::now();
+  calrun::RunResult r;
+  try {
+    r = calrun::run_calibration(s, o);
+  } catch (const calrun::CalibInputError& e) {
+    throw cli::InputError(e.what());
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  calrun::write_text(a.out + "/calibration.json", calrun::calibration_json(r, false).dump(2) + "\n");
+  if (r.has_truth)
+    calrun::write_text(a.out + "/truth.json", calrun::calibration_json(r, true).dump(2) + "\n");
+  calrun::write_text(a.out + "/convergence.csv", calrun::convergence_csv(r));
+  if (!a.quiet)
+    std::printf("calibrate: model %s, %.1f s of data (path %.1f s with the filter), %u epochs, "
+                "%u gated, %u recoveries; wrote %s/{calibration.json%s,convergence.csv} (%.2f s wall)\n",
+                r.model.c_str(), r.duration_s, r.path_s, r.diag.epochs, r.diag.gated,
+                r.diag.recoveries, a.out.c_str(), r.has_truth ? ",truth.json" : "", wall);
+}
+
+void setup(CLI::App& sub) {
+  auto* a = new CalibrateArgs();  // lives as long as the app (one per process)
+  sub.add_option("--scenario", a->scenario, "scenario TOML file (docs/emulator.md)")->required();
+  sub.add_option("--out", a->out, "output directory")->required();
+  sub.add_option("--model", a->model, "paper (43 states) | traditional (no Kw states) [paper]");
+  sub.add_option("--imu-csv", a->imu_csv,
+                 "process an IMU increment log (interfaces.md section 5) instead of synthesized frames");
+  sub.add_option("--seed", a->seed, "noise seed, overrides the scenario's seed")
+      ->each([a](const std::string&) { a->have_seed = true; });
+  sub.add_flag("--quiet", a->quiet, "no summary line");
+  sub.callback([a] { run(*a); });
+}
+
+cli::RegisterCommand reg("calibrate", "Run the online self-calibration (alignment + 43-state filter)",
+                         &setup);
+
+}  // namespace
