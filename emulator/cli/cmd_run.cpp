@@ -220,7 +220,7 @@ void run(const RunArgs& a) {
   std::fprintf(nav, "t_s,mode,flags,lat_deg,lon_deg,h_m,vE_mps,vN_mps,vU_mps,roll_deg,pitch_deg,heading_deg,"
                     "base_roll_deg,base_pitch_deg,base_heading_deg,enc_outer_deg,enc_inner_deg%s\n",
                gen ? ",truth_roll_deg,truth_pitch_deg,truth_heading_deg" : "");
-  std::fprintf(log, "rins-emu run: scenario %s, %s, seed %llu, duration %.3f s\n", a.scenario.c_str(),
+  std::fprintf(log, "rins-emu run: scenario %s, %s, seed %llu, duration up to %.3f s\n", a.scenario.c_str(),
                rec ? ("recording " + a.recording).c_str() : "frames in-process (gimbal commanded by the firmware)",
                static_cast<unsigned long long>(seed), duration);
   const auto wall0 = std::chrono::steady_clock::now();

@@ -57,6 +57,7 @@ bool Firmware::boot() {
   if (!comp_.set(p)) comp_.set(ImuParams());
   if (!loaded_params_) out_flags_ |= kOutNoStoredParams;
   fine_.set_config(cfg_.fine);
+  coarse_.set_config(cfg_.coarse);
   coarse_.reset();
   const std::uint32_t hz = b_.clock.cycles_per_second();
   period_cycles_ = hz / 200u;

@@ -46,6 +46,14 @@ struct FirmwareConfig {
   nav::NavState initial_state;
   nav::StrapdownConfig strapdown;
   nav::FineConfig fine;
+  // Coarse-alignment acceptance: the sensors are not yet calibrated (scale errors up to ~1000 ppm,
+  // biases up to ~1 mg on this class of IMU), so |f| may differ from normal gravity by ~2e-3.
+  nav::CoarseConfig coarse = make_coarse_config();
+  static nav::CoarseConfig make_coarse_config() {
+    nav::CoarseConfig c;
+    c.gravity_tol_rel = 5e-3;
+    return c;
+  }
   double isr_budget_s = 0.004;   // 80 % of the 5 ms period
   std::uint32_t output_decimation = 200;  // cycles per output record (200 = 1 Hz)
   std::uint32_t watchdog_ms = 100;

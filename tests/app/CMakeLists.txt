@@ -1,2 +1,24 @@
 rins_add_gtest(app_param_store_test SOURCES param_store_test.cpp LIBS rins_app rins_hal_emu)
 rins_add_gtest(app_firmware_test SOURCES firmware_test.cpp LIBS rins_app rins_hal_emu rins_nav)
+rins_add_gtest(app_no_heap_test SOURCES no_heap_test.cpp LIBS rins_app)
+# The firmware libraries must not reference the heap: no malloc/calloc/realloc/free, no operator
+# new/delete among their undefined symbols.
+add_test(NAME app_no_heap_symbols
+         COMMAND sh -c "if nm -u --format=posix $<TARGET_FILE:rins_io> $<TARGET_FILE:rins_app> | grep -E '^(malloc|calloc|realloc|free|_Znwm|_Znam|_ZdlPv|_ZdaPv|_ZdlPvm|_ZdaPvm|_ZnwmRKSt9nothrow_t) '; then echo 'heap symbol referenced'; exit 1; fi; nm -u --format=posix $<TARGET_FILE:rins_app> | grep -q crc32_update || exit 1")
+set_tests_properties(app_no_heap_symbols PROPERTIES LABELS fast)
+# rins-emu run end to end: 130 s of short-static (coarse 60 s, fine 60 s, then navigation) in-process
+# and the same from a recording; bad usage exits 2.
+if(TARGET rins-emu)
+  add_test(NAME app_run_cli
+           COMMAND sh -c "set -e; d=$(mktemp -d); \
+             $<TARGET_FILE:rins-emu> run --scenario ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml --out $d/a --duration-s 130 --quiet; \
+             grep -q 'mode nav' $d/a/log.txt; grep -q '\"final_mode\": \"nav\"' $d/a/counters.json; \
+             test $(wc -l < $d/a/nav.csv) -eq 130; \
+             $<TARGET_FILE:rins-emu> generate --scenario ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml --out $d/r.rrec --duration-s 130 --quiet; \
+             $<TARGET_FILE:rins-emu> run --scenario ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml --recording $d/r.rrec --out $d/b --quiet; \
+             grep -q '\"final_mode\": \"nav\"' $d/b/counters.json; grep -q '\"missing\": 0,' $d/b/counters.json; \
+             cmp $d/a/nav.csv $d/b/nav.csv >/dev/null || cut -d, -f1-17 $d/a/nav.csv | cmp - $d/b/nav.csv; \
+             rc=0; $<TARGET_FILE:rins-emu> run --scenario $d/none.toml --out $d/c 2>/dev/null || rc=$?; test $rc -eq 2; \
+             rm -rf $d")
+  set_tests_properties(app_run_cli PROPERTIES LABELS fast TIMEOUT 120)
+endif()

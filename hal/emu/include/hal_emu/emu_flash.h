@@ -41,6 +41,14 @@ class EmuFlash final : public hal::Flash {
   void set_time_hook(void (*hook)(void*, std::uint64_t), void* ctx) { hook_ = hook; hook_ctx_ = ctx; }
   void set_timing(const FlashTiming& t) { timing_ = t; }
   const std::vector<std::uint8_t>& raw() const { return mem_; }
+  // Replaces the whole image (a flash file from an earlier run); false if the size differs. Bytes that
+  // are not 0xFF count as programmed.
+  bool load_image(const std::vector<std::uint8_t>& img) {
+    if (img.size() != mem_.size()) return false;
+    mem_ = img;
+    for (std::size_t i = 0; i < mem_.size(); ++i) programmed_[i] = mem_[i] != 0xFFu ? 1u : 0u;
+    return true;
+  }
 
  private:
   bool cut_now();
