@@ -51,14 +51,14 @@ if(RINS_TIMING_SLOWDOWN)
 endif()
 set(RINS_REPLAY_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/replay/replay.cpp)
 rins_mps2_image(rins-m7-replay SOURCES apps/replay_main.cpp ${RINS_REPLAY_SOURCES}
-                LIBS rins_nav rins_fw_common DEFINES ${_replay_defs})
+                LIBS rins_calib rins_io rins_nav rins_fw_common DEFINES ${_replay_defs})
 # The same image with deliberate busy loops, always built: tests/timing proves with them that the
 # budget check fails on a slowed build: ~1.2 M extra instructions per cycle (over the 25 % budget)
-# and ~120 k (under the budget, but far over the baseline + 10 %).
+# and ~50 k (under the budget, but over the baseline + 10 %).
 rins_mps2_image(rins-m7-replay-slowed SOURCES apps/replay_main.cpp ${RINS_REPLAY_SOURCES}
-                LIBS rins_nav rins_fw_common DEFINES RINS_TIMING_SLOWDOWN=200000)
+                LIBS rins_calib rins_io rins_nav rins_fw_common DEFINES RINS_TIMING_SLOWDOWN=200000)
 rins_mps2_image(rins-m7-replay-slowed-growth SOURCES apps/replay_main.cpp ${RINS_REPLAY_SOURCES}
-                LIBS rins_nav rins_fw_common DEFINES RINS_TIMING_SLOWDOWN=20000)
+                LIBS rins_calib rins_io rins_nav rins_fw_common DEFINES RINS_TIMING_SLOWDOWN=8000)
 
 # Deliberately bad image (malloc + operator new): only built on request, by the test that proves the
 # post-link symbol check fails (tests/target: target_m7_symbol_check_fails).

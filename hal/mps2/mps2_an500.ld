@@ -12,7 +12,7 @@ MEMORY
 }
 
 /* Main stack (MSP); the firmware runs on it in thread mode and in the 200 Hz handler. */
-__stack_size = 0x8000;   /* 32 KiB; the stack paint check in startup.cpp reports the peak use */
+__stack_size = 0x20000;  /* 128 KiB; the replay reports the painted peak (the 43-state filter needs ~31 KiB) */
 
 ENTRY(Reset_Handler)
 

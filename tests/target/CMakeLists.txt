@@ -3,7 +3,9 @@
 #                                  checks run as post-link steps, so a forbidden symbol fails here)
 #   target_m7_symbol_check_fails   the check rejects an image that links malloc / operator new
 #   target_m7_selftest             boot, FPU (CPACR), binary64, SysTick 200 Hz, time stamp vs -icount
-#   target_m7_replay_matches_host  the replay of a 60 s recording: QEMU == host, and == truth
+#   target_m7_replay_matches_host  the replay (EMIF reader, front end, compensation, strapdown,
+#                                  43-state filter) of a 60 s recording: QEMU vs host (tolerance
+#                                  from a control host build, see compare_results.py), and truth
 #   target_m7_replay_bad_frame     the same with one corrupted frame: counted and bridged identically
 #   target_host_replay             host build only (no cross tools; label fast, runs under ASan):
 #                                  2 s with a corrupted frame, deterministic, truth checks
@@ -16,20 +18,17 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 # (the Cortex-M7 has no SIMD, so Eigen is scalar there; SSE2 packet code sums in another order).
 # The sources are compiled again here (not linked from rins_nav) so that no Eigen code of different
 # vectorization is mixed in one program.
-get_target_property(_nav_src rins_nav SOURCES)
-get_target_property(_nav_dir rins_nav SOURCE_DIR)
-get_target_property(_common_src rins_fw_common SOURCES)
-get_target_property(_common_dir rins_fw_common SOURCE_DIR)
 set(_ref_src ${PROJECT_SOURCE_DIR}/hal/mps2/replay/replay.cpp)
-foreach(s IN LISTS _nav_src)
-  list(APPEND _ref_src ${_nav_dir}/${s})
-endforeach()
-foreach(s IN LISTS _common_src)
-  list(APPEND _ref_src ${_common_dir}/${s})
+foreach(lib rins_calib rins_io rins_nav rins_fw_common)
+  get_target_property(_src ${lib} SOURCES)
+  get_target_property(_dir ${lib} SOURCE_DIR)
+  foreach(s IN LISTS _src)
+    list(APPEND _ref_src ${_dir}/${s})
+  endforeach()
 endforeach()
 add_library(rins_replay_host STATIC ${_ref_src})
 target_include_directories(rins_replay_host PUBLIC ${PROJECT_SOURCE_DIR}/hal/mps2
-                           ${PROJECT_SOURCE_DIR}/firmware)
+                           ${PROJECT_SOURCE_DIR}/firmware ${PROJECT_SOURCE_DIR}/hal/include)
 target_link_libraries(rins_replay_host PUBLIC Eigen3::Eigen)
 target_compile_definitions(rins_replay_host PUBLIC EIGEN_DONT_VECTORIZE)
 target_compile_options(rins_replay_host PRIVATE -ffp-contract=off)
@@ -67,19 +66,33 @@ set_tests_properties(target_m7_selftest PROPERTIES FIXTURES_REQUIRED m7_images
 
 add_test(NAME target_m7_replay_matches_host
          COMMAND ${_py} ${_d}/run_replay_compare.py $<TARGET_FILE:rins-target-scenario>
-                 $<TARGET_FILE:rins-replay-host> ${RINS_M7_DIR}/bin/rins-m7-replay.elf
+                 $<TARGET_FILE:rins-replay-host> $<TARGET_FILE:rins-replay-host-simd>
+                 ${RINS_M7_DIR}/bin/rins-m7-replay.elf
                  ${CMAKE_CURRENT_BINARY_DIR}/replay 60)
 set_tests_properties(target_m7_replay_matches_host PROPERTIES FIXTURES_REQUIRED m7_images
                      LABELS "target;slow" TIMEOUT 600)
 
 add_test(NAME target_m7_replay_bad_frame
          COMMAND ${_py} ${_d}/run_replay_compare.py $<TARGET_FILE:rins-target-scenario>
-                 $<TARGET_FILE:rins-replay-host> ${RINS_M7_DIR}/bin/rins-m7-replay.elf
+                 $<TARGET_FILE:rins-replay-host> $<TARGET_FILE:rins-replay-host-simd>
+                 ${RINS_M7_DIR}/bin/rins-m7-replay.elf
                  ${CMAKE_CURRENT_BINARY_DIR}/replay_bad 2 1234)
 set_tests_properties(target_m7_replay_bad_frame PROPERTIES FIXTURES_REQUIRED m7_images
                      LABELS "target;slow" TIMEOUT 300)
 
 add_test(NAME target_host_replay
          COMMAND ${_py} ${_d}/run_replay_compare.py $<TARGET_FILE:rins-target-scenario>
-                 $<TARGET_FILE:rins-replay-host> - ${CMAKE_CURRENT_BINARY_DIR}/replay_host 2 1234)
+                 $<TARGET_FILE:rins-replay-host> - - ${CMAKE_CURRENT_BINARY_DIR}/replay_host 2 1234)
 set_tests_properties(target_host_replay PROPERTIES LABELS "fast;target" TIMEOUT 120)
+
+# Control build for the agreement test: the replay core linked against the ordinary host libraries
+# (SSE2 Eigen, the project's normal flags). Two host builds whose only difference is legal
+# floating-point rounding (summation order) show how much the closed-loop filter amplifies rounding;
+# the Cortex-M7 run must not differ from the host by more than a bounded multiple of that.
+add_library(rins_replay_host_simd STATIC ${PROJECT_SOURCE_DIR}/hal/mps2/replay/replay.cpp)
+target_include_directories(rins_replay_host_simd PUBLIC ${PROJECT_SOURCE_DIR}/hal/mps2)
+target_link_libraries(rins_replay_host_simd PUBLIC rins_calib rins_io rins_nav rins_fw_common rins_hal)
+rins_firmware_target(rins_replay_host_simd)
+add_executable(rins-replay-host-simd replay_host.cpp)
+target_link_libraries(rins-replay-host-simd PRIVATE rins_replay_host_simd)
+rins_project_warnings(rins-replay-host-simd)

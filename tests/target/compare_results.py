@@ -1,34 +1,47 @@
 #!/usr/bin/env python3
-"""QEMU-vs-host agreement of the target replay, and a truth check of the navigation result.
+"""QEMU-vs-host agreement of the target replay, and truth checks of its navigation and calibration.
 
-Usage: compare_results.py HOST.bin M7.bin TRUTH.txt [--bad-frames N]
+Usage: compare_results.py HOST.bin M7.bin TRUTH.txt [--control CONTROL.bin] [--bad-frames N]
 
-1. Both runs must have the same cycle count, status and missing-sample count per cycle, and the same
-   frame/bad-frame counts.
-2. Every floating-point result (attitude quaternion, velocity, position, increment sums) of every
-   cycle must agree. Both builds compile the same sources with -ffp-contract=off (no fused
-   multiply-add; the x86-64 host has none in its baseline ISA) and scalar Eigen (EIGEN_DONT_VECTORIZE
-   on the host: the Cortex-M7 has no SIMD, and SSE2 packet code sums products in another order).
-   What remains is libm: newlib's (fdlibm) and glibc's sin/cos/atan2/asin are both faithful but not
-   always correctly rounded, so they can differ in the last bit (the earth model and the attitude
-   update call them every cycle). Measured on the 60 s scenario: first cycles differ by ~1e-16 m/s
-   in v; the differences grow with the number of cycles and during the turntable rotations (the
-   20-sample coning/sculling sums have coefficients up to ~14 and cancel) to ~4e-9 m/s in v,
-   ~5e-15 in q and ~1e-14 rad in lat/lon after 60 s. Tolerances (absolute, ~25x the measured
-   values, still far below anything a porting bug - wrong type, packing, FPU mode - produces):
-     all cycles:         q 1e-12, v 1e-7 m/s, lat/lon 1e-12 rad, h 1e-9 m;
-     cycles 1..100:      q 1e-15, v 1e-13 m/s (before the growth);
-     exact:              cycle, status, bridged samples, t_s, increment sums (integer-derived).
-   The report states how many cycles were bit-exact.
-3. Truth: after the whole scenario the attitude error (angle of q_true^-1 q_nav) must be below
-   2e-6 rad (FOG LSB 1e-7 rad, exact increments, known initial attitude; an earth-rate sign error or a
-   lost FOG delay would give > 1e-3 rad), |v| < 5e-3 m/s and the horizontal position error < 0.5 m.
+HOST.bin: the host build of the replay with the target's arithmetic (same sources, -ffp-contract=off,
+scalar Eigen). M7.bin: the Cortex-M7 image under QEMU. CONTROL.bin: a second host build that differs
+from HOST only in legal floating-point rounding (SSE2 Eigen: another summation order).
+
+1. Exact: cycle count, per-cycle status / bridged samples / cycle flags / time stamp, frame and
+   bad-frame counts, filter epochs / scalar updates / gated innovations / recoveries.
+2. Floating point. The runs are not bit-exact and cannot be: newlib's (fdlibm) and glibc's
+   sin/cos/atan2/asin are both faithful but differ in the last bit for some arguments, and the
+   closed-loop 43-state filter amplifies any rounding difference in its first seconds (huge prior
+   covariance against 1e-5 m/s measurements: 1e-16 grows to ~1e-6 in q within ~2 s, then stays).
+   The control run shows the same amplification between two host builds. Tolerances:
+     cycles 1..40 (before the filter's first feedback acts): q, lat, lon 1e-15, v 1e-13 m/s,
+       h 1e-12 m, increment sums 1e-18 rad, i.e. a few ulp: the computations are identical;
+     every cycle, absolute caps far below the navigation accuracy: q 1e-5, v 1e-4 m/s,
+       lat/lon 1e-10 rad (0.6 mm), h 1e-9 m, increment sums 1e-8 rad;
+     calibration estimates and sigmas: |host - m7| <= 0.05 sigma;
+     with --control: the worst host-vs-m7 difference (over all nav fields, relative to the
+       control's difference of that field, and over the calibration in sigma) is at most 100x the
+       control's: the target differs from the host like another legal rounding does, not more.
+3. Truth: |v| < 1e-3 m/s and horizontal position error < 0.05 m (zero-velocity / position fixes of
+   the static base), attitude error < 1e-2 rad (the filter's initial heading sigma; heading is not
+   yet observable after 60 s); every calibrated parameter within 5 sigma of the truth, and the
+   excited ones (gyro.scale.x by the outer-axis turn, accel.scale.z by gravity) within 3 sigma with
+   sigma < 5 ppm.
 """
 import math
 import sys
 
 import m7
 
+NAMES = ["cycle", "status", "missing", "cycle_flags", "t_s", "q.w", "q.x", "q.y", "q.z", "v.e",
+         "v.n", "v.u", "lat", "lon", "h", "dth.x", "dth.y", "dth.z"]
+FLOOR = [0, 0, 0, 0, 0.0, 1e-15, 1e-15, 1e-15, 1e-15, 1e-13, 1e-13, 1e-13, 1e-15, 1e-15, 1e-12,
+         1e-18, 1e-18, 1e-18]
+CAP = [0, 0, 0, 0, 0.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-4, 1e-4, 1e-4, 1e-10, 1e-10, 1e-9,
+       1e-8, 1e-8, 1e-8]
+EARLY_CYCLES = 40
+CONTROL_FACTOR = 100.0
+CAL_ABS_SIGMA = 0.05
 
 
 def quat_angle(a, b):
@@ -36,7 +49,6 @@ def quat_angle(a, b):
     small angles (acos of the dot product is not)."""
     aw, ax, ay, az = a
     bw, bx, by, bz = b
-    # conj(a) * b
     w = aw * bw + ax * bx + ay * by + az * bz
     x = aw * bx - ax * bw - ay * bz + az * by
     y = aw * by + ax * bz - ay * bw - az * bx
@@ -44,15 +56,23 @@ def quat_angle(a, b):
     return 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
 
 
+def field_maxdiff(a_recs, b_recs):
+    md = [0.0] * len(NAMES)
+    for a, b in zip(a_recs, b_recs):
+        for i in range(4, len(NAMES)):
+            md[i] = max(md[i], abs(a[i] - b[i]))
+    return md
+
+
 def main(argv):
     if len(argv) < 4:
         print(__doc__)
         return 2
-    bad_expected = 0
-    if "--bad-frames" in argv:
-        bad_expected = int(argv[argv.index("--bad-frames") + 1])
+    bad_expected = int(argv[argv.index("--bad-frames") + 1]) if "--bad-frames" in argv else 0
     host, hs = m7.read_results(argv[1])
     tgt, ts = m7.read_results(argv[2])
+    ctl, cs = (m7.read_results(argv[argv.index("--control") + 1]) if "--control" in argv
+               else (None, None))
     truth = {}
     for line in open(argv[3]):
         k, *v = line.split()
@@ -68,31 +88,79 @@ def main(argv):
         fails.append("bad_frames %d, expected %d" % (ts["bad_frames"], bad_expected))
     if ts["rejected_cycles"] != 0:
         fails.append("%d cycles rejected by the mechanization" % ts["rejected_cycles"])
-    # fields: 0..3 ints, 4 t, 5..8 q, 9..11 v, 12 lat, 13 lon, 14 h, 15..17 dtheta sums
-    names = ["cycle", "status", "missing", "reserved", "t_s", "q.w", "q.x", "q.y", "q.z", "v.e", "v.n",
-             "v.u", "lat", "lon", "h", "dth.x", "dth.y", "dth.z"]
-    tol = [0, 0, 0, 0, 0.0, 1e-12, 1e-12, 1e-12, 1e-12, 1e-7, 1e-7, 1e-7, 1e-12, 1e-12, 1e-9,
-           0.0, 0.0, 0.0]
-    tol_early = [0, 0, 0, 0, 0.0, 1e-15, 1e-15, 1e-15, 1e-15, 1e-13, 1e-13, 1e-13, 1e-15, 1e-15,
-                 1e-12, 0.0, 0.0, 0.0]
-    maxdiff = [0.0] * len(names)
+
+    ctl_md = field_maxdiff(host, ctl) if ctl else [0.0] * len(NAMES)
+    maxdiff = [0.0] * len(NAMES)
     exact = 0
     for a, b in zip(host, tgt):
-        if a == b:
-            exact += 1
+        exact += a == b
         for i in range(4):
             if a[i] != b[i]:
-                fails.append("cycle %d: %s host %d m7 %d" % (a[0], names[i], a[i], b[i]))
-        for i in range(4, len(names)):
+                fails.append("cycle %d: %s host %d m7 %d" % (a[0], NAMES[i], a[i], b[i]))
+        for i in range(4, len(NAMES)):
             d = abs(a[i] - b[i])
             maxdiff[i] = max(maxdiff[i], d)
-            t = tol_early[i] if a[0] <= 100 else tol[i]
+            t = FLOOR[i] if a[0] <= EARLY_CYCLES else CAP[i]
             if not d <= t:
                 fails.append("cycle %d: %s host %.17g m7 %.17g (|diff| %.3g > %.3g)" %
-                             (a[0], names[i], a[i], b[i], d, t))
-    print("agreement: %d cycles, %d bit-exact (%s); max |host - m7|: %s" %
-          (len(host), exact, "BIT-EXACT" if exact == len(host) else "within tolerance",
-           ", ".join("%s %.3g" % (n, d) for n, d in zip(names[4:], maxdiff[4:]))))
+                             (a[0], NAMES[i], a[i], b[i], d, t))
+    print("agreement: %d cycles, %d bit-exact; max |host - m7|: %s" %
+          (len(host), exact, ", ".join("%s %.3g" % (n, d) for n, d in zip(NAMES[4:], maxdiff[4:]))))
+    if ctl:
+        print("control:   max |host - host(SSE2)|: %s" %
+              ", ".join("%s %.3g" % (n, d) for n, d in zip(NAMES[4:], ctl_md[4:])))
+        ratios = [maxdiff[i] / max(ctl_md[i], FLOOR[i]) for i in range(5, len(NAMES))]
+        print("           worst (host - m7) / (host - control) over the fields: %.1f" % max(ratios))
+        if max(ratios) > CONTROL_FACTOR:
+            fails.append("host-vs-m7 differences are %.1f x the control's (> %.0f)" %
+                         (max(ratios), CONTROL_FACTOR))
+
+    hc, tc = hs["calib"], ts["calib"]
+    cc = cs["calib"] if cs else None
+    if hc is None or tc is None:
+        fails.append("calibration record missing (host %s, m7 %s)" % (hc is not None, tc is not None))
+    else:
+        for k in ("epochs", "updates", "gated", "recoveries"):
+            if hc[k] != tc[k]:
+                fails.append("calib %s differs: host %d m7 %d" % (k, hc[k], tc[k]))
+        worst_v = worst_s = worst_c = 0.0
+        for i in range(34):
+            sig = hc["sigma"][i]
+            for key in ("value", "sigma"):
+                d = abs(hc[key][i] - tc[key][i]) / sig
+                c = abs(hc[key][i] - cc[key][i]) / sig if cc else 0.0
+                worst_c = max(worst_c, c)
+                if key == "value":
+                    worst_v = max(worst_v, d)
+                else:
+                    worst_s = max(worst_s, d)
+                if not d <= CAL_ABS_SIGMA:
+                    fails.append("calib parameter %d %s: host %.17g m7 %.17g (%.3g sigma > %.3g)" %
+                                 (i, key, hc[key][i], tc[key][i], d, CAL_ABS_SIGMA))
+        if cc and max(worst_v, worst_s) > CONTROL_FACTOR * max(worst_c, 1e-12):
+            fails.append("calibration host-vs-m7 %.3g sigma is > %.0f x the control's %.3g sigma" %
+                         (max(worst_v, worst_s), CONTROL_FACTOR, worst_c))
+        print("calibration: %d epochs, %d scalar updates; max |host - m7| = %.3g sigma (estimates), "
+              "%.3g sigma (sigmas); control %.3g sigma" %
+              (tc["epochs"], tc["updates"], worst_v, worst_s, worst_c))
+        if tc["epochs"] < len(tgt) // 20 - 2 or tc["updates"] == 0:
+            fails.append("filter ran %d epochs / %d updates for %d cycles" %
+                         (tc["epochs"], tc["updates"], len(tgt)))
+        tv = truth.get("params_si")
+        if tv:
+            zs = [(tc["value"][i] - tv[i]) / tc["sigma"][i] for i in range(34)]
+            worst = max(range(34), key=lambda i: abs(zs[i]))
+            print("calibration vs truth: worst %.2f sigma (parameter %d); gyro.scale.x %.2f ppm "
+                  "(truth %.2f, sigma %.2f), accel.scale.z %.2f ppm (truth %.2f, sigma %.2f)" %
+                  (zs[worst], worst, tc["value"][3] * 1e6, tv[3] * 1e6, tc["sigma"][3] * 1e6,
+                   tc["value"][14] * 1e6, tv[14] * 1e6, tc["sigma"][14] * 1e6))
+            if abs(zs[worst]) > 5.0:
+                fails.append("parameter %d is %.2f sigma from the truth" % (worst, zs[worst]))
+            if len(tgt) >= 8000:  # the excitation needs the outer-axis turn (35-55 s)
+                for i in (3, 14):
+                    if abs(zs[i]) > 3.0 or tc["sigma"][i] > 5e-6:
+                        fails.append("parameter %d: %.3g +- %.3g, truth %.3g" %
+                                     (i, tc["value"][i], tc["sigma"][i], tv[i]))
     if tgt:
         last = tgt[-1]
         q_err = quat_angle(truth["q_b_n"], last[5:9])
@@ -101,17 +169,16 @@ def main(argv):
         dn = (last[12] - truth["lat_rad"][0]) * r
         de = (last[13] - truth["lon_rad"][0]) * r * math.cos(truth["lat_rad"][0])
         pos = math.hypot(dn, de)
-        dt = abs(last[4] - truth["t_s"][0])
         print("truth at t = %.4f s: attitude error %.3e rad, |v| %.3e m/s, horizontal position "
               "error %.3e m" % (last[4], q_err, v, pos))
-        if dt > 1e-9:
+        if abs(last[4] - truth["t_s"][0]) > 1e-9:
             fails.append("last cycle time %.9f != truth time %.9f" % (last[4], truth["t_s"][0]))
-        if not q_err < 2e-6:
-            fails.append("attitude error %.3e rad >= 2e-6" % q_err)
-        if not v < 5e-3:
-            fails.append("|v| %.3e m/s >= 5e-3" % v)
-        if not pos < 0.5:
-            fails.append("position error %.3e m >= 0.5" % pos)
+        if not q_err < 1e-2:
+            fails.append("attitude error %.3e rad >= 1e-2" % q_err)
+        if not v < 1e-3:
+            fails.append("|v| %.3e m/s >= 1e-3" % v)
+        if not pos < 0.05:
+            fails.append("position error %.3e m >= 0.05" % pos)
     for f in fails[:20]:
         print("FAIL", f)
     if len(fails) > 20:

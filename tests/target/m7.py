@@ -15,7 +15,9 @@ SYSCLK_HZ = 25_000_000
 NS_PER_TICK = 1e9 / SYSCLK_HZ
 INSTR_PER_TICK = NS_PER_TICK / (1 << ICOUNT_SHIFT)
 
-STAGES = ["ingest", "pulse", "delay", "mech", "filter", "cycle", "frame"]
+STAGES = ["ingest", "frontend", "comp", "mech", "filter_isr", "filter_slice", "cycle", "frame"]
+CALIB_FMT = "<8s 4I 34d 34d"
+CALIB_SIZE = struct.calcsize(CALIB_FMT)
 RESULT_FMT = "<4I d 4d 3d 3d 3d"
 RESULT_SIZE = struct.calcsize(RESULT_FMT)
 SUMMARY_HEAD_FMT = "<8s 6I"
@@ -38,17 +40,26 @@ def run_qemu(elf, semihost_args, timeout_s=600, cwd=None, shift=ICOUNT_SHIFT):
 
 
 def read_results(path):
-    """Returns (list of result tuples, summary dict) of a replay output file."""
+    """Returns (list of result tuples, summary dict) of a replay output file; the summary has the
+    calibration record under "calib" (None if the run did not write it)."""
     data = open(path, "rb").read()
     head = struct.calcsize(SUMMARY_HEAD_FMT)
     stage = struct.calcsize(STAGE_FMT)
     sum_size = head + stage * len(STAGES)
-    # The summary struct is 8-byte aligned: 8 + 24 = 32 bytes before the stage array.
-    if len(data) < sum_size or (len(data) - sum_size) % RESULT_SIZE != 0:
-        raise ValueError("%s: %d bytes is not n * %d + %d" % (path, len(data), RESULT_SIZE, sum_size))
-    n = (len(data) - sum_size) // RESULT_SIZE
+    calib = None
+    body = len(data) - sum_size
+    if body >= CALIB_SIZE and (body - CALIB_SIZE) % RESULT_SIZE == 0 and \
+            data[body - CALIB_SIZE:body - CALIB_SIZE + 8] == b"RINSCAL1":
+        c = struct.unpack_from(CALIB_FMT, data, body - CALIB_SIZE)
+        calib = {"epochs": c[1], "updates": c[2], "gated": c[3], "recoveries": c[4],
+                 "value": list(c[5:39]), "sigma": list(c[39:73])}
+        body -= CALIB_SIZE
+    if body < 0 or body % RESULT_SIZE != 0:
+        raise ValueError("%s: %d bytes is not n * %d (+ %d) + %d" %
+                         (path, len(data), RESULT_SIZE, CALIB_SIZE, sum_size))
+    n = body // RESULT_SIZE
     recs = [struct.unpack_from(RESULT_FMT, data, i * RESULT_SIZE) for i in range(n)]
-    s = data[n * RESULT_SIZE:]
+    s = data[len(data) - sum_size:]
     magic, cycles, frames, bad, rejected, overhead, stack = struct.unpack_from(SUMMARY_HEAD_FMT, s)
     if magic != b"RINSSUM1":
         raise ValueError("%s: bad summary magic %r" % (path, magic))
@@ -56,7 +67,7 @@ def read_results(path):
     for i, name in enumerate(STAGES):
         worst, at, total = struct.unpack_from(STAGE_FMT, s, head + i * stage)
         stages[name] = {"worst_ticks": worst, "worst_at": at, "total_ticks": total}
-    summary = {"cycles": cycles, "frames": frames, "bad_frames": bad, "rejected_cycles": rejected,
+    summary = {"calib": calib, "cycles": cycles, "frames": frames, "bad_frames": bad, "rejected_cycles": rejected,
                "stamp_overhead_ticks": overhead, "stack_peak_bytes": stack, "stages": stages}
     return recs, summary
 

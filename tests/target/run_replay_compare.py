@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """ctest driver: generate a recording, run the host build and the Cortex-M7 image (QEMU) of the
 replay on it, compare (compare_results.py).
-Usage: run_replay_compare.py SCENARIO_GEN HOST_REPLAY M7_ELF WORKDIR DURATION_S [CORRUPT_FRAME]
+Usage: run_replay_compare.py SCENARIO_GEN HOST_REPLAY HOST_CONTROL M7_ELF WORKDIR DURATION_S
+                             [CORRUPT_FRAME]
+HOST_CONTROL: the SSE2 host build (compare_results.py --control), "-" for none.
 M7_ELF "-" runs the host build only (twice: the runs must be identical) with the truth checks; that
 variant needs no cross toolchain and runs in the sanitizer build too."""
 import os
@@ -14,8 +16,8 @@ import m7
 
 
 def main(argv):
-    gen, host, elf, work, duration = argv[1:6]
-    corrupt = argv[6] if len(argv) > 6 else None
+    gen, host, control, elf, work, duration = argv[1:7]
+    corrupt = argv[7] if len(argv) > 7 else None
     m7.ensure_dir(work)
     rec = os.path.join(work, "scenario.rec")
     truth = os.path.join(work, "truth.txt")
@@ -26,6 +28,9 @@ def main(argv):
             os.remove(f)
     subprocess.run([gen, rec, truth, duration] + ([corrupt] if corrupt else []), check=True)
     subprocess.run([host, rec, host_out], check=True)
+    ctl_out = os.path.join(work, "control.bin")
+    if control != "-":
+        subprocess.run([control, rec, ctl_out], check=True)
     t0 = time.time()
     if elf == "-":
         rc = subprocess.run([host, rec, m7_out], check=False).returncode
@@ -39,6 +44,8 @@ def main(argv):
     args = ["compare", host_out, m7_out, truth]
     if corrupt:
         args += ["--bad-frames", "1"]
+    if control != "-":
+        args += ["--control", ctl_out]
     return compare_results.main(args)
 
 

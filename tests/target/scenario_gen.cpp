@@ -10,6 +10,10 @@
 // arrive 16 samples (4 ms) late; PIGA counters are floor(cumulative dv / LSB) + offset modulo
 // 2^24 (the offset makes them wrap during the run).
 //
+// Sensor errors (interfaces.md section 3, forward sense, applied to the exact increments):
+//   gyro bias (0.01, -0.02, 0.015) deg/h, gyro scale x +20 ppm, accel bias (50, -80, 100) ug,
+//   accel scale z +50 ppm. No noise: the recording is deterministic.
+//
 // Usage: rins-target-scenario OUT.rec TRUTH.txt [duration_s] [corrupt_frame_index]
 #include <cmath>
 #include <cstdint>
@@ -19,6 +23,7 @@
 #include <vector>
 
 #include "common/fpga_frame.h"
+#include "common/imu_params.h"
 #include "nav/attitude.h"
 #include "nav/earth.h"
 #include "replay/replay_format.h"
@@ -70,6 +75,7 @@ struct Truth {
   Mat3 C_b_n0;
   Vec3 w_ie_n;
   double g;
+  rins::ImuParams err;  // sensor errors, forward sense, SI
 };
 
 void rates(const Truth& tr, double t, Vec3* w_ib_b, Vec3* f_b) {
@@ -119,6 +125,11 @@ int main(int argc, char** argv) {
   tr.w_ie_n = Vec3(0, rins::nav::wgs84::kOmegaIe_radps * std::cos(kLat),
                    rins::nav::wgs84::kOmegaIe_radps * std::sin(kLat));
   tr.g = rins::nav::normal_gravity_mps2(kLat, kH);
+  const double dph = kDeg / 3600.0, ug = 9.80665e-6;
+  tr.err.b_g_radps = Vec3(0.01 * dph, -0.02 * dph, 0.015 * dph);
+  tr.err.S_g(0, 0) = 20e-6;
+  tr.err.b_a_mps2 = Vec3(50 * ug, -80 * ug, 100 * ug);
+  tr.err.S_a(2, 2) = 50e-6;
 
   const std::uint32_t n_frames = static_cast<std::uint32_t>(std::lround(duration / kDt / 20.0)) * 20u;
   rins::replay::RecordingHeader h;
@@ -159,6 +170,9 @@ int main(int argc, char** argv) {
   for (long j = -static_cast<long>(kFogDelay); j < static_cast<long>(n_frames); ++j) {
     Vec3 dth, dv;
     integrate(tr, j * kDt, (j + 1) * kDt, &dth, &dv);
+    // Forward sensor model on the interval integrals (linear, so exact for constant parameters).
+    dth = (Mat3::Identity() + tr.err.S_g) * dth + tr.err.b_g_radps * kDt;
+    dv = (Mat3::Identity() + tr.err.S_a) * dv + tr.err.b_a_mps2 * kDt;
     th_cum += dth;
     const std::size_t js = static_cast<std::size_t>(j + static_cast<long>(kFogDelay));
     for (int i = 0; i < 3; ++i) {
@@ -200,5 +214,8 @@ int main(int argc, char** argv) {
   if (tf == nullptr) return 1;
   std::fprintf(tf, "t_s %.17g\nq_b_n %.17g %.17g %.17g %.17g\nlat_rad %.17g\nlon_rad %.17g\nh_m %.17g\n",
                t_end, q_end.w(), q_end.x(), q_end.y(), q_end.z(), kLat, kLon, kH);
+  std::fprintf(tf, "params_si");
+  for (int i = 0; i < rins::kNumImuParams; ++i) std::fprintf(tf, " %.17g", rins::imu_param_si(tr.err, i));
+  std::fprintf(tf, "\n");
   return std::fclose(tf) == 0 ? 0 : 1;
 }

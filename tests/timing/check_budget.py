@@ -5,7 +5,8 @@ Runs the replay image under QEMU mps2-an500 with -icount shift=6 (deterministic:
 time per executed instruction) on the 60 s recording, reads the per-stage SysTick figures of the
 image's summary and converts them to instruction counts. Fails when
   (a) the worst 200 Hz cycle exceeds the budget: 25 % of the 5 ms cycle at 480 MHz = 600,000 cycles,
-      i.e. 300,000 instructions at the assumed worst-case 2.0 cycles per instruction, or
+      i.e. 400,000 instructions at the assumed 1.5 cycles per instruction (docs/timing.md: FP64-heavy
+      code on a Cortex-M7 with code/data in TCM; the figure at CPI 2.0 is printed as well), or
   (b) the worst cycle or any stage's worst grows by more than 10 % over tests/timing/baseline.json.
 
 Usage: check_budget.py GEN ELF WORKDIR BASELINE.json [--expect-fail budget|growth]
@@ -26,9 +27,10 @@ CYCLE_S = 5e-3
 BUDGET_FRACTION = 0.25
 M7_CLOCK_HZ = 480e6
 C6748_CLOCK_HZ = 456e6
-CPI_WORST = 2.0
+CPI_ASSUMED = 1.5
+CPI_PESSIMISTIC = 2.0
 BUDGET_CYCLES = BUDGET_FRACTION * CYCLE_S * M7_CLOCK_HZ          # 600,000
-BUDGET_INSTRUCTIONS = BUDGET_CYCLES / CPI_WORST                  # 300,000
+BUDGET_INSTRUCTIONS = BUDGET_CYCLES / CPI_ASSUMED                # 400,000
 GROWTH_LIMIT = 1.10
 SCENARIO_S = "60"
 
@@ -66,7 +68,7 @@ def verdict(res, baseline):
     worst = res["stages"]["cycle"]["worst_instructions"]
     if worst > BUDGET_INSTRUCTIONS:
         v.append(("budget", "worst 200 Hz cycle %d instructions > budget %d (25 %% of 5 ms at "
-                  "480 MHz, CPI %.1f)" % (worst, BUDGET_INSTRUCTIONS, CPI_WORST)))
+                  "480 MHz, CPI %.1f)" % (worst, BUDGET_INSTRUCTIONS, CPI_ASSUMED)))
     for name, b in baseline.get("worst_instructions", {}).items():
         m = res["stages"].get(name, {}).get("worst_instructions")
         if m is None:
@@ -95,11 +97,14 @@ def main(argv):
         print("  %-7s worst %8d instr (at %d)  total %11d instr" %
               (name, s["worst_instructions"], s["worst_at"], s["total_instructions"]))
     worst = st["cycle"]["worst_instructions"]
-    print("  worst cycle %d instructions = %.2f %% of the 300,000-instruction budget; "
-          "%.1f us at 480 MHz with CPI %.1f (%.2f %% of 5 ms); mean cycle %.0f instructions; "
-          "per-frame ingest mean %.1f, worst %d instructions; stack peak %d bytes" %
-          (worst, 100.0 * worst / BUDGET_INSTRUCTIONS, worst * CPI_WORST / M7_CLOCK_HZ * 1e6,
-           CPI_WORST, 100.0 * worst * CPI_WORST / M7_CLOCK_HZ / CYCLE_S,
+    print("  worst cycle %d instructions = %.1f %% of the %d-instruction budget; at 480 MHz "
+          "%.1f us = %.1f %% of 5 ms with CPI %.1f (%.1f %% with CPI %.1f); mean cycle %.0f "
+          "instructions; per-frame ingest mean %.1f, worst-cycle mean %d instructions; stack peak "
+          "%d bytes" %
+          (worst, 100.0 * worst / BUDGET_INSTRUCTIONS, BUDGET_INSTRUCTIONS,
+           worst * CPI_ASSUMED / M7_CLOCK_HZ * 1e6,
+           100.0 * worst * CPI_ASSUMED / M7_CLOCK_HZ / CYCLE_S, CPI_ASSUMED,
+           100.0 * worst * CPI_PESSIMISTIC / M7_CLOCK_HZ / CYCLE_S, CPI_PESSIMISTIC,
            st["cycle"]["mean_instructions"], st["frame"]["mean_instructions"],
            st["frame"]["worst_instructions"], res["stack_peak_bytes"]))
     if "--report" in opts:

@@ -83,7 +83,7 @@ int main() {
       .str(" frames ").u64(sum.frames).str(" bad_frames ").u64(sum.bad_frames)
       .str(" stack_peak ").u64(sum.stack_peak_bytes).str(" B\n");
   static const char* const kNames[rins::replay::kNumStages] = {
-      "ingest", "pulse", "delay", "mech", "filter", "cycle", "frame"};
+      "ingest", "frontend", "comp", "mech", "filter_isr", "filter_slice", "cycle", "frame"};
   for (int i = 0; i < static_cast<int>(rins::replay::kNumStages); ++i) {
     con.str("timing ").str(kNames[i]).str(" worst_ticks ").u64(sum.stage[i].worst_ticks)
         .str(" at ").u64(sum.stage[i].worst_cycle).str(" total_ticks ").u64(sum.stage[i].total_ticks)

@@ -9,7 +9,8 @@
 // free-running piga_counter_bits-bit snapshots. The header carries the scale factors and the initial
 // navigation state (known alignment: the replay tests the mechanization, not the alignment).
 //
-// Output: one ResultRecord (128 bytes) per 200 Hz cycle, then one SummaryRecord.
+// Output: one ResultRecord (128 bytes) per 200 Hz cycle, then one CalibRecord (the filter's final
+// estimates), then one SummaryRecord.
 #pragma once
 
 #include <cstdint>
@@ -42,7 +43,7 @@ struct ResultRecord {
   std::uint32_t cycle;            // 1-based 200 Hz cycle index
   std::uint32_t status;           // nav::UpdateStatus of the cycle
   std::uint32_t missing_samples;  // samples of the cycle that were bridged (bad frame)
-  std::uint32_t reserved;
+  std::uint32_t cycle_flags;      // io::CycleFlag bits
   double t_s;                     // time of the cycle end
   double q_b_n[4];                // attitude (w, x, y, z)
   double v_n_mps[3];              // ENU velocity
@@ -53,20 +54,31 @@ static_assert(sizeof(ResultRecord) == 128, "ResultRecord is 128 bytes");
 
 // Stages that are timed separately (instruction counts under QEMU -icount, docs/timing.md).
 enum Stage : std::uint32_t {
-  kStageIngest = 0,     // EMIF reader: 20 frames decoded and CRC-checked
-  kStagePulse = 1,      // pulse counter: PIGA snapshot differences, FOG counts -> increments
-  kStageDelay = 2,      // delay compensation: PIGA/encoder channels delayed to the FOG's 4 ms
-  kStageMech = 3,       // strapdown mechanization (coning/sculling, velocity, position, attitude)
-  kStageFilter = 4,     // calibration filter slice (0 until firmware/calib is linked)
-  kStageCycle = 5,      // the whole 200 Hz cycle (sum of the above plus glue)
-  kStageFrame = 6,      // one frame's ingest (decode + CRC + sequence check), per frame
-  kNumStages = 7,
+  kStageIngest = 0,       // EMIF latch reader: poll the FIFO (32 bus reads + CRC per frame), take_cycle
+  kStageFrontEnd = 1,     // io::FrontEnd: PIGA pulse counting + FOG delay line + bridging, counts ->
+                          // increments
+  kStageComp = 2,         // calib::SensorCompensation of the 20 samples with the current estimates
+  kStageMech = 3,         // nav::Strapdown::update (coning/sculling, velocity, position, attitude)
+  kStageFilterIsr = 4,    // CalibrationFilter::on_cycle_isr (Phi integration, epoch latch, feedback)
+  kStageFilterSlice = 5,  // one CalibrationFilter::background_slice (propagation / update slices)
+  kStageCycle = 6,        // the whole 200 Hz cycle: all of the above, incl. that cycle's slice
+  kStageFrame = 7,        // per frame: ingest / 20 (worst = worst cycle's ingest / 20)
+  kNumStages = 8,
 };
 
 struct StageTiming {
   std::uint32_t worst_ticks;      // worst single cycle (kStageFrame: worst single frame)
   std::uint32_t worst_cycle;      // cycle index of the worst (kStageFrame: frame index)
   std::uint64_t total_ticks;      // sum over the scenario
+};
+
+// The calibration filter's result at the end of the recording: every ImuParams entry
+// (common/imu_params.h order, SI, forward sense) and its 1-sigma.
+struct CalibRecord {
+  char magic[8];                  // "RINSCAL1"
+  std::uint32_t epochs, updates, gated, recoveries;
+  double value_si[34];
+  double sigma_si[34];
 };
 
 struct SummaryRecord {

@@ -1,0 +1,84 @@
+// The FPGA latch FIFO as seen through the EMIF window (hal/fpga_regs.h), backed by RAM: the replay's
+// frame source. The replay pushes the frames of a recording into it (the role of the FPGA latching
+// samples); the firmware's io::EmifLatchReader reads it through the hal::FpgaEmif interface exactly
+// as it reads the real FPGA (ID, STATUS, FIFO_LEVEL, DROP_COUNT, CTRL POP/RESET, WINDOW words).
+// Platform-neutral (used by the Cortex-M7 image and by the host reference). No heap.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+
+#include "common/fpga_frame.h"
+#include "hal/fpga_regs.h"
+#include "hal/hal.h"
+
+namespace rins {
+namespace replay {
+
+class RamFifoEmif final : public hal::FpgaEmif {
+ public:
+  static constexpr int kDepth = 64;  // frames
+
+  // Latches one frame (64 bytes). A full FIFO drops it and raises OVERFLOW / DROP_COUNT, like the FPGA.
+  void push(const std::uint8_t frame[kFrameBytes]) {
+    if (level_ == kDepth) {
+      overflow_ = true;
+      if (drops_ < 0xFFFFu) ++drops_;
+      return;
+    }
+    std::memcpy(fifo_[(head_ + level_) % kDepth], frame, kFrameBytes);
+    ++level_;
+  }
+  int level() const { return level_; }
+
+  std::uint16_t read16(std::uint16_t a) override {
+    namespace f = hal::fpga;
+    if (a >= f::kRegWindow && a < f::kRegWindow + f::kWindowWords) {
+      if (level_ == 0) return 0;
+      const std::uint8_t* p = fifo_[head_] + 2 * (a - f::kRegWindow);
+      return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+    }
+    switch (a) {
+      case f::kRegId: return f::kFpgaId;
+      case f::kRegStatus: {
+        const std::uint16_t s = static_cast<std::uint16_t>(
+            (overflow_ ? f::kStatusOverflow : 0u) | f::kStatusRunning |
+            (level_ > 0 ? f::kStatusNotEmpty : 0u));
+        overflow_ = false;
+        return s;
+      }
+      case f::kRegFifoLevel: return static_cast<std::uint16_t>(level_);
+      case f::kRegDropCount: {
+        const std::uint16_t d = drops_;
+        drops_ = 0;
+        return d;
+      }
+      case f::kRegFifoDepth: return static_cast<std::uint16_t>(kDepth);
+      default: return 0;
+    }
+  }
+
+  void write16(std::uint16_t a, std::uint16_t v) override {
+    namespace f = hal::fpga;
+    if (a != f::kRegCtrl) return;
+    if ((v & f::kCtrlFifoReset) != 0u) {
+      head_ = 0;
+      level_ = 0;
+      overflow_ = false;
+      drops_ = 0;
+    } else if ((v & f::kCtrlPop) != 0u && level_ > 0) {
+      head_ = (head_ + 1) % kDepth;
+      --level_;
+    }
+  }
+
+ private:
+  std::uint8_t fifo_[kDepth][kFrameBytes] = {};
+  int head_ = 0;
+  int level_ = 0;
+  bool overflow_ = false;
+  std::uint16_t drops_ = 0;
+};
+
+}  // namespace replay
+}  // namespace rins
