@@ -29,3 +29,12 @@ add_test(NAME timing_m7_growth_fails_when_slowed
 set_tests_properties(timing_m7_budget timing_m7_budget_fails_when_slowed
                      timing_m7_growth_fails_when_slowed PROPERTIES
                      FIXTURES_REQUIRED m7_images LABELS "timing;target;slow" TIMEOUT 600)
+
+find_program(RINS_VALGRIND valgrind)
+if(RINS_VALGRIND)
+  add_test(NAME timing_host_callgrind
+           COMMAND ${_py} ${_d}/callgrind_vs_qemu.py $<TARGET_FILE:rins-target-scenario>
+                   $<TARGET_FILE:rins-replay-host> ${RINS_M7_DIR}/bin/rins-m7-replay.elf ${_w}_callgrind)
+  set_tests_properties(timing_host_callgrind PROPERTIES FIXTURES_REQUIRED m7_images
+                       LABELS "timing;target;slow" TIMEOUT 600)
+endif()
