@@ -96,3 +96,13 @@ rins_firmware_target(rins_replay_host_simd)
 add_executable(rins-replay-host-simd replay_host.cpp)
 target_link_libraries(rins-replay-host-simd PRIVATE rins_replay_host_simd)
 rins_project_warnings(rins-replay-host-simd)
+
+# hal/c6748 compiled by the host compiler as a syntax and interface check (RINS_C6748_HOSTCHECK
+# replaces the C674x control registers by variables): every hal::Board peripheral implemented,
+# valid C++14 under the firmware warnings. Never linked into a program; cl6x builds the real thing.
+add_library(rins_hal_c6748_hostcheck OBJECT ${PROJECT_SOURCE_DIR}/hal/c6748/board_c6748.cpp
+            ${PROJECT_SOURCE_DIR}/hal/c6748/hostcheck.cpp)
+target_include_directories(rins_hal_c6748_hostcheck PRIVATE ${PROJECT_SOURCE_DIR}/hal/c6748)
+target_link_libraries(rins_hal_c6748_hostcheck PRIVATE rins_hal)
+target_compile_definitions(rins_hal_c6748_hostcheck PRIVATE RINS_C6748_HOSTCHECK)
+rins_firmware_target(rins_hal_c6748_hostcheck)
