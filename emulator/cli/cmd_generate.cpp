@@ -52,7 +52,8 @@ void run(const GenerateArgs& a) {
 }
 
 void setup(CLI::App& sub) {
-  auto* a = new GenerateArgs();  // lives as long as the app (one per process)
+  static GenerateArgs args;  // one per process, outlives the app
+  GenerateArgs* a = &args;
   sub.add_option("--scenario", a->scenario, "scenario TOML file (docs/emulator.md)")->required();
   sub.add_option("--out", a->out, "recording file to write (docs/recording-format.md)")->required();
   sub.add_option("--duration-s", a->duration_s, "emulated duration, s [scenario total: coarse + fine + path]");

@@ -1,6 +1,7 @@
 // rins-emu inspect: header fields, frame count, duration and damage report of a recording.
 #include <cinttypes>
 #include <cstdio>
+#include <memory>
 #include <string>
 
 #include "commands.h"
@@ -77,7 +78,8 @@ void run(const InspectArgs& a) {
 }
 
 void setup(CLI::App& sub) {
-  auto* a = new InspectArgs();
+  static InspectArgs args;
+  InspectArgs* a = &args;
   sub.add_option("file", a->file, "recording file")->required();
   sub.add_flag("--check-frames", a->check_frames, "also validate every frame's sync, seq tail and check word");
   sub.callback([a] { run(*a); });

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -87,6 +88,7 @@ double measure_fog_delay_s(double delay_s) {
       ++n;
     }
   }
+  std::printf("  FOG delay configured %.1f us, measured %.4f us\n", delay_s * 1e6, sum_d / n * 1e6);
   return sum_d / n;
 }
 
