@@ -236,3 +236,44 @@ TEST(Strapdown, ScullingOnTheRotatingEarth) {
   std::printf("strapdown sculling %g Hz, %g s: velocity error uncorrected %.4e m/s (theory %.4e), corrected %.4e m/s\n",
               f, dur, err[0], expect_off, err[1]);
 }
+
+TEST(Strapdown, ConstantEastVelocityAlongAParallel) {
+  // Exact moving trajectory: level, heading 90 deg, vE = 100 m/s along the 40 deg N parallel at
+  // constant height. Then C_b_n, v_n and L are constant and the body rate and specific force are
+  // constant: omega_ib_b = C_n_b (omega_ie + omega_en), f_n = (2 omega_ie + omega_en) x v - g_n, so
+  // the exact increments are rate * h. Tests the transport rate, Coriolis and position update.
+  const double vE = 100.0, dur = 600.0;
+  Euler eu;
+  eu.heading_rad = 90.0 * kDeg_rad;
+  const Mat3 C = dcm_from_euler(eu);
+  const Vec3 v(vE, 0.0, 0.0);
+  const EarthState e = earth_state(kLat, kH, v);
+  const Vec3 w_b = C.transpose() * e.omega_in_n_radps;
+  const Vec3 f_b = C.transpose() * ((2.0 * e.omega_ie_n_radps + e.omega_en_n_radps).cross(v) - e.g_n_mps2);
+  Vec3 th[kN], dv[kN];
+  for (int k = 0; k < kN; ++k) {
+    th[k] = w_b * kTs;
+    dv[k] = f_b * kTs;
+  }
+  for (HeightMode mode : {HeightMode::kFree, HeightMode::kHeldHeight}) {
+    StrapdownConfig cfg;
+    cfg.height_mode = mode;
+    cfg.h_ref_m = kH;
+    Strapdown sd(cfg);
+    NavState s = site_state(quat_from_dcm(C));
+    s.v_n_mps = v;
+    sd.init(s, 0.0);
+    const int cycles = static_cast<int>(dur / (kN * kTs) + 0.5);
+    for (int c = 0; c < cycles; ++c) sd.update(th, dv, kN, kTs);
+    const double lon_true = kLon + vE * dur / ((e.RN_m + kH) * std::cos(kLat));
+    NavErrors err = nav_errors(sd.state(), quat_from_dcm(C), kLat, lon_true, kH);
+    err.dv_mps = sd.state().v_n_mps - v;
+    EXPECT_LT(err.phi_rad.norm(), 1e-3 * kArcsec_rad);
+    EXPECT_LT(err.dv_mps.norm(), 1e-7);
+    // ~0.1 mm is the rounding of 120000 longitude additions at |lambda| = 2 rad (half an ulp each).
+    EXPECT_LT(err.dpos_m.norm(), 1e-3);
+    std::printf("east 100 m/s, %g s (%s): pos %.3e m, vel %.3e m/s, att %.3e arcsec\n", dur,
+                mode == HeightMode::kFree ? "free" : "held", err.dpos_m.norm(), err.dv_mps.norm(),
+                err.phi_rad.norm() / kArcsec_rad);
+  }
+}
