@@ -33,9 +33,9 @@ ordered_json results_to_json(const link::Results& r) {
     p[info.name] = {{"value", r.params[i].value}, {"sigma", r.params[i].sigma}, {"unit", info.unit}};
   }
   j["parameters"] = p;
-  j["alignment"] = {{"roll_deg", {{"value", r.roll_deg.value}, {"sigma", r.roll_deg.sigma}}},
-                    {"pitch_deg", {{"value", r.pitch_deg.value}, {"sigma", r.pitch_deg.sigma}}},
-                    {"heading_deg", {{"value", r.heading_deg.value}, {"sigma", r.heading_deg.sigma}}}};
+  j["alignment"] = {{"roll_deg", {{"value", r.roll_deg.value}, {"sigma", r.roll_deg.sigma}, {"unit", "deg"}}},
+                    {"pitch_deg", {{"value", r.pitch_deg.value}, {"sigma", r.pitch_deg.sigma}, {"unit", "deg"}}},
+                    {"heading_deg", {{"value", r.heading_deg.value}, {"sigma", r.heading_deg.sigma}, {"unit", "deg"}}}};
   return j;
 }
 

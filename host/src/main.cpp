@@ -336,8 +336,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    std::fprintf(stderr, "rins: error: %s (see --help)\n", e.what());
+    return 2;
   } catch (const InputError& e) {
     std::fprintf(stderr, "rins: error: %s\n", e.what());
     return 2;

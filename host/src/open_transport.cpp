@@ -19,7 +19,6 @@ std::uint32_t parse_u32(const std::string& s, const std::string& url) {
 std::unique_ptr<Transport> open_transport(const std::string& url) {
   std::smatch m;
   static const std::regex tcp(R"(^tcp://(\[[^\]]+\]|[^:/]+):(\d{1,5})$)");
-  static const std::regex usb(R"(^usb(?://([0-9a-fA-F]{4}):([0-9a-fA-F]{4}))?$)");
   static const std::regex can(R"(^can://([A-Za-z0-9_.-]+)(?:\?tx=(\w+)&rx=(\w+))?$)");
   if (std::regex_match(url, m, tcp)) {
     std::string host = m[1];
@@ -28,13 +27,17 @@ std::unique_ptr<Transport> open_transport(const std::string& url) {
     if (port < 1 || port > 65535) throw LinkError(LinkErrorKind::kUsage, "bad link URL '" + url + "': port out of range");
     return open_tcp(host, port);
   }
-  if (std::regex_match(url, m, usb)) {
-    std::uint16_t vid = kDefaultUsbVid, pid = kDefaultUsbPid;
-    if (m[1].matched) {
-      vid = static_cast<std::uint16_t>(std::stoul(m[1], nullptr, 16));
-      pid = static_cast<std::uint16_t>(std::stoul(m[2], nullptr, 16));
-    }
-    return open_usb(vid, pid);
+  if (url == "usb") return open_usb(kDefaultUsbVid, kDefaultUsbPid);
+  if (url.rfind("usb://", 0) == 0) {
+    const std::string id = url.substr(6);
+    const auto hex4 = [](const std::string& s) {
+      return s.size() == 4 && s.find_first_not_of("0123456789abcdefABCDEF") == std::string::npos;
+    };
+    const auto colon = id.find(':');
+    if (colon == std::string::npos || !hex4(id.substr(0, colon)) || !hex4(id.substr(colon + 1)))
+      throw LinkError(LinkErrorKind::kUsage, "bad link URL '" + url + "': expected usb://VID:PID with 4 hex digits each");
+    return open_usb(static_cast<std::uint16_t>(std::stoul(id.substr(0, colon), nullptr, 16)),
+                    static_cast<std::uint16_t>(std::stoul(id.substr(colon + 1), nullptr, 16)));
   }
   if (std::regex_match(url, m, can)) {
     std::uint32_t tx = CanTransport::kHostToBoardId, rx = CanTransport::kBoardToHostId;

@@ -1,3 +1,4 @@
+find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 rins_add_gtest(host_client_test SOURCES client_tcp_test.cpp can_test.cpp LIBS rins_host Threads::Threads)
@@ -16,4 +17,15 @@ if(UMOCKDEV_FOUND AND UMOCKDEV_WRAPPER)
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:verify_asan_link_order=0:abort_on_error=1")
 else()
   message(STATUS "umockdev not found: the libusb backend test is not built")
+endif()
+
+# CLI and end-to-end tests run the real binaries.
+if(TARGET rins-emu)
+  rins_add_gtest(host_cli_test SOURCES cli_test.cpp LIBS nlohmann_json::nlohmann_json TIMEOUT 120)
+  rins_add_gtest(host_e2e_test SOURCES e2e_hil_test.cpp LIBS nlohmann_json::nlohmann_json LABELS slow TIMEOUT 600)
+  foreach(t host_cli_test host_e2e_test)
+    add_dependencies(${t} rins rins-emu)
+    target_compile_definitions(${t} PRIVATE RINS_BIN="$<TARGET_FILE:rins>" RINS_EMU_BIN="$<TARGET_FILE:rins-emu>"
+                               RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  endforeach()
 endif()
