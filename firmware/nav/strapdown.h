@@ -38,6 +38,7 @@ double coning_residual_per_cycle(int n_samples, double lambda_rad, bool with_cor
 
 // Coning / sculling / rotation compensation of one cycle (body frame of the cycle start).
 // prev_dtheta / prev_dv: last sample of the previous cycle, used only when n == 1 (may be null).
+// n is clamped to [0, kMaxSubsamples] (Strapdown::update rejects such cycles before calling this).
 struct CompensatedIncrements {
   Vec3 dtheta_sum_rad;   // raw sum of the angle increments
   Vec3 dv_sum_mps;       // raw sum of the velocity increments
@@ -121,8 +122,8 @@ class Strapdown {
                       double dt_sample_s);
 
   // Feedback correction from an error-state filter (errors in the sense estimate - truth):
-  // q := exp(phi) q, v -= dv, L -= dL, lambda -= dlambda, h -= dh. Extrapolation history is
-  // shifted by the same amounts.
+  // q := exp(phi) q, v -= dv, L -= dL, lambda -= dlambda, h -= dh (h only in HeightMode::kFree;
+  // the held modes keep the reference height). Extrapolation history is shifted by the same amounts.
   void correct(const Vec3& phi_n_rad, const Vec3& dv_n_mps, double dlat_rad, double dlon_rad,
                double dh_m);
   // Overwrite the state (keeps time; clears the extrapolation history).
