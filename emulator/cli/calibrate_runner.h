@@ -119,12 +119,16 @@ class Pipeline {
     cfg_ = calib::default_calib_config(arw, vrw, s.noise.gyro_bias_instability_dph * units::kDph_radps,
                                        s.noise.accel_bias_instability_ug * units::kUg_mps2);
     cfg_.model = o.model;
+    cfg_.time_sliced = o.time_sliced;
+    cfg_.cycles_per_step = o.cycles_per_step;
     if (const char* e = std::getenv("RINS_CALIB_RV")) cfg_.vel_meas_sigma_mps = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_RP")) cfg_.pos_meas_sigma_m = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_QS")) {
       cfg_.gyro_arw_rad_per_sqrt_s *= std::atof(e);
       cfg_.accel_vrw_mps_per_sqrt_s *= std::atof(e);
     }
+    if (std::getenv("RINS_CALIB_NOSLICE")) cfg_.time_sliced = false;
+    if (const char* e = std::getenv("RINS_CALIB_N")) cfg_.cycles_per_step = std::atoi(e);
     if (const char* e = std::getenv("RINS_CALIB_RI")) cfg_.prior_sigma.lever_inner_m.setConstant(std::atof(e));
     if (const char* e = std::getenv("RINS_CALIB_ARW")) cfg_.gyro_arw_rad_per_sqrt_s = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_VRW")) cfg_.accel_vrw_mps_per_sqrt_s = std::atof(e);
@@ -132,8 +136,6 @@ class Pipeline {
       cfg_.gyro_bias_rw_radps_per_sqrt_s *= std::atof(e);
       cfg_.accel_bias_rw_mps2_per_sqrt_s *= std::atof(e);
     }
-    cfg_.time_sliced = o.time_sliced;
-    cfg_.cycles_per_step = o.cycles_per_step;
     nav::StrapdownConfig sc;
     sc.height_mode = nav::HeightMode::kFree;
     nav_.set_config(sc);

@@ -66,7 +66,7 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
       floor_var_[s] = nav_floor[s] * nav_floor[s];
       ceil_var_[s] = nav_ceil[s] * nav_ceil[s];
     } else {
-      floor_var_[s] = 1e-8 * sigma0_[s] * sigma0_[s];  // sigma floor 1e-4 of the prior
+      floor_var_[s] = 1e-12 * sigma0_[s] * sigma0_[s];  // sigma floor 1e-6 of the prior
       ceil_var_[s] = 100.0 * sigma0_[s] * sigma0_[s];
     }
   }
@@ -268,7 +268,8 @@ void CalibrationFilter::slice_finish() {
   x_.setZero();
 }
 
-bool CalibrationFilter::cycle(const ErrorModelPoint& pt, const MeasurementPoint& mp, double T_s) {
+bool CalibrationFilter::on_cycle_isr(const ErrorModelPoint& pt, const MeasurementPoint& mp,
+                                     double T_s) {
   const bool finite = pt.C_b_n.allFinite() && pt.v_n_mps.allFinite() && std::isfinite(pt.lat_rad) &&
                       std::isfinite(pt.h_m) && pt.w_ib_b_radps.allFinite() &&
                       pt.wdot_ib_b_radps2.allFinite() && pt.f1_b_mps2.allFinite() &&
@@ -290,16 +291,20 @@ bool CalibrationFilter::cycle(const ErrorModelPoint& pt, const MeasurementPoint&
   T_acc_s_ += T_s;
 
   bool produced = false;
-  if (stage_ != 0) {  // one slice per cycle
-    switch (stage_) {
-      case 1: slice_propagate_cross(); stage_ = 2; break;
-      case 2: slice_propagate_nav(); stage_ = 3; break;
-      case 3: slice_update(); stage_ = 4; break;
-      default: slice_finish(); stage_ = 0; produced = true; break;
-    }
+  if (stage_ == 4) {  // the update is done: feedback now, carried through this cycle's Phi
+    slice_finish();
+    stage_ = 0;
+    produced = true;
   }
   if (++cycle_in_step_ >= cfg_.cycles_per_step) {
     cycle_in_step_ = 0;
+    if (stage_ != 0) {  // previous epoch not finished: finish it now (bounded: <= 3 slices)
+      ++diag_.late_slices;
+      while (stage_ != 0 && stage_ != 4) background_slice();
+      slice_finish();
+      stage_ = 0;
+      produced = true;
+    }
     A_lat_ = A_acc_;
     B_lat_ = B_acc_;
     T_lat_s_ = T_acc_s_;
@@ -307,6 +312,11 @@ bool CalibrationFilter::cycle(const ErrorModelPoint& pt, const MeasurementPoint&
     B_acc_.setZero();
     T_acc_s_ = 0.0;
     base_measurement(mp, site_, m_, &z_, &H_);
+    if (produced) {  // the feedback made in this cycle is applied to the nav after this call
+      VecN<kNumNavStates> xf;
+      xf << fb_.phi_rad, fb_.dv_mps, fb_.dlat_rad, fb_.dlon_rad, fb_.dh_m;
+      z_ -= H_.block<6, kNumNavStates>(0, 0) * xf;
+    }
     ++diag_.epochs;
     stage_ = 1;
     if (!cfg_.time_sliced) {
@@ -318,6 +328,21 @@ bool CalibrationFilter::cycle(const ErrorModelPoint& pt, const MeasurementPoint&
       produced = true;
     }
   }
+  return produced;
+}
+
+bool CalibrationFilter::background_slice() {
+  switch (stage_) {
+    case 1: slice_propagate_cross(); stage_ = 2; return true;
+    case 2: slice_propagate_nav(); stage_ = 3; return true;
+    case 3: slice_update(); stage_ = 4; return false;
+    default: return false;
+  }
+}
+
+bool CalibrationFilter::cycle(const ErrorModelPoint& pt, const MeasurementPoint& mp, double T_s) {
+  const bool produced = on_cycle_isr(pt, mp, T_s);
+  background_slice();
   return produced;
 }
 

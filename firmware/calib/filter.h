@@ -85,6 +85,7 @@ struct CalibDiagnostics {
   uint32_t floors_applied = 0;       // variances raised to their floor
   uint32_t clamps_applied = 0;       // variances scaled down to their ceiling
   uint32_t bad_inputs = 0;           // cycles with non-finite input (skipped)
+  uint32_t late_slices = 0;          // slices forced into the ISR by the next epoch
   double last_nis = 0.0;             // normalised innovation squared of the last epoch (6 dof)
 };
 
@@ -96,7 +97,14 @@ class CalibrationFilter {
   // pt = the cycle's midpoint kinematics, mp = the navigation output at the cycle end.
   // Returns true when this cycle produced feedback (then apply feedback() and, if
   // params_changed, reload the compensation from estimate()).
+  // Equivalent to on_cycle_isr() followed by one background_slice().
   bool cycle(const ErrorModelPoint& pt, const MeasurementPoint& mp, double T_s);
+  // The same split for an app with an ISR and a background loop: on_cycle_isr() integrates F,
+  // latches epochs and applies a finished update (cheap, bounded); background_slice() runs one
+  // pending slice (propagation / update) and returns true while more are pending. A slice still
+  // pending at the next epoch is run synchronously in the ISR (counted as late_slices).
+  bool on_cycle_isr(const ErrorModelPoint& pt, const MeasurementPoint& mp, double T_s);
+  bool background_slice();
 
   const NavFeedback& feedback() const { return fb_; }
   const ImuParams& estimate() const { return est_; }
