@@ -2,6 +2,7 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 rins_add_gtest(host_client_test SOURCES client_tcp_test.cpp can_test.cpp LIBS rins_host Threads::Threads)
+rins_add_gtest(host_report_test SOURCES report_test.cpp LIBS rins_host)
 
 
 # libusb backend against umockdev (runs under umockdev-wrapper, which preloads libumockdev-preload).
