@@ -312,3 +312,22 @@ TEST(ImageFile, HeaderRoundTripAndCrc) {
   buf[20] ^= 1;
   EXPECT_FALSE(decode_image_file_header(buf, sizeof buf, &g));
 }
+
+TEST(Messages, PayloadSizesMatchDocsProtocolMd) {
+  std::uint8_t buf[kMaxPayload];
+  EXPECT_EQ(encode(StatusInfo(), buf, sizeof buf), 55u);
+  EXPECT_EQ(encode(Telemetry(), buf, sizeof buf), 331u);
+  EXPECT_EQ(encode(Results(), buf, sizeof buf), 603u);
+  EXPECT_EQ(encode(ParamValues(), buf, sizeof buf), 273u);
+  EXPECT_EQ(encode(ImageHeader(), buf, sizeof buf), 48u);
+  EXPECT_EQ(encode(Ack(), buf, sizeof buf), 6u);
+  EXPECT_EQ(encode(AuthInfo(), buf, sizeof buf), 12u);
+  // too small a buffer: nothing written, 0 returned
+  EXPECT_EQ(encode(Results(), buf, 602), 0u);
+  // a truncated or over-long payload never decodes
+  Results r;
+  const std::size_t n = encode(Results(), buf, sizeof buf);
+  EXPECT_FALSE(decode(buf, n - 1, 1, &r));
+  EXPECT_FALSE(decode(buf, n + 1, 1, &r));
+  EXPECT_TRUE(decode(buf, n, 1, &r));
+}
