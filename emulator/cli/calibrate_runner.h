@@ -276,8 +276,13 @@ class Pipeline {
     pt.h_m = s.h_m;
     pt.w_ib_b_radps = w;
     pt.wdot_ib_b_radps2 = wdot;
-    pt.f1_b_mps2 = sums.dv_point_mps / T;
-    pt.f_b_mps2 = sums.dv_mps / T;
+    if (measured_forces_) {
+      pt.f1_b_mps2 = sums.dv_point_mps / T;
+      pt.f_b_mps2 = sums.dv_mps / T;
+    } else {
+      calib::stationary_base_forces(cd.C_b_n_mid, s.lat_rad, s.h_m, w, wdot, filter_.matrices(),
+                                    &pt.f_b_mps2, &pt.f1_b_mps2);
+    }
     calib::MeasurementPoint mp;
     mp.C_b_n = nav::dcm_from_quat(s.q_b_n);
     mp.v_n_mps = s.v_n_mps;
@@ -329,6 +334,7 @@ class Pipeline {
   double next_conv_t_ = 0.0;
   std::vector<std::vector<double>> conv_;
   bool debug_ = std::getenv("RINS_CALIB_DEBUG") != nullptr;
+  bool measured_forces_ = std::getenv("RINS_CALIB_MEASURED_F") != nullptr;
   long dbg_n_ = 0;
 };
 

@@ -135,7 +135,16 @@ class HilBoard final : public link::LinkHandler {
   bool cycle() {
     uptime_us_ += 5000;
     if (!run_ || state_ != link::CalState::kRunning) return false;
-    if (!run_->step()) {
+    bool more = false;
+    try {
+      more = run_->step();
+    } catch (const std::exception& e) {  // e.g. coarse alignment impossible: the procedure fails
+      state_ = link::CalState::kFailed;
+      results_.cal_state = static_cast<std::uint8_t>(state_);
+      std::fprintf(stderr, "hil: calibration failed: %s\n", e.what());
+      return false;
+    }
+    if (!more) {
       const calrun::RunResult& r = run_->result();
       results_.cal_state = static_cast<std::uint8_t>(link::CalState::kDone);
       results_.model = r.model == "traditional" ? 1 : 0;
@@ -268,7 +277,9 @@ class HilBoard final : public link::LinkHandler {
 
  private:
   link::LinkMode mode() const {
-    if (state_ != link::CalState::kRunning || !run_) return state_ == link::CalState::kDone ? link::LinkMode::kNavigating : link::LinkMode::kIdle;
+    if (state_ == link::CalState::kFailed) return link::LinkMode::kFault;
+    if (state_ != link::CalState::kRunning || !run_)
+      return state_ == link::CalState::kDone ? link::LinkMode::kNavigating : link::LinkMode::kIdle;
     const double t = run_->t_s();
     if (t <= scn_.timeline.coarse_alignment_s) return link::LinkMode::kCoarseAlign;
     if (!run_->path_started()) return link::LinkMode::kFineAlign;

@@ -193,6 +193,8 @@ void validate_scenario(const Scenario& s) {
   if (!in(b.encoder_rate_hz, 1, 1e6)) bad("board.encoder_rate_hz out of range");
   if (!in(b.encoder_latency_s, 0, 0.01)) bad("board.encoder_latency out of range [0, 10] ms");
   if (b.outer_axis != 0 && b.outer_axis != 1) bad("board.outer_axis must be \"x\" or \"y\"");
+  if (!in(b.base_heading_deg, -360, 360) || !in(b.base_pitch_deg, -10, 10) || !in(b.base_roll_deg, -10, 10))
+    bad("board.base_heading_deg / base_pitch_deg / base_roll_deg out of range");
   for (int i = 0; i < kNumImuParams; ++i)
     if (!std::isfinite(imu_param_si(s.truth, i)) || !std::isfinite(imu_param_si(s.prior, i)))
       bad(std::string("non-finite parameter ") + imu_param_info(i).name);
@@ -300,7 +302,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     check_unknown(c, t, "[board]",
                   {"fog_lsb_arcsec", "fog_delay_ms", "fog_cutoff_hz", "piga_lsb_mps", "piga_counter_bits",
                    "encoder_bits", "encoder_rate_hz", "encoder_latency_us", "frame_rate_hz", "nav_rate_hz",
-                   "outer_axis"});
+                   "outer_axis", "base_heading_deg", "base_pitch_deg", "base_roll_deg"});
     Board& b = s.board;
     if (auto* x = t.get("frame_rate_hz")) b.frame_rate_hz = get_num(c, "board.frame_rate_hz", *x, 100, 100000);
     if (auto* x = t.get("nav_rate_hz")) {
@@ -317,6 +319,9 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     if (auto* x = t.get("encoder_bits")) b.encoder_bits = static_cast<int>(get_int(c, "board.encoder_bits", *x, 1, 32));
     if (auto* x = t.get("encoder_rate_hz")) b.encoder_rate_hz = get_num(c, "board.encoder_rate_hz", *x, 1, 1e6);
     if (auto* x = t.get("encoder_latency_us")) b.encoder_latency_s = get_num(c, "board.encoder_latency_us", *x, 0, 10000) * 1e-6;
+    if (auto* x = t.get("base_heading_deg")) b.base_heading_deg = get_num(c, "board.base_heading_deg", *x, -360, 360);
+    if (auto* x = t.get("base_pitch_deg")) b.base_pitch_deg = get_num(c, "board.base_pitch_deg", *x, -10, 10);
+    if (auto* x = t.get("base_roll_deg")) b.base_roll_deg = get_num(c, "board.base_roll_deg", *x, -10, 10);
     if (auto* x = t.get("outer_axis")) {
       const std::string a = get_str(c, "board.outer_axis", *x);
       if (a == "x") b.outer_axis = 0;
@@ -375,6 +380,12 @@ std::string canonical_text(const Scenario& s) {
   put("board.frame_rate_hz", s.board.frame_rate_hz);
   put("board.nav_rate_hz", s.board.nav_rate_hz);
   put("board.outer_axis", s.board.outer_axis);
+  // Base orientation: only when not the default, so digests of existing scenarios do not change.
+  if (s.board.base_heading_deg != 0.0 || s.board.base_pitch_deg != 0.0 || s.board.base_roll_deg != 0.0) {
+    put("board.base_heading_deg", s.board.base_heading_deg);
+    put("board.base_pitch_deg", s.board.base_pitch_deg);
+    put("board.base_roll_deg", s.board.base_roll_deg);
+  }
   return o;
 }
 

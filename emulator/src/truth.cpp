@@ -76,7 +76,7 @@ inline Mat3 cbn_from(int outer_axis, double co, double so, double ci, double si)
   Mat3 Ro;
   if (outer_axis == 0) Ro << 1.0, 0.0, 0.0, 0.0, co, -so, 0.0, so, co;
   else Ro << co, 0.0, so, 0.0, 1.0, 0.0, -so, 0.0, co;
-  return Ro * Rz;  // C_b_t = R_outer(theta_o) * Rz(theta_i), C_t_n = I
+  return Ro * Rz;  // C_b_t = R_outer(theta_o) * Rz(theta_i)
 }
 
 }  // namespace
@@ -95,6 +95,16 @@ TruthModel::TruthModel(const Scenario& s, MotionSource source) : scn_(s), source
   l_outer_b_ = s.truth.lever_outer_m;
   r_b_ = s.truth.lever_outer_m + s.truth.lever_inner_m;
   outer_axis_ = s.board.outer_axis;
+  {
+    const double h = s.board.base_heading_deg * units::kDeg_rad, p = s.board.base_pitch_deg * units::kDeg_rad,
+                 r = s.board.base_roll_deg * units::kDeg_rad;
+    Mat3 Rzm, Rxm, Rym;
+    Rzm << std::cos(-h), -std::sin(-h), 0.0, std::sin(-h), std::cos(-h), 0.0, 0.0, 0.0, 1.0;
+    Rxm << 1.0, 0.0, 0.0, 0.0, std::cos(p), -std::sin(p), 0.0, std::sin(p), std::cos(p);
+    Rym << std::cos(r), 0.0, std::sin(r), 0.0, 1.0, 0.0, -std::sin(r), 0.0, std::cos(r);
+    C_t_n_ = Rzm * Rxm * Rym;  // docs/conventions.md: C = Rz(-psi) Rx(theta) Ry(gamma)
+    base_level_ = h == 0.0 && p == 0.0 && r == 0.0;
+  }
   accel_radps2_ = s.path.accel_dps2 * units::kDeg_rad;
   if (source == MotionSource::kScenarioPath) {
     const double rate = s.path.rate_dps * units::kDeg_rad;
@@ -206,7 +216,7 @@ void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f) const {
     ri = p.ri + p.ai * tau;
   }
   const double co = std::cos(tho), so = std::sin(tho), ci = std::cos(thi), si = std::sin(thi);
-  const Mat3 Cbn = cbn_from(outer_axis_, co, so, ci, si);
+  const Mat3 Cbn = base_level_ ? cbn_from(outer_axis_, co, so, ci, si) : Mat3(C_t_n_ * cbn_from(outer_axis_, co, so, ci, si));
   const Vec3 wie_b = Cbn.transpose() * omega_ie_n_;
   const Vec3 g_b = g_mps2_ * Cbn.row(2).transpose();
   if (!p.moving) {
@@ -236,7 +246,7 @@ void TruthModel::eval_state(const Piece& p, double t, TruthState* st) const {
   st->outer = AxisState{tho, ro, p.ao};
   st->inner = AxisState{thi, ri, p.ai};
   const double co = std::cos(tho), so = std::sin(tho), ci = std::cos(thi), si = std::sin(thi);
-  st->C_b_n = cbn_from(outer_axis_, co, so, ci, si);
+  st->C_b_n = C_t_n_ * cbn_from(outer_axis_, co, so, ci, si);
   Vec3 w, f;
   eval(p, t, &w, &f);
   st->omega_ib_b_radps = w;
@@ -300,7 +310,7 @@ TruthState TruthModel::state(double t_s) const {
 Mat3 TruthModel::C_b_n(double t_s) const {
   double o, i;
   gimbal_angles(t_s, &o, &i);
-  return cbn_from(outer_axis_, std::cos(o), std::sin(o), std::cos(i), std::sin(i));
+  return C_t_n_ * cbn_from(outer_axis_, std::cos(o), std::sin(o), std::cos(i), std::sin(i));
 }
 
 void TruthModel::gimbal_angles(double t_s, double* outer_rad, double* inner_rad) const {

@@ -266,3 +266,41 @@ TEST(Truth, ImuCentreVelocityFromOuterLever) {
   EXPECT_LT((t.state(tc).imu_velocity_n_mps - v_fd).norm(), 1e-9);
   EXPECT_GT(v_fd.norm(), 1e-3);
 }
+
+TEST(Truth, BaseOrientationFollowsTheEulerConvention) {
+  Scenario s = default_scenario();
+  s.board.base_heading_deg = 90.0;  // base y points East, base x South
+  {
+    const TruthModel t(s);
+    const Mat3 C = t.C_b_n(0.0);
+    EXPECT_LT((C.col(0) - dir('S')).norm(), 1e-15);
+    EXPECT_LT((C.col(1) - dir('E')).norm(), 1e-15);
+    EXPECT_LT((C.col(2) - dir('U')).norm(), 1e-15);
+    // After the first stage (O+90 about base x = South): X S, Y U, Z W.
+    const Mat3 C1 = t.C_b_n(500.0);
+    EXPECT_LT((C1.col(1) - dir('U')).norm(), 1e-12);
+    EXPECT_LT((C1.col(2) - dir('W')).norm(), 1e-12);
+  }
+  s.board.base_heading_deg = 30.0;
+  s.board.base_pitch_deg = 0.5;
+  s.board.base_roll_deg = -0.3;
+  const TruthModel t(s);
+  const Mat3 C = t.C_b_n(0.0);
+  EXPECT_NEAR(std::atan2(C(0, 1), C(1, 1)), 30.0 * kDeg_rad, 1e-14);   // heading: North -> body y, clockwise
+  EXPECT_NEAR(std::asin(C(2, 1)), 0.5 * kDeg_rad, 1e-14);              // pitch: body y above horizontal
+  EXPECT_NEAR(std::atan2(-C(2, 0), C(2, 2)), -0.3 * kDeg_rad, 1e-14);  // roll: body x down positive
+  // Static increments follow: earth rate and gravity seen through the tilted, rotated base.
+  const double Ts = s.sample_period_s();
+  const Increment inc = t.interval_len(10.0, Ts);
+  EXPECT_LT((inc.dtheta_rad - C.transpose() * t.omega_ie_n() * Ts).norm(), 1e-18);
+  EXPECT_LT((inc.dv_mps - C.transpose() * Vec3(0, 0, t.gravity_mps2()) * Ts).norm(), 1e-15);
+  EXPECT_GT(std::abs(inc.dv_mps.x()), 1e-5);  // the tilt shows in the x accelerometer
+  // Key parsing and digest: the default orientation leaves the digest unchanged.
+  const Scenario a = parse_scenario("schema = \"rins-scenario/1\"\n[site]\nlatitude_deg = 1\nlongitude_deg = 2\nheight_m = 3\n"
+                                    "[board]\nbase_heading_deg = 0\n", "a");
+  const Scenario b = parse_scenario("schema = \"rins-scenario/1\"\n[site]\nlatitude_deg = 1\nlongitude_deg = 2\nheight_m = 3\n", "b");
+  EXPECT_EQ(scenario_digest(a), scenario_digest(b));
+  Scenario c = b;
+  c.board.base_heading_deg = 1.0;
+  EXPECT_NE(scenario_digest(b), scenario_digest(c));
+}

@@ -71,6 +71,11 @@ struct Board {
   double frame_rate_hz = 4000.0;    // FPGA latch rate
   double nav_rate_hz = 200.0;       // navigation interrupt rate (frame_rate_hz / nav_rate_hz integer)
   int outer_axis = 0;               // outer gimbal axis in the base frame: 0 = base x (East), 1 = base y (North)
+  // Orientation of the base (marble) in ENU, docs/conventions.md Euler angles: C_t_n =
+  // Rz(-heading) Rx(pitch) Ry(roll). Default 0: base x East, y North, z Up.
+  double base_heading_deg = 0.0;    // base y axis from North, clockwise
+  double base_pitch_deg = 0.0;      // base y axis above the horizontal
+  double base_roll_deg = 0.0;       // base x axis down about base y
 };
 
 struct Scenario {

@@ -1,5 +1,5 @@
-// Truth model: a stationary turntable base at the site on the rotating Earth carrying a dual-axis
-// gimbal (outer axis fixed to the base, inner axis = IMU z). Everything is analytic: each gimbal
+// Truth model: a stationary turntable base at the site on the rotating Earth (orientation C_t_n from
+// [board] base_*_deg, default level with x East) carrying a dual-axis gimbal (outer axis fixed to the base, inner axis = IMU z). Everything is analytic: each gimbal
 // angle is a piecewise quadratic of time (trapezoidal rate profiles with finite angular
 // acceleration), so attitude, rates and specific force are known in closed form at any instant.
 //
@@ -94,6 +94,7 @@ class TruthModel {
   double gravity_mps2() const { return g_mps2_; }
   const Vec3& omega_ie_n() const { return omega_ie_n_; }
   const Vec3& lever_total_b_m() const { return r_b_; }
+  const Mat3& C_t_n() const { return C_t_n_; }  // base (turntable) frame to ENU
   const Scenario& scenario() const { return scn_; }
 
   // Somigliana normal gravity with the WGS-84 height correction (m/s^2).
@@ -117,6 +118,8 @@ class TruthModel {
   Scenario scn_;
   MotionSource source_;
   Vec3 omega_ie_n_;
+  Mat3 C_t_n_ = Mat3::Identity();
+  bool base_level_ = true;  // C_t_n = I
   double g_mps2_;
   Vec3 r_b_;      // lever_outer + lever_inner
   Vec3 l_outer_b_;
