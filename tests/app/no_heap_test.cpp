@@ -4,6 +4,9 @@
 // the app_no_heap_symbols test checks that the libraries do not reference malloc/new at all.)
 #include <gtest/gtest.h>
 
+// The replacement operators below pair malloc/free on purpose.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 #include <atomic>
 #include <cmath>
 #include <cstdlib>

@@ -92,8 +92,9 @@ TEST(EmuFlash, RefusesSecondProgramWithoutErase) {
   EXPECT_EQ(fl.refused_double_program(), 1u);
   EXPECT_EQ(fl.erase_sector(0), hal::FlashStatus::kOk);
   EXPECT_EQ(fl.program(102, a, 4), hal::FlashStatus::kOk);
-  EXPECT_EQ(fl.program(4000, a, 200), hal::FlashStatus::kOk);   // crosses nothing, inside sector 0
-  EXPECT_EQ(fl.program(16380, a, 8), hal::FlashStatus::kRange);
+  std::vector<std::uint8_t> page(200, 0x5A);
+  EXPECT_EQ(fl.program(4000, page.data(), 200), hal::FlashStatus::kOk);  // a page inside sector 0
+  EXPECT_EQ(fl.program(16380, page.data(), 8), hal::FlashStatus::kRange);
   std::vector<std::uint8_t> big(300, 0);
   EXPECT_EQ(fl.program(8192, big.data(), 300), hal::FlashStatus::kRange);  // larger than a page
 }

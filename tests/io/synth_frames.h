@@ -23,6 +23,7 @@ struct SynthConfig {
   int counter_bits = 24;
   int fog_delay = 16;
   std::uint64_t n_frames = 1u << 30;
+  bool keep_pulses = true;  // per-frame pulse history (off for hour-long runs: totals only)
 };
 
 class SynthFrames final : public hal_emu::FrameSource {
@@ -45,6 +46,8 @@ class SynthFrames final : public hal_emu::FrameSource {
   void exact(std::int64_t n, Vec3* dth, Vec3* dv) const { inc_(n, dth, dv); }
   const std::vector<std::int64_t>& pulses(int axis) const { return pulses_[axis]; }  // per frame
   std::int64_t pulse_total(int axis) const { return total_[axis]; }
+  // Pulses after frame 0 (which only sets the firmware's counter reference), over all frames made.
+  std::int64_t pulse_total_after_first(int axis) const { return total_[axis] - first_[axis]; }
   std::int64_t fog_count_total_emitted(int axis) const { return fog_total_[axis]; }
   const SynthConfig& config() const { return c_; }
   std::uint64_t frames() const { return n_; }
@@ -80,7 +83,8 @@ class SynthFrames final : public hal_emu::FrameSource {
       const double r = std::floor(t + 0.5);
       piga_rem_[i] = t - r;
       const auto p = static_cast<std::int64_t>(r);
-      pulses_[i].push_back(p);
+      if (c_.keep_pulses) pulses_[i].push_back(p);
+      if (n == 0) first_[i] = p;
       total_[i] += p;
       counter_[i] = static_cast<std::uint32_t>(counter_[i] + static_cast<std::uint32_t>(p)) & mask;
       f->piga_count[i] = counter_[i];
@@ -108,6 +112,7 @@ class SynthFrames final : public hal_emu::FrameSource {
   std::uint32_t counter_[3] = {0, 0, 0};
   std::vector<std::int64_t> pulses_[3];
   std::int64_t total_[3] = {0, 0, 0};
+  std::int64_t first_[3] = {0, 0, 0};
   std::int64_t fog_total_[3] = {0, 0, 0};
 };
 
