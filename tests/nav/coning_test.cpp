@@ -100,8 +100,9 @@ double coning_drift(int n, double f_hz, double alpha, double duration, bool coni
   for (int c = 1; c <= cycles; ++c) {
     const double t_end = c * T;
     for (int k = 0; k < n; ++k) {
-      const double a = t_end - (n - k) * h;
-      th[k] = integrate([&](double t) { return m.w(t); }, a, a + h);
+      const double a = static_cast<double>((c - 1) * n + k) * h;  // edges from the sample index
+      const double b = static_cast<double>((c - 1) * n + k + 1) * h;
+      th[k] = integrate([&](double t) { return m.w(t); }, a, b);
       dv[k].setZero();
     }
     CompensatedIncrements ci;
@@ -177,10 +178,11 @@ double sculling_drift(int n, double f_hz, double A, double B, double duration, b
   for (int c = 1; c <= cycles; ++c) {
     const double t_end = c * T;
     for (int k = 0; k < n; ++k) {
-      const double a = t_end - (n - k) * h;
-      th[k] = integrate(w, a, a + h);
-      dv[k] = integrate(f, a, a + h);
-      v_true += integrate([&](double t) { return Vec3(C(t) * f(t)); }, a, a + h, 2);
+      const double a = static_cast<double>((c - 1) * n + k) * h;  // edges from the sample index
+      const double b = static_cast<double>((c - 1) * n + k + 1) * h;
+      th[k] = integrate(w, a, b);
+      dv[k] = integrate(f, a, b);
+      v_true += integrate([&](double t) { return Vec3(C(t) * f(t)); }, a, b, 2);
     }
     CompensatedIncrements ci;
     compensate_increments(th, dv, n, have_prev ? &prev_th : nullptr, have_prev ? &prev_dv : nullptr, opt, &ci);

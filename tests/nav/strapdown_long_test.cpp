@@ -220,9 +220,7 @@ TEST(StrapdownLong, GimbalRotationsAboutEachAxis) {
       }
     }
     EXPECT_LT(max_att, 0.1 * kArcsec_rad) << a;
-    // The velocity error follows the attitude error through the Schuler loop: g phi / w_s is
-    // 8e-4 m/s for phi = 0.02 arcsec (measured drift about 5e-7 deg/h along the rotation axis).
-    EXPECT_LT(max_vel, 1e-3) << a;
+    EXPECT_LT(max_vel, 1e-5) << a;
     std::printf("gimbal 20 deg/s about %c, 30 min: max attitude error %.4e arcsec, max velocity error %.3e m/s\n",
                 "xyz"[a], max_att / kArcsec_rad, max_vel);
   }

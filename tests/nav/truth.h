@@ -45,9 +45,13 @@ Vec3 integrate(const F& f, double a, double b, int parts = 1) {
 template <class M>
 void site_increments(const M& m, const Vec3& omega_ie_n, const Vec3& g_n, double t_end, double h,
                      int n, Vec3* dth, Vec3* dv) {
+  // Sample edges from the integer sample index (t_j = j h), so consecutive samples and cycles tile
+  // exactly; edges computed as t_end - (n-k) h and a + h do not (ulp(t) gaps and overlaps act as a
+  // 6e-12 scale error on the increments after 100 s, seen as a drift at 20 deg/s).
+  const long long j_end = std::llround(t_end / h);
   for (int k = 0; k < n; ++k) {
-    const double a = t_end - (n - k) * h;
-    const double b = a + h;
+    const double a = static_cast<double>(j_end - n + k) * h;
+    const double b = static_cast<double>(j_end - n + k + 1) * h;
     dth[k] = integrate(
         [&](double t) {
           Mat3 C;
