@@ -428,3 +428,63 @@ TEST(RotationPath, LostAckIsResentAndReAcked) {
   EXPECT_EQ(p.gimbal.moves.size(), 1u);
   EXPECT_GT(p.r->board.counters().uart_rx_dropped, 0u);
 }
+
+// Power cut during the firmware's own parameter write at the end of self-calibration, at each of its
+// flash operations: after the reboot the firmware boots with the old set or the new one.
+TEST(Firmware, PowerCutDuringTheParameterWriteKeepsOldOrNew) {
+  ImuParams old_set;
+  old_set.b_g_radps = Vec3(0.5, 0.6, 0.7) * units::kDph_radps;
+  int old_seen = 0, new_seen = 0;
+  for (std::uint64_t k = 0; k <= 3; ++k) {
+    SynthConfig sc;
+    FakeCal cal;
+    Gimbal gimbal;
+    app::FirmwareConfig cfg = nav_config(sc);
+    cfg.start_in_navigation = false;
+    cfg.use_store = true;
+    cfg.coarse_s = 1.0;
+    cfg.fine_s = 1.0;
+    cfg.path.n_stages = 1;
+    cfg.path.stages[0] = {hal::motion::AxisId::kInner, 30.0 * units::kDeg_rad, 0.5};
+    cfg.path.duration_s = 4.0;
+    auto enc = [&gimbal](std::int64_t n, double* o, double* i) {
+      const double t = static_cast<double>(n + 1) * kTs;
+      *o = gimbal.angle(0, t);
+      *i = gimbal.angle(1, t);
+    };
+    Rig r(test::static_level_imu(kLat, nav::normal_gravity_mps2(kLat, kH)), &cfg, enc, &cal);
+    r.board.set_motion_sink(&gimbal);
+    {
+      app::ParamStore pre(r.board.flash());
+      ASSERT_EQ(pre.save(old_set, app::ParamMeta()), app::StoreStatus::kOk);
+    }
+    r.board.flash().cut_power_at_operation(k, 100 + k);  // the firmware's only writes: its save
+    r.run_s(7.0);
+    EXPECT_TRUE(r.fw->stored_params_loaded());
+    EXPECT_EQ(cal.ends, 1);
+    if (k < 3) {
+      EXPECT_EQ(r.fw->counters().param_save_failures, 1u);
+    } else {
+      EXPECT_EQ(r.fw->counters().param_saves, 1u);
+    }
+    // Reboot: a new board with this flash image, a new firmware.
+    r.board.flash().power_on();
+    hal_emu::EmuBoard b2;
+    ASSERT_TRUE(b2.flash().load_image(r.board.flash().raw()));
+    test::SynthFrames src2(sc, test::static_level_imu(kLat));
+    b2.set_frame_source(&src2);
+    app::Firmware fw2(b2.hal(), cfg, nullptr);
+    b2.stop_at(50'000'000);
+    b2.start();
+    ASSERT_TRUE(fw2.boot());
+    ASSERT_TRUE(fw2.stored_params_loaded()) << "cut at op " << k;
+    const Vec3 bg = fw2.compensation().params().b_g_radps;
+    const bool is_old = bg == old_set.b_g_radps;
+    const bool is_new = bg == Vec3(Vec3(0.01, 0.02, 0.03) * units::kDph_radps);
+    EXPECT_TRUE(is_old || is_new) << "cut at op " << k;
+    old_seen += is_old;
+    new_seen += is_new;
+  }
+  EXPECT_GE(old_seen, 2);
+  EXPECT_GE(new_seen, 1);
+}

@@ -230,3 +230,21 @@ TEST(EmuBoard, StalledAxisReportsFaultAfterTheTimeout) {
   board.charge(9'000'000'000ull);
   EXPECT_EQ(board.motion_controller().state(mp::AxisId::kOuter), mp::AxisState::kFault);
 }
+
+TEST(EmuBoard, WatchdogResetsTheBoardWhenNotKicked) {
+  Counting src;
+  hal_emu::EmuBoard board;
+  board.set_frame_source(&src);
+  board.start();
+  board.hal().watchdog.start(10);
+  for (int i = 0; i < 5; ++i) {
+    board.charge(8'000'000);  // 8 ms < 10 ms: kicked in time
+    board.hal().watchdog.kick();
+  }
+  EXPECT_FALSE(board.shut_down());
+  EXPECT_FALSE(board.hal().watchdog.caused_last_reset());
+  board.charge(10'500'000);
+  EXPECT_TRUE(board.shut_down());
+  EXPECT_TRUE(board.hal().watchdog.caused_last_reset());
+  EXPECT_EQ(board.counters().watchdog_resets, 1u);
+}
