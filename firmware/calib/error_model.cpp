@@ -140,6 +140,16 @@ void nav_error_rows(const ErrorModelPoint& pt, const CompensationMatrices& m, Na
   F(kDLon, kDHgt) = -vE / (e.RNh * e.RNh * e.cL);                             // F33
 }
 
+void stationary_base_forces(const Mat3& C_b_n, double lat_rad, double h_m, const Vec3& w,
+                            const Vec3& wd, const CompensationMatrices& m, Vec3* f_b, Vec3* f1_b) {
+  const double g = nav::normal_gravity_mps2(lat_rad, h_m);
+  const Vec3& l = m.p.lever_outer_m;
+  const Vec3& r = m.p.lever_inner_m;
+  const Vec3 f = C_b_n.transpose() * Vec3(0.0, 0.0, g) + wd.cross(l) + w.cross(w.cross(l));
+  *f_b = f;
+  *f1_b = f + wd.cross(r) + w.cross(w.cross(r)) + m.p.accel_lag_s * w.cross(f);
+}
+
 void base_measurement(const MeasurementPoint& mp, const BaseSite& site,
                       const CompensationMatrices& m, MeasVec* z, MeasMat* Hp) {
   MeasMat& H = *Hp;

@@ -39,6 +39,15 @@ MatRC<3, 18> accel_error_matrix(const Vec3& f1_mps2, const Vec3& w_radps);
 // Rows phi, dv, dp of F (1/s and matching units) at point `pt` with the current estimates.
 void nav_error_rows(const ErrorModelPoint& pt, const CompensationMatrices& m, NavRows* F);
 
+// Noise-free specific forces of the stationary base at the computed attitude, for the regressors of F
+// (the measured force would put accelerometer noise into F: on a horizontal axis the measured force
+// is pure noise, and regressing velocity errors on integrated noise gives spurious estimates):
+//   f_b  = C_n_b (0, 0, g) + wdot x l + w x (w x l)          (IMU centre, l = lever.outer estimate)
+//   f1_b = f_b + wdot x r + w x (w x r) + dt_a (w x f_b)      (accel point, lagged, r = lever.inner)
+void stationary_base_forces(const Mat3& C_b_n, double lat_rad, double h_m, const Vec3& w_ib_b_radps,
+                            const Vec3& wdot_ib_b_radps2, const CompensationMatrices& m,
+                            Vec3* f_b_mps2, Vec3* f1_b_mps2);
+
 // Known position of the turntable rotation centre (the observation reference).
 struct BaseSite {
   double lat_rad = 0.0;

@@ -74,6 +74,8 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
   P_good_ = P_;
   x_.setZero();
   A_acc_.setIdentity();
+  Q2_acc_.setZero();
+  Q2_lat_.setZero();
   B_acc_.setZero();
   T_acc_s_ = 0.0;
   cycle_in_step_ = 0;
@@ -152,6 +154,7 @@ void CalibrationFilter::add_process_noise(double Tf) {
     P_(kPhiE + i, kPhiE + i) += qg;
     P_(kDvE + i, kDvE + i) += qa;
   }
+  P_.block<3, 3>(kDvE, kDvE) += Q2_lat_;
   const double qbg = cfg_.gyro_bias_rw_radps_per_sqrt_s * cfg_.gyro_bias_rw_radps_per_sqrt_s * Tf;
   const double qba = cfg_.accel_bias_rw_mps2_per_sqrt_s * cfg_.accel_bias_rw_mps2_per_sqrt_s * Tf;
   for (int i = 0; i < 3; ++i) {
@@ -270,6 +273,20 @@ void CalibrationFilter::slice_finish() {
 
 bool CalibrationFilter::on_cycle_isr(const ErrorModelPoint& pt, const MeasurementPoint& mp,
                                      double T_s) {
+  return isr_common(pt, &mp, nullptr, nullptr, T_s);
+}
+
+bool CalibrationFilter::on_cycle_isr_z(const ErrorModelPoint& pt, const MeasVec& z,
+                                       const MeasMat& H, double T_s) {
+  MeasurementPoint mp;  // unused, finite
+  (void)mp;
+  return isr_common(pt, nullptr, &z, &H, T_s);
+}
+
+bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementPoint* mpp,
+                                   const MeasVec* zp, const MeasMat* Hp, double T_s) {
+  MeasurementPoint dummy;
+  const MeasurementPoint& mp = mpp != nullptr ? *mpp : dummy;
   const bool finite = pt.C_b_n.allFinite() && pt.v_n_mps.allFinite() && std::isfinite(pt.lat_rad) &&
                       std::isfinite(pt.h_m) && pt.w_ib_b_radps.allFinite() &&
                       pt.wdot_ib_b_radps2.allFinite() && pt.f1_b_mps2.allFinite() &&
@@ -289,6 +306,14 @@ bool CalibrationFilter::on_cycle_isr(const ErrorModelPoint& pt, const Measuremen
   A_acc_ = A_acc_ + T_s * (Fnn * A_acc_);
   B_acc_ = B_new;
   T_acc_s_ += T_s;
+  if (cfg_.second_order_corr_s > 0.0 && active_[kAkwx]) {
+    // var(dw_i) from the gyro block of P: dw = Gg M_g(w) X_g.
+    const MatRC<3, 9> Jg = m_.Gg * gyro_error_matrix(pt.w_ib_b_radps, true);
+    const Mat3 Pw = Jg * P_.block<9, 9>(kGk11, kGk11) * Jg.transpose();
+    Vec3 q;
+    for (int i = 0; i < 3; ++i) q[i] = P_(kAkwx + i, kAkwx + i) * Pw(i, i);
+    Q2_acc_ += (pt.C_b_n * q.asDiagonal() * pt.C_b_n.transpose()) * (cfg_.second_order_corr_s * T_s);
+  }
 
   bool produced = false;
   if (stage_ == 4) {  // the update is done: feedback now, carried through this cycle's Phi
@@ -308,10 +333,17 @@ bool CalibrationFilter::on_cycle_isr(const ErrorModelPoint& pt, const Measuremen
     A_lat_ = A_acc_;
     B_lat_ = B_acc_;
     T_lat_s_ = T_acc_s_;
+    Q2_lat_ = Q2_acc_;
+    Q2_acc_.setZero();
     A_acc_.setIdentity();
     B_acc_.setZero();
     T_acc_s_ = 0.0;
-    base_measurement(mp, site_, m_, &z_, &H_);
+    if (mpp != nullptr) {
+      base_measurement(mp, site_, m_, &z_, &H_);
+    } else {
+      z_ = *zp;
+      H_ = *Hp;
+    }
     if (produced) {  // the feedback made in this cycle is applied to the nav after this call
       VecN<kNumNavStates> xf;
       xf << fb_.phi_rad, fb_.dv_mps, fb_.dlat_rad, fb_.dlon_rad, fb_.dh_m;

@@ -59,6 +59,11 @@ struct CalibConfig {
   double vel_meas_sigma_mps = 1e-5;  // quantisation (PIGA pulse), model residuals
   double pos_meas_sigma_m = 1e-4;
   double innovation_gate_sigma = 30.0;  // reject a scalar innovation beyond this many sigma
+  // Second-order term of the bilinear Kw .* (gyro error) coupling (the accelerometers respond to the
+  // true rate, the compensation uses the estimated one): velocity process noise
+  // C diag(var(Kw_i) var(dw_i)) C^T * corr_s per second (Gaussian second-order filter term, treated
+  // as coloured with this correlation time, about one rotation). 0 disables it.
+  double second_order_corr_s = 0.0;  // disabled: see docs/calibration-results.md
 };
 
 // Defaults: priors wide enough for an IMU with no calibration at all (1000 ppm scale, 20 arcmin
@@ -105,6 +110,8 @@ class CalibrationFilter {
   // pending at the next epoch is run synchronously in the ISR (counted as late_slices).
   bool on_cycle_isr(const ErrorModelPoint& pt, const MeasurementPoint& mp, double T_s);
   bool background_slice();
+  // The same as on_cycle_isr() with the epoch's measurement given (z = H X + noise), for simulations.
+  bool on_cycle_isr_z(const ErrorModelPoint& pt, const MeasVec& z, const MeasMat& H, double T_s);
 
   const NavFeedback& feedback() const { return fb_; }
   const ImuParams& estimate() const { return est_; }
@@ -126,6 +133,8 @@ class CalibrationFilter {
                                    double* nis);
 
  private:
+  bool isr_common(const ErrorModelPoint& pt, const MeasurementPoint* mp, const MeasVec* z,
+                  const MeasMat* H, double T_s);
   void init_covariance();
   void slice_propagate_cross();
   void slice_propagate_nav();
@@ -152,6 +161,7 @@ class CalibrationFilter {
   PhiA A_acc_, A_lat_;
   PhiB B_acc_, B_lat_;
   double T_acc_s_ = 0.0, T_lat_s_ = 0.0;
+  Mat3 Q2_acc_ = Mat3::Zero(), Q2_lat_ = Mat3::Zero();  // second-order velocity noise (n frame)
   MatRC<kNumNavStates, kNumCalStates> Pnc_new_;
   MeasVec z_;
   MeasMat H_;

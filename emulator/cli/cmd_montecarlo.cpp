@@ -1,0 +1,110 @@
+// rins-emu montecarlo: N independent noise seeds of the emulated self-calibration; per parameter the
+// RMS error, mean sigma and the RMS / mean of the normalised error (error / sigma), as a table on
+// stdout and JSON (--json FILE, default DIR-less: montecarlo.json in the working directory).
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "calibrate_runner.h"
+#include "commands.h"
+
+namespace {
+
+using namespace rins;
+using namespace rins::emu;
+
+struct McArgs {
+  std::string scenario, model = "paper", json = "montecarlo.json";
+  int runs = 30, jobs = 1;
+  std::uint64_t seed = 0;
+  bool have_seed = false;
+};
+
+void run(const McArgs& a) {
+  Scenario s;
+  try {
+    s = load_scenario(a.scenario);
+  } catch (const ScenarioError& e) {
+    throw cli::InputError(e.what());
+  }
+  if (a.runs < 2 || a.runs > 10000) throw cli::InputError("--runs: must be 2..10000");
+  if (a.jobs < 1 || a.jobs > 256) throw cli::InputError("--jobs: must be 1..256");
+  calrun::RunOptions o;
+  if (a.model == "paper") o.model = calib::CalibModel::kPaper;
+  else if (a.model == "traditional") o.model = calib::CalibModel::kTraditional;
+  else throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
+  o.convergence = false;
+  const std::uint64_t seed0 = a.have_seed ? a.seed : s.seed;
+  std::vector<calrun::RunResult> res(static_cast<std::size_t>(a.runs));
+  std::atomic<int> next{0};
+  std::mutex err_m;
+  std::string err;
+  auto worker = [&] {
+    for (;;) {
+      const int i = next++;
+      if (i >= a.runs) return;
+      calrun::RunOptions oi = o;
+      oi.seed = seed0 + static_cast<std::uint64_t>(i);
+      try {
+        res[static_cast<std::size_t>(i)] = calrun::run_calibration(s, oi);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> g(err_m);
+        if (err.empty()) err = e.what();
+      }
+    }
+  };
+  std::vector<std::thread> th;
+  for (int j = 0; j < a.jobs; ++j) th.emplace_back(worker);
+  for (auto& t : th) t.join();
+  if (!err.empty()) throw std::runtime_error("a run failed: " + err);
+  nlohmann::json j;
+  j["schema"] = "rins-montecarlo/1";
+  j["model"] = a.model;
+  j["runs"] = a.runs;
+  j["first_seed"] = seed0;
+  std::printf("%-20s %-16s %12s %12s %12s %10s %10s\n", "parameter", "unit", "truth", "rms_error",
+              "mean_sigma", "rms(e/s)", "mean(e/s)");
+  for (int p = 0; p < kNumImuParams; ++p) {
+    const ImuParamInfo& info = imu_param_info(p);
+    double se2 = 0, ss = 0, sn2 = 0, sn = 0;
+    for (const auto& r : res) {
+      const double e = (imu_param_si(r.estimate, p) - imu_param_si(s.truth, p)) / info.si_per_unit;
+      const double sg = r.sigma_si[p] / info.si_per_unit;
+      se2 += e * e;
+      ss += sg;
+      const double ne = sg > 0 ? e / sg : 0.0;
+      sn2 += ne * ne;
+      sn += ne;
+    }
+    const double n = a.runs;
+    const double truth = imu_param_si(s.truth, p) / info.si_per_unit;
+    std::printf("%-20s %-16s %12.5g %12.4g %12.4g %10.3f %10.3f\n", info.name, info.unit, truth,
+                std::sqrt(se2 / n), ss / n, std::sqrt(sn2 / n), sn / n);
+    j["parameters"][info.name] = {{"unit", info.unit},          {"truth", truth},
+                                  {"rms_error", std::sqrt(se2 / n)}, {"mean_sigma", ss / n},
+                                  {"rms_normalized_error", std::sqrt(sn2 / n)},
+                                  {"mean_normalized_error", sn / n}};
+  }
+  calrun::write_text(a.json, j.dump(2) + "\n");
+  std::printf("wrote %s\n", a.json.c_str());
+}
+
+void setup(CLI::App& sub) {
+  auto* a = new McArgs();  // lives as long as the app
+  sub.add_option("--scenario", a->scenario, "scenario TOML file")->required();
+  sub.add_option("--runs", a->runs, "number of runs (seeds seed, seed+1, ...) [30]");
+  sub.add_option("--jobs", a->jobs, "parallel runs [1]");
+  sub.add_option("--model", a->model, "paper | traditional [paper]");
+  sub.add_option("--json", a->json, "JSON output file [montecarlo.json]");
+  sub.add_option("--seed", a->seed, "first noise seed, overrides the scenario's seed")
+      ->each([a](const std::string&) { a->have_seed = true; });
+  sub.callback([a] { run(*a); });
+}
+
+cli::RegisterCommand reg("montecarlo", "Monte Carlo statistics of the self-calibration", &setup);
+
+}  // namespace
