@@ -1,1 +1,2 @@
-rins_add_gtest(calib_test SOURCES model_fd_test.cpp filter_linear_test.cpp LIBS rins_calib rins_nav)
+rins_add_gtest(calib_test SOURCES model_fd_test.cpp filter_linear_test.cpp robustness_test.cpp
+               LIBS rins_calib rins_nav rins_emulator rins_io)

@@ -1,0 +1,126 @@
+// Benchmarks of the self-calibration (issue 5, "must show" 6):
+//  - the covariance time update: block-structured (only the 9 nav rows of Phi differ from I) vs a
+//    dense 43x43 Phi P Phi^T, in the same run;
+//  - one epoch's measurement update (6 sequential scalar Joseph updates);
+//  - one navigation cycle of the filter's ISR part (F rows + Phi accumulation);
+//  - the whole default calibration in-process: 2100 s of 4 kHz frames -> io front end ->
+//    compensation -> nav -> 43-state filter (scenarios/paper-table2.toml), one core.
+#include <benchmark/benchmark.h>
+
+#include <memory>
+#include <random>
+#include <string>
+
+#include "../../emulator/cli/calibrate_runner.h"
+#include "calib/error_model.h"
+#include "calib/filter.h"
+#include "nav/attitude.h"
+
+using namespace rins;
+using namespace rins::calib;
+
+namespace {
+
+struct Fixture {
+  CovMat P;
+  PhiA A;
+  PhiB B;
+  Fixture() {
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> n(0.0, 1.0);
+    CovMat M;
+    for (int i = 0; i < kNumStates; ++i)
+      for (int j = 0; j < kNumStates; ++j) M(i, j) = n(rng);
+    P = M * M.transpose();
+    for (int i = 0; i < kNumNavStates; ++i) {
+      for (int j = 0; j < kNumNavStates; ++j) A(i, j) = (i == j) + 1e-3 * n(rng);
+      for (int j = 0; j < kNumCalStates; ++j) B(i, j) = 1e-3 * n(rng);
+    }
+  }
+};
+
+void BM_CovPropagateStructured(benchmark::State& st) {
+  Fixture f;
+  CovMat P = f.P;
+  for (auto _ : st) {
+    CalibrationFilter::propagate_structured(f.A, f.B, &P);
+    benchmark::DoNotOptimize(P.data());
+    P = f.P;
+  }
+}
+BENCHMARK(BM_CovPropagateStructured);
+
+void BM_CovPropagateDense(benchmark::State& st) {
+  Fixture f;
+  CovMat P = f.P;
+  for (auto _ : st) {
+    CalibrationFilter::propagate_dense(f.A, f.B, &P);
+    benchmark::DoNotOptimize(P.data());
+    P = f.P;
+  }
+}
+BENCHMARK(BM_CovPropagateDense);
+
+void BM_EpochUpdate6Scalar(benchmark::State& st) {
+  Fixture f;
+  MeasurementPoint mp;
+  mp.C_b_n = nav::dcm_from_rotvec(Vec3(0.1, 0.2, 0.3));
+  mp.lat_rad = 0.5;
+  mp.w_ib_b_radps = Vec3(0.3, 0.0, 0.0);
+  CompensationMatrices m;
+  ImuParams p;
+  p.lever_outer_m = Vec3(0.03, -0.02, 0.04);
+  make_compensation_matrices(p, &m);
+  BaseSite site;
+  site.lat_rad = 0.5;
+  MeasVec z;
+  MeasMat H;
+  base_measurement(mp, site, m, &z, &H);
+  for (auto _ : st) {
+    CovMat P = f.P;
+    StateVec x = StateVec::Zero();
+    for (int i = 0; i < 6; ++i) {
+      int cols[kNumStates], n = 0;
+      for (int c = 0; c < kNumStates; ++c)
+        if (H(i, c) != 0.0) cols[n++] = c;
+      const MatRC<1, kNumStates> h = H.row(i);
+      CalibrationFilter::joseph_scalar_update(&P, &x, h, cols, n, 1e-5, 1e-10, 1e9, nullptr);
+    }
+    benchmark::DoNotOptimize(P.data());
+  }
+}
+BENCHMARK(BM_EpochUpdate6Scalar);
+
+void BM_FilterCycleIsr(benchmark::State& st) {
+  auto f = std::make_unique<CalibrationFilter>();
+  CalibConfig cfg = default_calib_config(2.9e-8, 1.96e-5, 1.5e-9, 5e-6);
+  BaseSite site;
+  site.lat_rad = 0.49;
+  f->init(cfg, ImuParams(), site);
+  ErrorModelPoint pt;
+  pt.lat_rad = 0.49;
+  pt.w_ib_b_radps = Vec3(0.35, 0.0, 0.0);
+  pt.f_b_mps2 = pt.f1_b_mps2 = Vec3(0.0, 0.0, 9.79);
+  MeasurementPoint mp;
+  mp.lat_rad = 0.49;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(f->on_cycle_isr(pt, mp, 0.005));
+    f->background_slice();
+  }
+}
+BENCHMARK(BM_FilterCycleIsr);
+
+void BM_WholeDefaultCalibration(benchmark::State& st) {
+  const std::string file = std::string(__FILE__);
+  const std::string root = file.substr(0, file.rfind("/tests/bench/"));
+  const rins::emu::Scenario s = rins::emu::load_scenario(root + "/scenarios/paper-table2.toml");
+  rins::emu::calrun::RunOptions o;
+  o.convergence = false;
+  for (auto _ : st) {
+    const auto r = rins::emu::calrun::run_calibration(s, o);
+    benchmark::DoNotOptimize(r.estimate.b_g_radps.data());
+  }
+}
+BENCHMARK(BM_WholeDefaultCalibration)->Unit(benchmark::kSecond)->Iterations(1);
+
+}  // namespace
