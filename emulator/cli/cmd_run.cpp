@@ -279,7 +279,8 @@ void run(const RunArgs& a) {
 }
 
 void setup(CLI::App& sub) {
-  auto* a = new RunArgs();  // lives as long as the app (one per process)
+  static RunArgs args;  // one per process, outlives the app
+  RunArgs* a = &args;
   sub.add_option("--scenario", a->scenario, "scenario TOML file (docs/emulator.md)")->required();
   sub.add_option("--recording", a->recording, "replay this recording instead of synthesizing frames");
   sub.add_option("--out", a->out, "output directory: nav.csv, counters.json, log.txt")->required();
