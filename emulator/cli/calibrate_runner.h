@@ -155,11 +155,27 @@ class Pipeline {
 
   // One navigation cycle of n raw (aligned, uncompensated) samples of length dt, ending at t_end
   // (scenario time axis). Returns false when the procedure is complete.
-  bool cycle(const Vec3* dth_raw, const Vec3* dv_raw, int n, double dt, double t_end, bool valid) {
+  // dth_gimbal (optional): body rotation relative to the base over each sample from the gimbal
+  // encoders; on the path it replaces the gyro in the Kw term (plus the earth rate).
+  bool cycle(const Vec3* dth_raw, const Vec3* dv_raw, int n, double dt, double t_end, bool valid,
+             const Vec3* dth_gimbal = nullptr) {
     if (done_) return false;
-    Vec3 dth[64], dv[64];
+    Vec3 dth[64], dv[64], dkw[64];
     calib::CycleSums sums;
-    comp_.compensate_cycle(dth_raw, dv_raw, n, dt, dth, dv, &sums);
+    const bool use_kw = dth_gimbal != nullptr && path_started_ && kw_from_encoders_;
+    Vec3 kw_sum = Vec3::Zero();
+    if (use_kw) {
+      const Vec3 we_b = nav::dcm_from_quat(nav_.state().q_b_n).transpose() *
+                        Vec3(0.0, nav::wgs84::kOmegaIe_radps * std::cos(site_.lat_rad),
+                             nav::wgs84::kOmegaIe_radps * std::sin(site_.lat_rad));
+      for (int k = 0; k < n && k < 64; ++k) {
+        dkw[k] = dth_gimbal[k] + we_b * dt;
+        kw_sum += dkw[k];
+      }
+    }
+    comp_.compensate_cycle(dth_raw, dv_raw, n, dt, dth, dv, &sums, use_kw ? dkw : nullptr);
+    kw_rate_ = use_kw ? Vec3(kw_sum / (n * dt)) : Vec3::Zero();
+    use_kw_ = use_kw;
     const double T = sums.T_s;
     t_last_ = t_end;
     if (t_end <= t_coarse_end_ + 1e-9) {
@@ -277,6 +293,8 @@ class Pipeline {
     pt.h_m = s.h_m;
     pt.w_ib_b_radps = w;
     pt.wdot_ib_b_radps2 = wdot;
+    pt.kw_rate_independent = use_kw_;
+    pt.w_kw_b_radps = kw_rate_;
     if (measured_forces_) {
       pt.f1_b_mps2 = sums.dv_point_mps / T;
       pt.f_b_mps2 = sums.dv_mps / T;
@@ -336,6 +354,9 @@ class Pipeline {
   std::vector<std::vector<double>> conv_;
   bool debug_ = std::getenv("RINS_CALIB_DEBUG") != nullptr;
   bool measured_forces_ = std::getenv("RINS_CALIB_MEASURED_F") != nullptr;
+  bool kw_from_encoders_ = std::getenv("RINS_CALIB_KW_GYRO") == nullptr;
+  bool use_kw_ = false;
+  Vec3 kw_rate_ = Vec3::Zero();
   long dbg_n_ = 0;
 };
 
@@ -371,6 +392,9 @@ inline RunResult run_synthetic(const Scenario& s, const RunOptions& o) {
   io::AlignedCycle ac;
   Vec3 dth[io::kSamplesPerCycle], dv[io::kSamplesPerCycle];
   std::uint32_t priming = 0, invalid = 0;
+  bool have_enc = false;
+  double enc_o = 0.0, enc_i = 0.0;
+  const Vec3 outer_axis = s.board.outer_axis == 1 ? Vec3(0, 1, 0) : Vec3(1, 0, 0);
   std::uint64_t cyc = 0;
   bool more = true;
   while (more) {
@@ -391,10 +415,25 @@ inline RunResult run_synthetic(const Scenario& s, const RunOptions& o) {
       continue;
     }
     if (!ac.valid()) ++invalid;
-    for (int j = 0; j < io::kSamplesPerCycle; ++j) io::to_increments(ac.s[j], fe.config(), &dth[j], &dv[j]);
+    Vec3 dgim[io::kSamplesPerCycle];
+    for (int j = 0; j < io::kSamplesPerCycle; ++j) {
+      io::to_increments(ac.s[j], fe.config(), &dth[j], &dv[j]);
+      // Gimbal angles at the sample end: encoder reading extrapolated over its age.
+      const double ao = io::encoder_to_rad(ac.s[j].enc_outer), ai = io::encoder_to_rad(ac.s[j].enc_inner);
+      if (!have_enc) {
+        enc_o = ao;
+        enc_i = ai;
+        have_enc = true;
+      }
+      const double d_o = nav::wrap_pi(ao - enc_o), d_i = nav::wrap_pi(ai - enc_i);
+      enc_o = ao;
+      enc_i = ai;
+      const double inner_mid = ai - 0.5 * d_i;
+      dgim[j] = nav::rot_z(inner_mid).transpose() * (d_o * outer_axis) + Vec3(0.0, 0.0, d_i);
+    }
     // Aligned cycle c holds the PIGA intervals of frames 20c-16 .. 20c+3 (FOG delay line).
     const double t_end = (static_cast<double>(cyc) * io::kSamplesPerCycle - fc.fog_delay_samples) * Ts;
-    more = pipe->cycle(dth, dv, io::kSamplesPerCycle, Ts, t_end, ac.valid());
+    more = pipe->cycle(dth, dv, io::kSamplesPerCycle, Ts, t_end, ac.valid(), dgim);
   }
   RunResult r;
   pipe->finish(&r);

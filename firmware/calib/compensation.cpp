@@ -59,7 +59,8 @@ Vec3 compensate_accel_lag_size(const CompensationMatrices& m, const Vec3& f1_mps
 void SensorCompensation::set_params(const ImuParams& p) { make_compensation_matrices(p, &m_); }
 
 void SensorCompensation::compensate(const Vec3& dtheta_raw_rad, const Vec3& dv_raw_mps,
-                                    double dt_s, Vec3* dtheta_rad, Vec3* dv_mps) {
+                                    double dt_s, Vec3* dtheta_rad, Vec3* dv_mps,
+                                    const Vec3* dtheta_kw_rad) {
   if (!(dt_s > 0.0)) {  // invalid interval: pass through, no history update
     *dtheta_rad = dtheta_raw_rad;
     *dv_mps = dv_raw_mps;
@@ -68,7 +69,8 @@ void SensorCompensation::compensate(const Vec3& dtheta_raw_rad, const Vec3& dv_r
   const double inv_T = 1.0 / dt_s;
   const Vec3 w = compensate_gyro_rate(m_, dtheta_raw_rad * inv_T);
   const Vec3 wdot = have_prev_ ? Vec3((w - w_prev_radps_) * inv_T) : Vec3::Zero();
-  const Vec3 f1 = compensate_accel_point(m_, dv_raw_mps * inv_T, w);
+  const Vec3 f1 = compensate_accel_point(
+      m_, dv_raw_mps * inv_T, dtheta_kw_rad != nullptr ? Vec3(*dtheta_kw_rad * inv_T) : w);
   const Vec3 f = compensate_accel_lag_size(m_, f1, w, wdot);
   w_prev_radps_ = w;
   last_f1_mps2_ = f1;
@@ -79,11 +81,12 @@ void SensorCompensation::compensate(const Vec3& dtheta_raw_rad, const Vec3& dv_r
 
 void SensorCompensation::compensate_cycle(const Vec3* dtheta_raw_rad, const Vec3* dv_raw_mps,
                                           int n, double dt_s, Vec3* dtheta_rad, Vec3* dv_mps,
-                                          CycleSums* sums) {
+                                          CycleSums* sums, const Vec3* dtheta_kw_rad) {
   CycleSums s;
   if (n > 64) n = 64;
   for (int k = 0; k < n; ++k) {
-    compensate(dtheta_raw_rad[k], dv_raw_mps[k], dt_s, &dtheta_rad[k], &dv_mps[k]);
+    compensate(dtheta_raw_rad[k], dv_raw_mps[k], dt_s, &dtheta_rad[k], &dv_mps[k],
+               dtheta_kw_rad != nullptr ? &dtheta_kw_rad[k] : nullptr);
     s.dtheta_rad += dtheta_rad[k];
     s.dv_mps += dv_mps[k];
     s.dv_point_mps += last_f1_mps2_ * dt_s;

@@ -59,11 +59,15 @@ class SensorCompensation {
   // Forget the previous sample (wdot = 0 for the next one), e.g. after a gap in the data.
   void reset_history() { have_prev_ = false; }
   // One aligned raw sample over dt_s (> 0) -> compensated increments (either output may alias input).
+  // dtheta_kw_rad (optional): the body rotation over the sample from an independent source (gimbal
+  // encoders + earth rate) used for the Kw term instead of the compensated gyro (removes the
+  // Kw x gyro-error coupling while the gyro parameters are still unknown).
   void compensate(const Vec3& dtheta_raw_rad, const Vec3& dv_raw_mps, double dt_s,
-                  Vec3* dtheta_rad, Vec3* dv_mps);
+                  Vec3* dtheta_rad, Vec3* dv_mps, const Vec3* dtheta_kw_rad = nullptr);
   // A whole cycle of n samples (n <= 64); fills out arrays and the cycle sums.
   void compensate_cycle(const Vec3* dtheta_raw_rad, const Vec3* dv_raw_mps, int n, double dt_s,
-                        Vec3* dtheta_rad, Vec3* dv_mps, CycleSums* sums);
+                        Vec3* dtheta_rad, Vec3* dv_mps, CycleSums* sums,
+                        const Vec3* dtheta_kw_rad = nullptr);
 
  private:
   CompensationMatrices m_;

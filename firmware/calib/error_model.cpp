@@ -121,11 +121,12 @@ void nav_error_rows(const ErrorModelPoint& pt, const CompensationMatrices& m, Na
   for (int i = 0; i < 3; ++i) AD(i, i) += 2.0 * m.K2_over_g02[i] * f1[i];
   const Mat3 Ga = AD.inverse();
   const Mat3 Lg = Mat3::Identity() - dt * skew(w);
-  Mat3 J_fw = -Lg * Ga * Kw.asDiagonal();
+  Mat3 J_fw = pt.kw_rate_independent ? Mat3::Zero() : Mat3(-Lg * Ga * Kw.asDiagonal());
   J_fw += dt * skew(f1) + skew(w.cross(r)) + skew(w) * skew(r);
   F.block<3, 9>(kDvE, kGk11) =
       C * (J_fw * m.Gg * Mg + skew(r) * m.Gg * gyro_error_matrix(wd, false));  // F24
-  F.block<3, 18>(kDvE, kAk11) = C * Lg * Ga * accel_error_matrix(f1, w);       // F25
+  F.block<3, 18>(kDvE, kAk11) =
+      C * Lg * Ga * accel_error_matrix(f1, pt.kw_rate_independent ? pt.w_kw_b_radps : w);  // F25
   F.block<3, 3>(kDvE, kRix) = C * (skew(wd) + skew(w) * skew(w));              // F27
   F.block<3, 1>(kDvE, kDta) = C * w.cross(f1);                                // F28
 

@@ -28,6 +28,10 @@ struct ErrorModelPoint {
   Vec3 wdot_ib_b_radps2 = Vec3::Zero();// compensated body angular acceleration
   Vec3 f1_b_mps2 = Vec3::Zero();       // compensation step-2 force (accel point, before lag/size)
   Vec3 f_b_mps2 = Vec3::Zero();        // compensated IMU-centre specific force
+  // The Kw term of the compensation used an independent rate (encoders + earth rate) = w_kw:
+  // then the Kw regressor is w_kw and the Kw x gyro-error coupling is absent from F24.
+  bool kw_rate_independent = false;
+  Vec3 w_kw_b_radps = Vec3::Zero();
 };
 
 // Gyro error Jacobian M_g(w) (3x9): compensated rate error = Gg * M_g(w) * X_g. With
