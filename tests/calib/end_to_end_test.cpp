@@ -1,0 +1,40 @@
+// Issue 5 "must show" 2 (partial, the groups that meet it today): the whole online procedure on the
+// Table 2 scenario (frames -> io -> compensation -> nav -> filter), seed 1. Asserted against truth:
+// Kw within 0.006 (m/s^2)/(rad/s), gyro misalignment within 15 arcsec, accel misalignment within
+// 9 arcsec, accel lag within 0.05 ms, lever-arm sum within 2 mm, no gated update. The groups that do
+// not yet meet half the paper's error (biases, scale factors, individual lever arms) are reported in
+// docs/calibration-results.md, not asserted.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "../../emulator/cli/calibrate_runner.h"
+
+using namespace rins;
+using namespace rins::emu;
+
+TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
+  const std::string file = __FILE__;
+  const std::string root = file.substr(0, file.rfind("/tests/calib/"));
+  const Scenario s = load_scenario(root + "/scenarios/paper-table2.toml");
+  calrun::RunOptions o;
+  o.convergence = false;
+  const calrun::RunResult r = calrun::run_calibration(s, o);
+  EXPECT_EQ(r.diag.gated, 0u);
+  EXPECT_EQ(r.diag.recoveries, 0u);
+  auto err = [&](const char* name) {
+    const int i = imu_param_index(name);
+    return std::fabs(imu_param_si(r.estimate, i) - imu_param_si(r.truth, i)) /
+           imu_param_info(i).si_per_unit;
+  };
+  for (const char* n : {"accel.kw.x", "accel.kw.y", "accel.kw.z"}) EXPECT_LT(err(n), 0.006) << n;
+  for (const char* n : {"gyro.misalign.yx", "gyro.misalign.zx", "gyro.misalign.zy"})
+    EXPECT_LT(err(n), 15.0) << n;
+  for (const char* n : {"accel.misalign.xy", "accel.misalign.xz", "accel.misalign.yx",
+                        "accel.misalign.yz", "accel.misalign.zx", "accel.misalign.zy"})
+    EXPECT_LT(err(n), 9.0) << n;
+  EXPECT_LT(err("timing.accel_lag"), 0.05);
+  const Vec3 sum_true = s.truth.lever_outer_m + s.truth.lever_inner_m;
+  EXPECT_LT((r.lever_sum_m - sum_true).cwiseAbs().maxCoeff(), 2e-3);
+}
