@@ -11,6 +11,7 @@ enum Op : std::uint32_t {
   kSysWrite0 = 0x04u,
   kSysWrite = 0x05u,
   kSysRead = 0x06u,
+  kSysSeek = 0x0Au,
   kSysFlen = 0x0Cu,
   kSysGetCmdline = 0x15u,
   kSysExit = 0x18u,
@@ -58,6 +59,11 @@ bool write(int handle, const void* buf, std::size_t len) {
                                   reinterpret_cast<std::uintptr_t>(buf),
                                   static_cast<std::uint32_t>(len)};
   return call(kSysWrite, block) == 0u;
+}
+
+bool seek(int handle, std::uint32_t pos) {
+  const std::uint32_t block[2] = {static_cast<std::uint32_t>(handle), pos};
+  return call(kSysSeek, block) == 0u;
 }
 
 long file_length(int handle) {

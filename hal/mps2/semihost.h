@@ -18,6 +18,8 @@ int open(const char* path, OpenMode mode);
 int close(int handle);
 // Reads up to len bytes; returns the number of bytes read (0 at end of file), or -1 on error.
 long read(int handle, void* buf, std::size_t len);
+// Moves the file position to byte pos (from the start); returns true on success.
+bool seek(int handle, std::uint32_t pos);
 // Writes len bytes; returns true when all were written.
 bool write(int handle, const void* buf, std::size_t len);
 // Length of an open file in bytes, or -1.

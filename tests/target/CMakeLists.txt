@@ -80,6 +80,19 @@ add_test(NAME target_m7_replay_bad_frame
 set_tests_properties(target_m7_replay_bad_frame PROPERTIES FIXTURES_REQUIRED m7_images
                      LABELS "target;slow" TIMEOUT 300)
 
+# The same agreement on a recording made by the emulator (rins-emu generate, the emulator's block
+# format read by the firmware's heap-free rec::BlockReader on both sides): 240 s static scenario,
+# 60 s coarse alignment, then navigation + the 43-state filter.
+if(TARGET rins-emu AND EXISTS ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml)
+  add_test(NAME target_m7_replay_emu_recording
+           COMMAND ${_py} ${_d}/run_replay_compare.py
+                   emu:$<TARGET_FILE:rins-emu>:${PROJECT_SOURCE_DIR}/scenarios/short-static.toml
+                   $<TARGET_FILE:rins-replay-host> $<TARGET_FILE:rins-replay-host-simd>
+                   ${RINS_M7_DIR}/bin/rins-m7-replay.elf ${CMAKE_CURRENT_BINARY_DIR}/replay_emu 0)
+  set_tests_properties(target_m7_replay_emu_recording PROPERTIES FIXTURES_REQUIRED m7_images
+                       LABELS "target;slow" TIMEOUT 600)
+endif()
+
 add_test(NAME target_host_replay
          COMMAND ${_py} ${_d}/run_replay_compare.py $<TARGET_FILE:rins-target-scenario>
                  $<TARGET_FILE:rins-replay-host> - - ${CMAKE_CURRENT_BINARY_DIR}/replay_host 2 1234)

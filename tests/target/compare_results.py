@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """QEMU-vs-host agreement of the target replay, and truth checks of its navigation and calibration.
 
-Usage: compare_results.py HOST.bin M7.bin TRUTH.txt [--control CONTROL.bin] [--bad-frames N]
+Usage: compare_results.py HOST.bin M7.bin TRUTH.txt|- [--control CONTROL.bin] [--bad-frames N]
 
 HOST.bin: the host build of the replay with the target's arithmetic (same sources, -ffp-contract=off,
 scalar Eigen). M7.bin: the Cortex-M7 image under QEMU. CONTROL.bin: a second host build that differs
@@ -13,12 +13,15 @@ from HOST only in legal floating-point rounding (SSE2 Eigen: another summation o
    sin/cos/atan2/asin are both faithful but differ in the last bit for some arguments, and the
    closed-loop 43-state filter amplifies any rounding difference in its first seconds (huge prior
    covariance against 1e-5 m/s measurements: 1e-16 grows to ~1e-6 in q within ~2 s, then stays).
-   The control run shows the same amplification between two host builds. Tolerances:
+   The control run shows the same amplification between two host builds (on the 240 s rins-emu
+   recording of scenarios/short-static.toml two host builds differ by up to 0.22 sigma in the
+   calibration estimates). Tolerances:
      cycles 1..40 (before the filter's first feedback acts): q, lat, lon 1e-15, v 1e-13 m/s,
        h 1e-12 m, increment sums 1e-18 rad, i.e. a few ulp: the computations are identical;
      every cycle, absolute caps far below the navigation accuracy: q 1e-5, v 1e-4 m/s,
-       lat/lon 1e-10 rad (0.6 mm), h 1e-9 m, increment sums 1e-8 rad;
-     calibration estimates and sigmas: |host - m7| <= 0.05 sigma;
+       lat/lon 1e-10 rad (0.6 mm), h 1e-9 m, increment sums 1e-8 rad, raised to 10x the control's
+       difference of the field where that is larger;
+     calibration estimates and sigmas: |host - m7| <= max(0.05 sigma, 10x the control's);
      with --control: the worst host-vs-m7 difference (over all nav fields, relative to the
        control's difference of that field, and over the calibration in sigma) is at most 100x the
        control's: the target differs from the host like another legal rounding does, not more.
@@ -41,6 +44,7 @@ CAP = [0, 0, 0, 0, 0.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-4, 1e-4, 1e-4, 1e-10, 1e-10, 
        1e-8, 1e-8, 1e-8]
 EARLY_CYCLES = 40
 CONTROL_FACTOR = 100.0
+CAP_CONTROL_FACTOR = 10.0
 CAL_ABS_SIGMA = 0.05
 
 
@@ -74,9 +78,10 @@ def main(argv):
     ctl, cs = (m7.read_results(argv[argv.index("--control") + 1]) if "--control" in argv
                else (None, None))
     truth = {}
-    for line in open(argv[3]):
-        k, *v = line.split()
-        truth[k] = [float(x) for x in v]
+    if argv[3] != "-":  # "-": no truth file (a rins-emu recording): agreement checks only
+        for line in open(argv[3]):
+            k, *v = line.split()
+            truth[k] = [float(x) for x in v]
     fails = []
     if len(host) != len(tgt) or hs["cycles"] != ts["cycles"] or len(host) == 0:
         fails.append("cycle counts differ or zero: host %d/%d, m7 %d/%d" %
@@ -100,7 +105,7 @@ def main(argv):
         for i in range(4, len(NAMES)):
             d = abs(a[i] - b[i])
             maxdiff[i] = max(maxdiff[i], d)
-            t = FLOOR[i] if a[0] <= EARLY_CYCLES else CAP[i]
+            t = FLOOR[i] if a[0] <= EARLY_CYCLES else max(CAP[i], CAP_CONTROL_FACTOR * ctl_md[i])
             if not d <= t:
                 fails.append("cycle %d: %s host %.17g m7 %.17g (|diff| %.3g > %.3g)" %
                              (a[0], NAMES[i], a[i], b[i], d, t))
@@ -124,6 +129,10 @@ def main(argv):
             if hc[k] != tc[k]:
                 fails.append("calib %s differs: host %d m7 %d" % (k, hc[k], tc[k]))
         worst_v = worst_s = worst_c = 0.0
+        worst_ctl_sigma = 0.0
+        if cc:
+            worst_ctl_sigma = max(abs(hc[k][i] - cc[k][i]) / hc["sigma"][i]
+                                  for i in range(34) for k in ("value", "sigma"))
         for i in range(34):
             sig = hc["sigma"][i]
             for key in ("value", "sigma"):
@@ -134,9 +143,10 @@ def main(argv):
                     worst_v = max(worst_v, d)
                 else:
                     worst_s = max(worst_s, d)
-                if not d <= CAL_ABS_SIGMA:
+                lim = max(CAL_ABS_SIGMA, CAP_CONTROL_FACTOR * worst_ctl_sigma)
+                if not d <= lim:
                     fails.append("calib parameter %d %s: host %.17g m7 %.17g (%.3g sigma > %.3g)" %
-                                 (i, key, hc[key][i], tc[key][i], d, CAL_ABS_SIGMA))
+                                 (i, key, hc[key][i], tc[key][i], d, lim))
         if cc and max(worst_v, worst_s) > CONTROL_FACTOR * max(worst_c, 1e-12):
             fails.append("calibration host-vs-m7 %.3g sigma is > %.0f x the control's %.3g sigma" %
                          (max(worst_v, worst_s), CONTROL_FACTOR, worst_c))
@@ -161,7 +171,7 @@ def main(argv):
                     if abs(zs[i]) > 3.0 or tc["sigma"][i] > 5e-6:
                         fails.append("parameter %d: %.3g +- %.3g, truth %.3g" %
                                      (i, tc["value"][i], tc["sigma"][i], tv[i]))
-    if tgt:
+    if tgt and truth:
         last = tgt[-1]
         q_err = quat_angle(truth["q_b_n"], last[5:9])
         v = math.sqrt(sum(x * x for x in last[9:12]))

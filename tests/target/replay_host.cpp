@@ -2,6 +2,7 @@
 // source the Cortex-M7 image runs) with stdio as the frame source and result sink. Its output file is
 // compared with the QEMU run's by tests/target/compare_results.py.
 // Usage: rins-replay-host IN.rec OUT.bin        exit 0 ok, 2 bad arguments/files, 1 replay error
+#include <cstdint>
 #include <cstdio>
 
 #include "replay/replay.h"
@@ -11,8 +12,10 @@ struct Files {
   std::FILE* in;
   std::FILE* out;
 };
-bool read_in(void* ctx, void* buf, std::size_t len) {
-  return std::fread(buf, 1, len, static_cast<Files*>(ctx)->in) == len;
+std::size_t read_in(void* ctx, std::uint64_t off, std::uint8_t* buf, std::size_t len) {
+  std::FILE* f = static_cast<Files*>(ctx)->in;
+  if (off > 0x7FFFFFFFull || std::fseek(f, static_cast<long>(off), SEEK_SET) != 0) return 0;
+  return std::fread(buf, 1, len, f);
 }
 bool write_out(void* ctx, const void* buf, std::size_t len) {
   return std::fwrite(buf, 1, len, static_cast<Files*>(ctx)->out) == len;

@@ -4,6 +4,8 @@ replay on it, compare (compare_results.py).
 Usage: run_replay_compare.py SCENARIO_GEN HOST_REPLAY HOST_CONTROL M7_ELF WORKDIR DURATION_S
                              [CORRUPT_FRAME]
 HOST_CONTROL: the SSE2 host build (compare_results.py --control), "-" for none.
+SCENARIO_GEN "emu:RINS_EMU:SCENARIO.toml" makes the recording with `rins-emu generate` instead
+(DURATION_S is then ignored; no truth file).
 M7_ELF "-" runs the host build only (twice: the runs must be identical) with the truth checks; that
 variant needs no cross toolchain and runs in the sanitizer build too."""
 import os
@@ -26,7 +28,12 @@ def main(argv):
     for f in (host_out, m7_out):
         if os.path.exists(f):
             os.remove(f)
-    subprocess.run([gen, rec, truth, duration] + ([corrupt] if corrupt else []), check=True)
+    if gen.startswith("emu:"):
+        _, emu, scenario = gen.split(":", 2)
+        subprocess.run([emu, "generate", "--scenario", scenario, "--out", rec, "--quiet"], check=True)
+        truth = "-"
+    else:
+        subprocess.run([gen, rec, truth, duration] + ([corrupt] if corrupt else []), check=True)
     subprocess.run([host, rec, host_out], check=True)
     ctl_out = os.path.join(work, "control.bin")
     if control != "-":

@@ -18,19 +18,26 @@ namespace {
 
 namespace sh = rins::mps2::semihost;
 
-bool read_exact(void* ctx, void* buf, std::size_t len) {
-  const int fd = *static_cast<int*>(ctx);
-  return sh::read(fd, buf, len) == static_cast<long>(len);
-}
-
 struct Files {
   int in;
   int out;
 };
 Files g_files = {-1, -1};
 
-bool read_in(void* ctx, void* buf, std::size_t len) {
-  return read_exact(&static_cast<Files*>(ctx)->in, buf, len);
+// Random access through SYS_SEEK + SYS_READ; the position is cached so that sequential reads (the
+// common case) need no seek.
+std::uint64_t g_pos = ~0ull;
+std::size_t read_in(void* ctx, std::uint64_t off, std::uint8_t* buf, std::size_t len) {
+  Files* f = static_cast<Files*>(ctx);
+  if (off > 0xFFFFFFFFull) return 0;
+  if (off != g_pos && !sh::seek(f->in, static_cast<std::uint32_t>(off))) return 0;
+  const long n = sh::read(f->in, buf, len);
+  if (n < 0) {
+    g_pos = ~0ull;
+    return 0;
+  }
+  g_pos = off + static_cast<std::uint64_t>(n);
+  return static_cast<std::size_t>(n);
 }
 bool write_out(void* ctx, const void* buf, std::size_t len) {
   return sh::write(static_cast<Files*>(ctx)->out, buf, len);

@@ -1,5 +1,8 @@
-// Target replay core: the firmware's per-sample and per-cycle processing driven from a recording
-// (replay_format.h). Platform-neutral firmware code (C++14, no heap, bounded loops): the Cortex-M7
+// Target replay core: the firmware's per-sample and per-cycle processing driven from a recording:
+// either a "rins-target-recording/1" (replay_format.h: known initial attitude, written by
+// tests/target/scenario_gen.cpp) or a rins-emu recording (common/recording.h, read with its
+// heap-free BlockReader: coarse alignment over the first kEmuCoarseCycles cycles, then navigation
+// and the filter). Platform-neutral firmware code (C++14, no heap, bounded loops): the Cortex-M7
 // image (hal/mps2/apps/replay_main.cpp) runs it with semihosting I/O and the SysTick time stamp;
 // the host reference (tests/target/replay_host.cpp) runs the same source with stdio.
 //
@@ -24,8 +27,8 @@ namespace rins {
 namespace replay {
 
 struct Io {
-  // Reads exactly len bytes of the recording; returns false at end of file or on error.
-  bool (*read)(void* ctx, void* buf, std::size_t len);
+  // Reads up to len bytes of the recording at byte offset off; returns the count (short at the end).
+  std::size_t (*read_at)(void* ctx, std::uint64_t off, std::uint8_t* buf, std::size_t len);
   // Appends len bytes to the result file; returns false on error.
   bool (*write)(void* ctx, const void* buf, std::size_t len);
   // Free-running time stamp (counts up, wraps at 2^24), or null (all timings 0).
@@ -38,7 +41,11 @@ enum class RunStatus : std::uint8_t {
   kBadHeader = 1,   // magic/version/scale factors invalid
   kReadError = 2,   // recording shorter than the header says
   kWriteError = 3,
+  kAlignmentFailed = 4,  // rins-emu recording: coarse alignment refused the data (base not static)
 };
+
+constexpr int kEmuCoarseCycles = 12000;  // 60 s of coarse alignment for rins-emu recordings
+constexpr std::uint32_t kMaxCycles = 2000000u;  // loop bound: 10,000 s of recording
 
 // Runs the whole recording; fills *summary (also written as the last record).
 RunStatus run(const Io& io, SummaryRecord* summary);
