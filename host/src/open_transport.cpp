@@ -1,5 +1,4 @@
 #include <cstdlib>
-#include <regex>
 
 #include "can_transport.h"
 #include "transport.h"
@@ -17,14 +16,20 @@ std::uint32_t parse_u32(const std::string& s, const std::string& url) {
 }  // namespace
 
 std::unique_ptr<Transport> open_transport(const std::string& url) {
-  std::smatch m;
-  static const std::regex tcp(R"(^tcp://(\[[^\]]+\]|[^:/]+):(\d{1,5})$)");
-  static const std::regex can(R"(^can://([A-Za-z0-9_.-]+)(?:\?tx=(\w+)&rx=(\w+))?$)");
-  if (std::regex_match(url, m, tcp)) {
-    std::string host = m[1];
-    if (host.front() == '[') host = host.substr(1, host.size() - 2);
-    const int port = std::stoi(m[2]);
-    if (port < 1 || port > 65535) throw LinkError(LinkErrorKind::kUsage, "bad link URL '" + url + "': port out of range");
+  const auto bad = [&](const std::string& why) {
+    return LinkError(LinkErrorKind::kUsage, "bad link URL '" + url + "': " + why);
+  };
+  if (url.rfind("tcp://", 0) == 0) {
+    const std::string rest = url.substr(6);
+    const auto colon = rest.rfind(':');
+    if (colon == std::string::npos || colon == 0) throw bad("expected tcp://HOST:PORT");
+    std::string host = rest.substr(0, colon);
+    const std::string port_s = rest.substr(colon + 1);
+    if (port_s.empty() || port_s.size() > 5 || port_s.find_first_not_of("0123456789") != std::string::npos)
+      throw bad("port '" + port_s + "' is not a number");
+    const int port = std::stoi(port_s);
+    if (port < 1 || port > 65535) throw bad("port out of range");
+    if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
     return open_tcp(host, port);
   }
   if (url == "usb") return open_usb(kDefaultUsbVid, kDefaultUsbPid);
@@ -35,17 +40,27 @@ std::unique_ptr<Transport> open_transport(const std::string& url) {
     };
     const auto colon = id.find(':');
     if (colon == std::string::npos || !hex4(id.substr(0, colon)) || !hex4(id.substr(colon + 1)))
-      throw LinkError(LinkErrorKind::kUsage, "bad link URL '" + url + "': expected usb://VID:PID with 4 hex digits each");
+      throw bad("expected usb://VID:PID with 4 hex digits each");
     return open_usb(static_cast<std::uint16_t>(std::stoul(id.substr(0, colon), nullptr, 16)),
                     static_cast<std::uint16_t>(std::stoul(id.substr(colon + 1), nullptr, 16)));
   }
-  if (std::regex_match(url, m, can)) {
+  if (url.rfind("can://", 0) == 0) {
+    std::string rest = url.substr(6);
     std::uint32_t tx = CanTransport::kHostToBoardId, rx = CanTransport::kBoardToHostId;
-    if (m[2].matched) {
-      tx = parse_u32(m[2], url);
-      rx = parse_u32(m[3], url);
+    const auto q = rest.find('?');
+    if (q != std::string::npos) {
+      const std::string query = rest.substr(q + 1);
+      rest = rest.substr(0, q);
+      const auto amp = query.find('&');
+      if (query.rfind("tx=", 0) != 0 || amp == std::string::npos || query.compare(amp + 1, 3, "rx=") != 0)
+        throw bad("expected can://IFACE?tx=ID&rx=ID");
+      tx = parse_u32(query.substr(3, amp - 3), url);
+      rx = parse_u32(query.substr(amp + 4), url);
     }
-    return std::make_unique<CanTransport>(open_socketcan(m[1]), tx, rx);
+    if (rest.empty() || rest.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-") !=
+                            std::string::npos)
+      throw bad("'" + rest + "' is not an interface name");
+    return std::make_unique<CanTransport>(open_socketcan(rest), tx, rx);
   }
   throw LinkError(LinkErrorKind::kUsage,
                   "bad link URL '" + url + "' (expected tcp://HOST:PORT, usb[://VID:PID] or can://IFACE)");

@@ -8,8 +8,8 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
-#include <regex>
 #include <string>
 #include <thread>
 
@@ -50,13 +50,13 @@ struct HilProcess {
       ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
       ::_exit(127);
     }
-    const std::regex re("listening on 127\\.0\\.0\\.1:(\\d+)");
     for (int i = 0; i < 300 && port == 0; ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
       std::ifstream f(log_path);
       const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-      std::smatch m;
-      if (std::regex_search(text, m, re)) port = std::stoi(m[1]);
+      const std::string tag = "listening on 127.0.0.1:";
+      const auto at = text.find(tag);
+      if (at != std::string::npos) port = std::atoi(text.c_str() + at + tag.size());
     }
   }
   ~HilProcess() {

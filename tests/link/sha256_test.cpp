@@ -71,7 +71,7 @@ TEST(HmacSha256, MatchesLibsodiumForKeyAndMessageLengths) {
   std::mt19937 rng(7);
   for (std::size_t klen : {0u, 1u, 16u, 32u, 63u, 64u, 65u, 131u}) {
     for (std::size_t mlen : {0u, 1u, 55u, 56u, 64u, 200u, 1100u}) {
-      std::vector<std::uint8_t> key(klen), msg(mlen);
+      std::vector<std::uint8_t> key(klen + 1), msg(mlen + 1);  // +1: never a null data() for libsodium
       for (auto& b : key) b = static_cast<std::uint8_t>(rng());
       for (auto& b : msg) b = static_cast<std::uint8_t>(rng());
       std::uint8_t a[32], b[32];
