@@ -214,6 +214,9 @@ struct AlignmentBudget {
   // Noise actually delivered (static part before the path, residuals summed over 1 s windows):
   // sd of the 1 s sums = ARW (rad/sqrt(s)) and VRW (m/s/sqrt(s)) when the noise is white.
   double fog_arw_rad_per_sqrt_s = 0, piga_vrw_mps_per_sqrt_s = 0;
+  // The calibrate runner's per-cycle regressors from the aligned gyro data (static part, residual vs
+  // truth, rms per axis): cycle-mean rate (rad/s) and the half-cycle angular acceleration (rad/s^2).
+  double w_cycle_rms_radps = 0, wdot_half_rms_radps2 = 0;
   long samples = 0, moving_samples = 0;
   long time_us_mismatch = 0;  // aligned sample time_us != round(t_sample * 1e6)
 };
@@ -235,7 +238,20 @@ inline AlignmentBudget run_alignment(const emu::Scenario& s, double duration_s) 
   const std::vector<emu::Move>& mv = truth.moves();
   Vec3 dth[kN], dv[kN];
   double t_end = 0;
+  double ss_w = 0, ss_wd = 0;
+  long n_cyc_st = 0;
   while (ch.next(dth, dv, &t_end)) {
+    if (t_end < mv.front().t_start_s && t_end > 1.0) {
+      Vec3 h1 = Vec3::Zero(), h2 = Vec3::Zero();
+      for (int j = 0; j < kN / 2; ++j) h1 += dth[j];
+      for (int j = kN / 2; j < kN; ++j) h2 += dth[j];
+      const double Th = 0.5 * kN * Ts;
+      const emu::Increment t1 = truth.interval_len(t_end - 2 * Th, Th), t2 = truth.interval_len(t_end - Th, Th);
+      const Vec3 ew1 = (h1 - t1.dtheta_rad) / Th, ew2 = (h2 - t2.dtheta_rad) / Th;
+      ss_w += (0.5 * (ew1 + ew2)).squaredNorm();
+      ss_wd += ((ew2 - ew1) / Th).squaredNorm();
+      ++n_cyc_st;
+    }
     for (int j = 0; j < kN; ++j) {
       const double tj = t_end - static_cast<double>(kN - 1 - j) * Ts;
       const emu::Increment inc = truth.interval_len(tj - Ts, Ts);
@@ -311,6 +327,10 @@ inline AlignmentBudget run_alignment(const emu::Scenario& s, double duration_s) 
   if (n_win > 0) {
     a.fog_arw_rad_per_sqrt_s = std::sqrt(ss_f / (3.0 * static_cast<double>(n_win)));
     a.piga_vrw_mps_per_sqrt_s = std::sqrt(ss_p / (3.0 * static_cast<double>(n_win)));
+  }
+  if (n_cyc_st > 0) {
+    a.w_cycle_rms_radps = std::sqrt(ss_w / (3.0 * static_cast<double>(n_cyc_st)));
+    a.wdot_half_rms_radps2 = std::sqrt(ss_wd / (3.0 * static_cast<double>(n_cyc_st)));
   }
   a.fog_tau_s = fog_den > 0 ? fog_num / fog_den : 0;
   a.piga_tau_s = piga_den > 0 ? piga_num / piga_den : 0;

@@ -81,6 +81,8 @@ TEST(ChainBudget, Stage3AlignedVsTruth) {
               a.fog_max_running_angle_rad / kArcsec, a.fog_max_stage_angle_rad / kArcsec,
               a.fog_max_stage_scale * 1e6);
   std::printf("  piga max running dv %.3e m/s\n", a.piga_max_running_dv_mps);
+  std::printf("  runner regressors, noise-free (quantization only): cycle-mean rate rms %.3e rad/s, "
+              "half-cycle wdot rms %.3e rad/s^2 per axis\n", a.w_cycle_rms_radps, a.wdot_half_rms_radps2);
   std::printf("  encoder max err %.3e rad, age %.1f..%.1f us\n", a.enc_max_err_rad, a.enc_age_min_s * 1e6,
               a.enc_age_max_s * 1e6);
   // Alignment of FOG vs PIGA exact to < 1e-8 s (measured 9e-10 s and 2e-14 s); FIR transients and
@@ -113,6 +115,13 @@ TEST(ChainBudget, Stage3NoiseDelivered) {
               a.piga_vrw_mps_per_sqrt_s, 1.0 * units::kUgpsHz_mps2);
   // 299 one-second windows x 3 axes: sd estimate good to ~2.4 % (1 sigma). The 1 s PIGA sums also
   // carry the quantization of the two window ends (2 lsb^2/12).
+  std::printf("  runner regressors from noisy gyro data: cycle-mean rate rms %.3e rad/s, half-cycle wdot rms "
+              "%.3e rad/s^2 per axis\n", a.w_cycle_rms_radps, a.wdot_half_rms_radps2);
+  // FOG pulse quantization alone gives lsb / (sqrt(2) Th^2) = 5.5e-4 rad/s^2 (uniform remainders,
+  // Th = 2.5 ms); measured 5.4e-4 with noise (the FIR attenuates the ARW part near 200 Hz).
+  const double Th = 0.5 * kN * s.sample_period_s();
+  const double wdot_q = s.board.fog_lsb_rad / (std::sqrt(2.0) * Th * Th);
+  EXPECT_NEAR(a.wdot_half_rms_radps2 / wdot_q, 1.0, 0.25);
   const double arw = 1e-4 * units::kDpsh_radps;
   const double lsb = s.board.piga_lsb_mps;
   const double vrw_eff = std::sqrt(std::pow(units::kUgpsHz_mps2, 2) + 2.0 * lsb * lsb / 12.0);
