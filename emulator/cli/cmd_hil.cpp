@@ -49,7 +49,8 @@ struct HilArgs {
   std::uint32_t board_id = 0xE0B0A4D1u;
 };
 
-// The running calibration: the run_synthetic() loop of calibrate_runner.h, one cycle per step().
+// The running calibration: the run_synthetic() loop of calibrate_runner.h, one cycle per step(). Keep
+// it in step with run_synthetic (tests/host/e2e_hil_test.cpp fails on any difference in the results).
 class CalibrationRun {
  public:
   CalibrationRun(const Scenario& s, const calrun::RunOptions& o) : s_(s) {
@@ -66,6 +67,7 @@ class CalibrationRun {
     fc_.fog_delay_samples = static_cast<int>(std::lround(s.board.fog_delay_s * s.board.frame_rate_hz));
     if (!fe_.configure(fc_)) throw cli::InputError(s.source + ": [board] not accepted by the front end");
     Ts_ = s.sample_period_s();
+    outer_axis_ = s.board.outer_axis == 1 ? Vec3(0, 1, 0) : Vec3(1, 0, 0);
   }
   // One navigation cycle; false when the procedure has finished (then result() is valid).
   bool step() {
@@ -90,9 +92,24 @@ class CalibrationRun {
         return true;
       }
       if (!ac_.valid()) ++invalid_;
-      for (int j = 0; j < io::kSamplesPerCycle; ++j) io::to_increments(ac_.s[j], fe_.config(), &dth_[j], &dv_[j]);
+      Vec3 dgim[io::kSamplesPerCycle];
+      for (int j = 0; j < io::kSamplesPerCycle; ++j) {
+        io::to_increments(ac_.s[j], fe_.config(), &dth_[j], &dv_[j]);
+        // Gimbal angles at the sample end: encoder reading extrapolated over its age (as run_synthetic).
+        const double ao = io::encoder_to_rad(ac_.s[j].enc_outer), ai = io::encoder_to_rad(ac_.s[j].enc_inner);
+        if (!have_enc_) {
+          enc_o_ = ao;
+          enc_i_ = ai;
+          have_enc_ = true;
+        }
+        const double d_o = nav::wrap_pi(ao - enc_o_), d_i = nav::wrap_pi(ai - enc_i_);
+        enc_o_ = ao;
+        enc_i_ = ai;
+        const double inner_mid = ai - 0.5 * d_i;
+        dgim[j] = nav::rot_z(inner_mid).transpose() * (d_o * outer_axis_) + Vec3(0.0, 0.0, d_i);
+      }
       t_s_ = (static_cast<double>(cyc_) * io::kSamplesPerCycle - fc_.fog_delay_samples) * Ts_;
-      more = pipe_->cycle(dth_, dv_, io::kSamplesPerCycle, Ts_, t_s_, ac_.valid());
+      more = pipe_->cycle(dth_, dv_, io::kSamplesPerCycle, Ts_, t_s_, ac_.valid(), dgim);
     }
     if (!more) {
       done_ = true;
@@ -122,6 +139,9 @@ class CalibrationRun {
   double Ts_ = 0.0, t_s_ = 0.0;
   std::uint64_t cyc_ = 0;
   std::uint32_t priming_ = 0, invalid_ = 0;
+  bool have_enc_ = false;
+  double enc_o_ = 0.0, enc_i_ = 0.0;
+  Vec3 outer_axis_ = Vec3(1, 0, 0);
   bool done_ = false;
   calrun::RunResult r_;
 };
