@@ -469,7 +469,8 @@ void run(const HilArgs& a) {
 }
 
 void setup(CLI::App& sub) {
-  auto* a = new HilArgs();  // lives as long as the app (one per process)
+  static HilArgs args;  // one per process, lives as long as the app (no heap, no leak report)
+  HilArgs* a = &args;
   sub.add_option("--scenario", a->scenario, "scenario TOML file (docs/emulator.md)")->required();
   sub.add_option("--seed", a->seed, "noise seed, overrides the scenario's seed")
       ->each([a](const std::string&) { a->have_seed = true; });
