@@ -13,6 +13,7 @@ endfunction()
 function(rins_firmware_target tgt)
   rins_project_warnings(${tgt})
   set_target_properties(${tgt} PROPERTIES CXX_STANDARD 14 CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)
-  target_compile_options(${tgt} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-fno-exceptions -fno-rtti>)
+  # GNU/Clang spelling; TI cl6x has exceptions and RTTI off by default (toolchains/ti-c6000.cmake).
+  target_compile_options(${tgt} PRIVATE $<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:-fno-exceptions -fno-rtti>)
   target_compile_definitions(${tgt} PRIVATE EIGEN_NO_MALLOC EIGEN_NO_IO RINS_FIRMWARE=1)
 endfunction()
