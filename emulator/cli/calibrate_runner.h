@@ -30,6 +30,7 @@
 #include "common/units.h"
 #include "emu/frame_generator.h"
 #include "emu/scenario.h"
+#include "emu/truth.h"
 #include "io/front_end.h"
 #include "nav/alignment.h"
 #include "nav/attitude.h"
@@ -118,10 +119,22 @@ class Pipeline {
     const double vrw = s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2;
     cfg_ = calib::default_calib_config(arw, vrw, s.noise.gyro_bias_instability_dph * units::kDph_radps,
                                        s.noise.accel_bias_instability_ug * units::kUg_mps2);
+    // Velocity process noise of the filter: 3x the scenario's VRW (9x in variance). Measured
+    // (docs/calibration-results.md section 2): with exactly the delivered VRW the filter is
+    // over-confident on emulated data (zero truth, white noise: accel.scale.y -30 sigma, gyro.scale.x
+    // -17 sigma, seed 1) although the delivered white noise equals the configured one; with 3x all
+    // 34 parameters are within 3 sigma for seeds 1, 2 and the errors are 3-10x smaller. Raising R_v
+    // instead makes it worse: the unmodelled part behaves as a slowly varying velocity error (PIGA
+    // pulse remainder, closed-loop linearisation), which a larger velocity random walk absorbs.
+    double vrw_factor = 3.0;
+    if (const char* e = std::getenv("RINS_CALIB_VRWF")) vrw_factor = std::atof(e);
+    cfg_.accel_vrw_mps_per_sqrt_s *= vrw_factor;
     cfg_.model = o.model;
     cfg_.time_sliced = o.time_sliced;
     cfg_.cycles_per_step = o.cycles_per_step;
     if (const char* e = std::getenv("RINS_CALIB_RV")) cfg_.vel_meas_sigma_mps = std::atof(e);
+    if (const char* e = std::getenv("RINS_CALIB_FBR")) cfg_.feedback_sigma_ratio = std::atof(e);
+    if (std::getenv("RINS_CALIB_NOLEVERPROJ")) cfg_.lever_split_unobservable = false;
     if (const char* e = std::getenv("RINS_CALIB_RP")) cfg_.pos_meas_sigma_m = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_QS")) {
       cfg_.gyro_arw_rad_per_sqrt_s *= std::atof(e);
@@ -149,6 +162,13 @@ class Pipeline {
     nav::CoarseConfig cc;
     cc.gravity_tol_rel = 1e-2;
     coarse_.set_config(cc);
+    // Regressors of F and H (w_ib_b, wdot_ib_b) from the commanded gimbal profile (the firmware
+    // commands the turntable, so it knows the trapezoidal rate profile) plus the earth rate in body:
+    // noise-free and independent of the estimates, like the specific force of stationary_base_forces.
+    // A linear KF whose F/H are built from noisy measured rates is not consistent (half-cycle gyro
+    // wdot: 5.4e-4 rad/s^2 rms of FOG quantisation, non-telescoping). IMU CSV input: gyro-derived.
+    if (o.imu_csv.empty() && std::getenv("RINS_CALIB_GYRO_REGRESSORS") == nullptr)
+      cmd_ = std::make_unique<TruthModel>(s, MotionSource::kScenarioPath);
   }
 
   void set_cycles_per_step(int n) { cfg_.cycles_per_step = n; }
@@ -212,7 +232,7 @@ class Pipeline {
                                               " s, before the end of fine alignment (" +
                                               fmt_s(t_fine_end_) + " s)");
     r->model = cfg_.model == calib::CalibModel::kPaper ? "paper" : "traditional";
-    r->estimate = filter_.estimate();
+    r->estimate = filter_.estimate_total();
     for (int i = 0; i < kNumImuParams; ++i) r->sigma_si[i] = filter_.param_sigma(i);
     r->alignment = align_;
     r->duration_s = t_last_;
@@ -286,20 +306,33 @@ class Pipeline {
     }
     w_prev_ = w;
     have_w_prev_ = true;
+    Vec3 w_reg = w, wdot_reg = wdot, w_end_reg = w + 0.5 * T * wdot;
+    if (cmd_) {
+      const Vec3 wie_n(0.0, nav::wgs84::kOmegaIe_radps * std::cos(site_.lat_rad),
+                       nav::wgs84::kOmegaIe_radps * std::sin(site_.lat_rad));
+      const Vec3 wie_b = cd.C_b_n_mid.transpose() * wie_n;
+      const double tm = t_end - 0.5 * T, h = 0.25 * T;
+      const Vec3 wtb = cmd_->state(tm).omega_tb_b_radps;
+      const Vec3 wtb_dot = (cmd_->state(tm + h).omega_tb_b_radps - cmd_->state(tm - h).omega_tb_b_radps) / (2.0 * h);
+      w_reg = wtb + wie_b;
+      wdot_reg = wtb_dot - wtb.cross(wie_b);  // d/dt (C_n_b w_ie) = -(w_nb x C_n_b w_ie)
+      w_end_reg = cmd_->state(t_end).omega_tb_b_radps +
+                  nav::dcm_from_quat(s.q_b_n).transpose() * wie_n;
+    }
     calib::ErrorModelPoint pt;
     pt.C_b_n = cd.C_b_n_mid;
     pt.v_n_mps = s.v_n_mps;
     pt.lat_rad = s.lat_rad;
     pt.h_m = s.h_m;
-    pt.w_ib_b_radps = w;
-    pt.wdot_ib_b_radps2 = wdot;
+    pt.w_ib_b_radps = w_reg;
+    pt.wdot_ib_b_radps2 = wdot_reg;
     pt.kw_rate_independent = use_kw_;
-    pt.w_kw_b_radps = kw_rate_;
+    pt.w_kw_b_radps = (cmd_ && use_kw_) ? w_reg : kw_rate_;  // commanded = encoder rate without quantisation
     if (measured_forces_) {
       pt.f1_b_mps2 = sums.dv_point_mps / T;
       pt.f_b_mps2 = sums.dv_mps / T;
     } else {
-      calib::stationary_base_forces(cd.C_b_n_mid, s.lat_rad, s.h_m, w, wdot, filter_.matrices(),
+      calib::stationary_base_forces(cd.C_b_n_mid, s.lat_rad, s.h_m, w_reg, wdot_reg, filter_.matrices(),
                                     &pt.f_b_mps2, &pt.f1_b_mps2);
     }
     calib::MeasurementPoint mp;
@@ -308,7 +341,7 @@ class Pipeline {
     mp.lat_rad = s.lat_rad;
     mp.lon_rad = s.lon_rad;
     mp.h_m = s.h_m;
-    mp.w_ib_b_radps = w + 0.5 * T * wdot;
+    mp.w_ib_b_radps = w_end_reg;
     (void)valid;  // invalid (bridged) cycles still propagate; their data error is in the nav error
     if (debug_ && (++dbg_n_ % 20) == 0) {
       calib::MeasVec z;
@@ -326,9 +359,10 @@ class Pipeline {
       std::vector<double> row;
       row.reserve(1 + 2 * kNumImuParams);
       row.push_back(next_conv_t_);
+      const ImuParams est = filter_.estimate_total();
       for (int i = 0; i < kNumImuParams; ++i) {
         const double k = imu_param_info(i).si_per_unit;
-        row.push_back(imu_param_si(filter_.estimate(), i) / k);
+        row.push_back(imu_param_si(est, i) / k);
         row.push_back(filter_.param_sigma(i) / k);
       }
       conv_.push_back(std::move(row));
@@ -338,6 +372,7 @@ class Pipeline {
 
   Scenario scn_;
   RunOptions opt_;
+  std::unique_ptr<TruthModel> cmd_;  // commanded gimbal profile (regressors), synthetic runs
   calib::BaseSite site_;
   calib::CalibConfig cfg_;
   calib::SensorCompensation comp_;

@@ -73,6 +73,8 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
   init_covariance();
   P_good_ = P_;
   x_.setZero();
+  xc_good_.setZero();
+  for (int st = 0; st < kNumStates; ++st) fed_[st] = st < kNumNavStates;
   A_acc_.setIdentity();
   Q2_acc_.setZero();
   Q2_lat_.setZero();
@@ -89,6 +91,62 @@ void CalibrationFilter::init_covariance() {
   P_.setZero();
   for (int s = 0; s < kNumStates; ++s)
     if (active_[s]) P_(s, s) = sigma0_[s] * sigma0_[s];
+}
+
+ImuParams CalibrationFilter::estimate_total() const {
+  ImuParams e = est_;
+  for (int i = 0; i < kNumCalStates; ++i) {
+    const int s = state_of_imu_param(i);
+    if (active_[s] && !fed_[s]) imu_param_si(e, i) += x_(s);
+  }
+  e.S_g(0, 1) = e.S_g(0, 2) = e.S_g(1, 2) = 0.0;
+  return e;
+}
+
+bool CalibrationFilter::feedback_due(int s) {
+  if (fed_[s]) return true;
+  const double r2 = cfg_.feedback_sigma_ratio * cfg_.feedback_sigma_ratio;
+  bool due;
+  if (s >= kLox && s <= kRiz) {  // lever arms: by their sum (the only observable combination)
+    const int i = (s - kLox) % 3, a = kLox + i, b = kRix + i;
+    const double v = P_(a, a) + P_(b, b) + 2.0 * P_(a, b);
+    due = v < r2 * (sigma0_[a] * sigma0_[a] + sigma0_[b] * sigma0_[b]);
+  } else {
+    due = P_(s, s) < r2 * sigma0_[s] * sigma0_[s];
+  }
+  if (due) fed_[s] = true;
+  return due;
+}
+
+void CalibrationFilter::project_lever_split() {
+  // Per axis: y = M x with s = l + r, e = var_r l - var_l r (prior-uncorrelated); zero e's row and
+  // column, set its prior variance, zero its residual, transform back (x = M^-1 y).
+  for (int i = 0; i < 3; ++i) {
+    const int a = kLox + i, b = kRix + i;
+    if (!active_[a] || !active_[b]) continue;
+    const double va = sigma0_[a] * sigma0_[a], vb = sigma0_[b] * sigma0_[b], vs = va + vb;
+    if (!(vs > 0.0)) continue;
+    // rows then columns of M P M^T (M mixes rows a, b only)
+    const MatRC<1, kNumStates> ra = P_.row(a), rb = P_.row(b);
+    P_.row(a) = ra + rb;
+    P_.row(b) = vb * ra - va * rb;
+    const VecN<kNumStates> ca = P_.col(a), cb = P_.col(b);
+    P_.col(a) = ca + cb;
+    P_.col(b) = vb * ca - va * cb;
+    P_.row(b).setZero();
+    P_.col(b).setZero();
+    P_(b, b) = va * vb * vs;
+    const double xs = x_(a) + x_(b);
+    // M^-1 = [[va, 1], [vb, -1]] / vs
+    const MatRC<1, kNumStates> ya = P_.row(a), yb = P_.row(b);
+    P_.row(a) = (va * ya + yb) / vs;
+    P_.row(b) = (vb * ya - yb) / vs;
+    const VecN<kNumStates> da = P_.col(a), db = P_.col(b);
+    P_.col(a) = (va * da + db) / vs;
+    P_.col(b) = (vb * da - db) / vs;
+    x_(a) = va * xs / vs;
+    x_(b) = vb * xs / vs;
+  }
 }
 
 double CalibrationFilter::param_sigma(int i) const {
@@ -190,6 +248,9 @@ void CalibrationFilter::apply_floors_and_clamps() {
 }
 
 void CalibrationFilter::slice_propagate_cross() {
+  // State prediction: after the last feedback the nav residual is zero, the retained calibration
+  // residuals x_c make the nav error B x_c over the epoch (A x_n kept for generality).
+  x_.head<kNumNavStates>() = A_lat_ * x_.head<kNumNavStates>() + B_lat_ * x_.tail<kNumCalStates>();
   if (cfg_.dense_propagation) {
     propagate_dense(A_lat_, B_lat_, &P_);
     return;
@@ -237,6 +298,7 @@ void CalibrationFilter::slice_finish() {
   if (!covariance_ok()) {
     P_ = P_good_;
     x_.setZero();
+    x_.tail<kNumCalStates>() = xc_good_;
     ++diag_.recoveries;
     if (++bad_in_row_ >= 3) {
       init_covariance();
@@ -249,26 +311,44 @@ void CalibrationFilter::slice_finish() {
   bad_in_row_ = 0;
   // Full symmetrisation (cheap) and floors/clamps.
   P_ = 0.5 * (P_ + P_.transpose()).eval();
+  if (cfg_.lever_split_unobservable) project_lever_split();
   apply_floors_and_clamps();
   P_good_ = P_;
+  // Which calibration residuals are fed back now (the others stay in x_c; the nav error they made
+  // since the epoch, B_acc x_c, stays in the nav and is predicted at the next epoch by B_lat x_c).
+  VecN<kNumCalStates> xc = x_.tail<kNumCalStates>();
+  bool fed_c[kNumCalStates];
+  for (int j = 0; j < kNumCalStates; ++j) {
+    const int s = kCalBase + j;
+    fed_c[j] = active_[s] && (cfg_.feedback_sigma_ratio >= 1e3 || feedback_due(s));
+    if (!fed_c[j]) xc(j) = 0.0;
+  }
   // Carry the posterior nav error to the current cycle and hand it to the strapdown.
   const VecN<kNumNavStates> xn = x_.head<kNumNavStates>();
-  const VecN<kNumCalStates> xc = x_.tail<kNumCalStates>();
   const VecN<kNumNavStates> xn_now = A_acc_ * xn + B_acc_ * xc;
   fb_.phi_rad = xn_now.segment<3>(kPhiE);
   fb_.dv_mps = xn_now.segment<3>(kDvE);
   fb_.dlat_rad = xn_now(kDLat);
   fb_.dlon_rad = xn_now(kDLon);
   fb_.dh_m = xn_now(kDHgt);
+  bool any = false;
   for (int i = 0; i < kNumCalStates; ++i) {
     const int s = state_of_imu_param(i);
-    if (active_[s]) imu_param_si(est_, i) += x_(s);
+    if (active_[s] && fed_c[s - kCalBase] && x_(s) != 0.0) {
+      imu_param_si(est_, i) += x_(s);
+      any = true;
+    }
   }
-  // Keep S_g lower triangular (the upper entries are not states).
-  est_.S_g(0, 1) = est_.S_g(0, 2) = est_.S_g(1, 2) = 0.0;
-  make_compensation_matrices(est_, &m_);
-  fb_.params_changed = true;
-  x_.setZero();
+  x_.head<kNumNavStates>().setZero();
+  for (int j = 0; j < kNumCalStates; ++j)
+    if (fed_c[j]) x_(kCalBase + j) = 0.0;
+  xc_good_ = x_.tail<kNumCalStates>();
+  if (any) {
+    // Keep S_g lower triangular (the upper entries are not states).
+    est_.S_g(0, 1) = est_.S_g(0, 2) = est_.S_g(1, 2) = 0.0;
+    make_compensation_matrices(est_, &m_);
+  }
+  fb_.params_changed = any;
 }
 
 bool CalibrationFilter::on_cycle_isr(const ErrorModelPoint& pt, const MeasurementPoint& mp,

@@ -64,6 +64,17 @@ struct CalibConfig {
   // C diag(var(Kw_i) var(dw_i)) C^T * corr_s per second (Gaussian second-order filter term, treated
   // as coloured with this correlation time, about one rotation). 0 disables it.
   double second_order_corr_s = 0.0;  // disabled: see docs/calibration-results.md
+  // Feedback of calibration states only once observable: a calibration residual is added to the
+  // estimate (and the compensation rebuilt) only after its sigma has fallen below this fraction of
+  // its prior sigma (lever arms: the sigma of their sum); until then it stays in the filter state
+  // (propagated linearly: the nav error it makes is predicted by B x_c). Latched per state.
+  // Nav states are always fed back. >= 1e3: feed back everything every epoch (the old behaviour).
+  double feedback_sigma_ratio = 0.2;
+  // The two lever arms enter the data only through their sum (docs/calibration-model.md section 4):
+  // after each epoch the unobservable combination (sigma_i^2 l - sigma_o^2 r per axis, uncorrelated
+  // with the sum under the prior) is reset to its prior variance, uncorrelated with everything, and
+  // its residual to zero. Individual sigmas then stay at the honest conditional value.
+  bool lever_split_unobservable = true;
 };
 
 // Defaults: priors wide enough for an IMU with no calibration at all (1000 ppm scale, 20 arcmin
@@ -114,7 +125,10 @@ class CalibrationFilter {
   bool on_cycle_isr_z(const ErrorModelPoint& pt, const MeasVec& z, const MeasMat& H, double T_s);
 
   const NavFeedback& feedback() const { return fb_; }
+  // Estimates applied to the compensation (the fed-back part).
   const ImuParams& estimate() const { return est_; }
+  // Best current estimates: estimate() plus the residuals not yet fed back (report these).
+  ImuParams estimate_total() const;
   const CompensationMatrices& matrices() const { return m_; }
   // 1-sigma of ImuParams index i (SI); for an inactive state, its prior sigma.
   double param_sigma(int imu_index) const;
@@ -143,6 +157,8 @@ class CalibrationFilter {
   void add_process_noise(double Tf_s);
   bool covariance_ok() const;
   void apply_floors_and_clamps();
+  void project_lever_split();
+  bool feedback_due(int s);
 
   CalibConfig cfg_{};
   BaseSite site_{};
@@ -157,6 +173,8 @@ class CalibrationFilter {
   CovMat P_;
   CovMat P_good_;
   StateVec x_;
+  VecN<kNumCalStates> xc_good_;  // retained calibration residuals of the last good epoch
+  bool fed_[kNumStates];          // feedback of this state enabled (latched)
   // Phi accumulation since the last epoch, and the latched one of the epoch being processed.
   PhiA A_acc_, A_lat_;
   PhiB B_acc_, B_lat_;

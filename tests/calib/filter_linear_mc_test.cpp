@@ -109,8 +109,12 @@ TEST(CalibFilter, LinearMonteCarloIsConsistent) {
       }
       f->background_slice();
     }
+    const ImuParams applied = f->estimate(), total = f->estimate_total();
     for (int s = kCalBase; s < kNumStates; ++s) {
-      const double ne = x(s) / std::sqrt(f->covariance()(s, s));
+      const int i = imu_param_of_state(s);
+      // true residual of the best estimate (applied + not yet fed back)
+      const double ne = (x(s) - (imu_param_si(total, i) - imu_param_si(applied, i))) /
+                        std::sqrt(f->covariance()(s, s));
       sum_ne2[s] += ne * ne;
     }
   }
