@@ -188,9 +188,21 @@ class Pipeline {
       const Vec3 we_b = nav::dcm_from_quat(nav_.state().q_b_n).transpose() *
                         Vec3(0.0, nav::wgs84::kOmegaIe_radps * std::cos(site_.lat_rad),
                              nav::wgs84::kOmegaIe_radps * std::sin(site_.lat_rad));
-      for (int k = 0; k < n && k < 64; ++k) {
-        dkw[k] = dth_gimbal[k] + we_b * dt;
-        kw_sum += dkw[k];
+      if (cmd_ && !kw_encoder_) {
+        // Commanded gimbal rate (linear over the 5 ms cycle): the encoder words are 250-500 us old,
+        // and with Kw up to 3.3 (m/s^2)/(rad/s) their lag at 20 deg/s^2 is ~40 ug during each ramp.
+        const Vec3 wa = cmd_->state(t_end - n * dt).omega_tb_b_radps;
+        const Vec3 wb = cmd_->state(t_end).omega_tb_b_radps;
+        for (int k = 0; k < n && k < 64; ++k) {
+          const double u = (k + 0.5) / n;
+          dkw[k] = ((1.0 - u) * wa + u * wb + we_b) * dt;
+          kw_sum += dkw[k];
+        }
+      } else {
+        for (int k = 0; k < n && k < 64; ++k) {
+          dkw[k] = dth_gimbal[k] + we_b * dt;
+          kw_sum += dkw[k];
+        }
       }
     }
     comp_.compensate_cycle(dth_raw, dv_raw, n, dt, dth, dv, &sums, use_kw ? dkw : nullptr);
@@ -390,6 +402,7 @@ class Pipeline {
   bool debug_ = std::getenv("RINS_CALIB_DEBUG") != nullptr;
   bool measured_forces_ = std::getenv("RINS_CALIB_MEASURED_F") != nullptr;
   bool kw_from_encoders_ = std::getenv("RINS_CALIB_KW_GYRO") == nullptr;
+  bool kw_encoder_ = std::getenv("RINS_CALIB_KW_ENC") != nullptr;  // Kw rate from the raw encoders
   bool use_kw_ = false;
   Vec3 kw_rate_ = Vec3::Zero();
   long dbg_n_ = 0;
