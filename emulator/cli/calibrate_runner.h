@@ -56,6 +56,13 @@ struct RunOptions {
   bool time_sliced = true;
   int cycles_per_step = 20;
   double duration_s = 0.0;       // > 0: stop earlier (tests; the result is then marked partial)
+  // Passes over the data: pass k+1 starts from the estimates of pass k (the linearisation point and
+  // the compensation; the prior sigmas stay the uncalibrated ones, so no information is reused).
+  // From a zero prior the Table 2 errors (600 ppm, 10 arcmin, 800 ug, Kw 3) make second-order terms
+  // the linear model misses: pass 1 ends 3-6 sigma off, pass 2 within ~2.5 sigma (calibration-results.md).
+  // Default 1: the online firmware (rins-emu hil) makes one pass; the CLI's --passes 2 is the
+  // recommended procedure from an uncalibrated prior.
+  int passes = 1;
 };
 
 struct AttitudeResult {
@@ -78,6 +85,7 @@ struct RunResult {
   std::vector<std::vector<double>> convergence;  // t_s, then (value, sigma) per parameter, report units
   calib::CalibDiagnostics diag;
   std::uint32_t invalid_cycles = 0, priming_cycles = 0, nav_rejected = 0;
+  int passes = 1;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -580,7 +588,15 @@ inline RunResult run_csv(const Scenario& s, const RunOptions& o) {
 }
 
 inline RunResult run_calibration(const Scenario& s, const RunOptions& o) {
-  return o.imu_csv.empty() ? run_synthetic(s, o) : run_csv(s, o);
+  RunResult r = o.imu_csv.empty() ? run_synthetic(s, o) : run_csv(s, o);
+  const int passes = o.passes < 1 ? 1 : (o.passes > 5 ? 5 : o.passes);
+  Scenario sk = s;
+  for (int k = 1; k < passes; ++k) {
+    sk.prior = r.estimate;  // relinearise about the previous pass (same data, same prior sigmas)
+    r = o.imu_csv.empty() ? run_synthetic(sk, o) : run_csv(sk, o);
+  }
+  r.passes = passes;
+  return r;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -629,7 +645,8 @@ inline nlohmann::json calibration_json(const RunResult& r, bool truth) {
                    {"gated", r.diag.gated},            {"recoveries", r.diag.recoveries},
                    {"covariance_resets", r.diag.covariance_resets},
                    {"late_slices", r.diag.late_slices}, {"bad_inputs", r.diag.bad_inputs},
-                   {"invalid_cycles", r.invalid_cycles}, {"path_s", r.path_s}};
+                   {"invalid_cycles", r.invalid_cycles}, {"path_s", r.path_s},
+                   {"passes", r.passes}};
   }
   return j;
 }

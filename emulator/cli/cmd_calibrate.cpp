@@ -19,6 +19,7 @@ struct CalibrateArgs {
   std::string scenario, out, model = "paper", imu_csv;
   std::uint64_t seed = 0;
   bool have_seed = false;
+  int passes = 1;
   bool quiet = false;
 };
 
@@ -30,6 +31,8 @@ void run(const CalibrateArgs& a) {
     throw cli::InputError(e.what());
   }
   calrun::RunOptions o;
+  if (a.passes < 1 || a.passes > 5) throw cli::InputError("--passes: must be 1..5");
+  o.passes = a.passes;
   if (a.model == "paper")
     o.model = calib::CalibModel::kPaper;
   else if (a.model == "traditional")
@@ -62,6 +65,8 @@ void run(const CalibrateArgs& a) {
 
 void setup(CLI::App& sub) {
   auto* a = new CalibrateArgs();  // lives as long as the app (one per process)
+  sub.add_option("--passes", a->passes,
+                 "passes over the data, each relinearised about the previous estimates; 2 from an uncalibrated prior [1]");
   sub.add_option("--scenario", a->scenario, "scenario TOML file (docs/emulator.md)")->required();
   sub.add_option("--out", a->out, "output directory")->required();
   sub.add_option("--model", a->model, "paper (43 states) | traditional (no Kw states) [paper]");

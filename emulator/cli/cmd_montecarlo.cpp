@@ -22,6 +22,7 @@ struct McArgs {
   int runs = 30, jobs = 1;
   std::uint64_t seed = 0;
   bool have_seed = false;
+  int passes = 1;
 };
 
 void run(const McArgs& a) {
@@ -34,6 +35,8 @@ void run(const McArgs& a) {
   if (a.runs < 2 || a.runs > 10000) throw cli::InputError("--runs: must be 2..10000");
   if (a.jobs < 1 || a.jobs > 256) throw cli::InputError("--jobs: must be 1..256");
   calrun::RunOptions o;
+  if (a.passes < 1 || a.passes > 5) throw cli::InputError("--passes: must be 1..5");
+  o.passes = a.passes;
   if (a.model == "paper") o.model = calib::CalibModel::kPaper;
   else if (a.model == "traditional") o.model = calib::CalibModel::kTraditional;
   else throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
@@ -95,6 +98,8 @@ void run(const McArgs& a) {
 
 void setup(CLI::App& sub) {
   auto* a = new McArgs();  // lives as long as the app
+  sub.add_option("--passes", a->passes,
+                 "passes over the data, each relinearised about the previous estimates; 2 from an uncalibrated prior [1]");
   sub.add_option("--scenario", a->scenario, "scenario TOML file")->required();
   sub.add_option("--runs", a->runs, "number of runs (seeds seed, seed+1, ...) [30]");
   sub.add_option("--jobs", a->jobs, "parallel runs [1]");

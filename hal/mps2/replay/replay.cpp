@@ -442,7 +442,7 @@ RunStatus run(const Io& io, SummaryRecord* summary) {
     cr.gated = d.gated;
     cr.recoveries = d.recoveries;
     for (int i = 0; i < kNumImuParams; ++i) {
-      cr.value_si[i] = imu_param_si(s.filter.estimate(), i);
+      cr.value_si[i] = imu_param_si(s.filter.estimate_total(), i);
       cr.sigma_si[i] = s.filter.param_sigma(i);
     }
     if (!io.write(io.ctx, &cr, sizeof cr)) status = RunStatus::kWriteError;
