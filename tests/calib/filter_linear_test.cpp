@@ -70,3 +70,62 @@ TEST(CalibFilter, ScalarJosephUpdateEqualsTextbook) {
   EXPECT_NEAR(nis, z * z / s, 1e-12);
 }
 
+
+// The two lever arms enter the data only through their sum: with the real F and H on a profile
+// rotating about body z at 20 deg/s, the filter must determine l + r in x and y, keep each individual
+// arm at the conditional prior sigma sqrt(var_l var_r / (var_l + var_r)) with correlation -> -1, and
+// (no information) not feed back calibration states whose sigma is still above 20 % of the prior.
+TEST(CalibFilter, LeverArmSplitStaysAtItsPriorAndOnlyTheSumIsDetermined) {
+  const double L = 28.2 * units::kDeg_rad, h = 50.0, T = 0.005;
+  CalibConfig cfg = default_calib_config(2.9e-8, 9.8e-6, 0.0, 0.0);
+  cfg.time_sliced = false;
+  BaseSite site;
+  site.lat_rad = L;
+  site.h_m = h;
+  auto f = std::make_unique<CalibrationFilter>();
+  ImuParams est;
+  f->init(cfg, est, site);
+  const nav::EarthState es = nav::earth_state(L, h, Vec3::Zero());
+  const double rate = 20.0 * units::kDeg_rad;
+  double psi = 0.0;
+  Vec3 w_prev = Vec3::Zero();
+  bool first = true;
+  for (int k = 0; k < static_cast<int>(60.0 / T); ++k) {
+    psi += rate * T;
+    const Mat3 C = nav::rot_z(psi).transpose();  // body rotating about the (vertical) z axis
+    const Vec3 w = Vec3(0, 0, rate) + C.transpose() * es.omega_ie_n_radps;
+    ErrorModelPoint pt;
+    pt.C_b_n = C;
+    pt.lat_rad = L;
+    pt.h_m = h;
+    pt.w_ib_b_radps = w;
+    pt.wdot_ib_b_radps2 = first ? Vec3::Zero() : Vec3((w - w_prev) / T);
+    first = false;
+    w_prev = w;
+    stationary_base_forces(C, L, h, w, pt.wdot_ib_b_radps2, f->matrices(), &pt.f_b_mps2, &pt.f1_b_mps2);
+    MeasurementPoint mp;
+    mp.C_b_n = C;
+    mp.lat_rad = L;
+    mp.h_m = h;
+    mp.w_ib_b_radps = w;
+    MeasVec z;
+    MeasMat H;
+    base_measurement(mp, site, f->matrices(), &z, &H);
+    f->on_cycle_isr_z(pt, MeasVec::Zero(), H, T);
+  }
+  const CovMat& P = f->covariance();
+  const double s_cond = std::sqrt(0.5) * 30.0 * units::kMm_m;  // 30 mm priors on both arms
+  for (int i = 0; i < 2; ++i) {  // x, y: excited by the rotation about z
+    const int a = kLox + i, b = kRix + i;
+    const double sa = std::sqrt(P(a, a)), sb = std::sqrt(P(b, b));
+    const double sum = std::sqrt(P(a, a) + P(b, b) + 2 * P(a, b));
+    EXPECT_NEAR(sa, s_cond, 0.02 * s_cond) << i;
+    EXPECT_NEAR(sb, s_cond, 0.02 * s_cond) << i;
+    EXPECT_LT(P(a, b) / (sa * sb), -0.99) << i;
+    EXPECT_LT(sum, 3e-3) << i;  // the sum is determined (prior 42 mm; 1.7 mm after 60 s)
+  }
+  // z arm: not excited by a rotation about z: sum sigma still near its prior (42 mm)
+  EXPECT_GT(std::sqrt(P(kLoz, kLoz) + P(kRiz, kRiz) + 2 * P(kLoz, kRiz)), 0.02);
+  // nothing learnt about gyro scale y (not excited): not fed back, estimate unchanged
+  EXPECT_GT(std::sqrt(P(kGk22, kGk22)), 0.2 * 1500e-6);
+}
