@@ -645,6 +645,7 @@ inline nlohmann::json calibration_json(const RunResult& r, bool truth) {
                    {"gated", r.diag.gated},            {"recoveries", r.diag.recoveries},
                    {"covariance_resets", r.diag.covariance_resets},
                    {"late_slices", r.diag.late_slices}, {"bad_inputs", r.diag.bad_inputs},
+                   {"divergence_inflations", r.diag.divergence_inflations},
                    {"invalid_cycles", r.invalid_cycles}, {"path_s", r.path_s},
                    {"passes", r.passes}};
   }

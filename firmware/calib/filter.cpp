@@ -1,5 +1,6 @@
 #include "calib/filter.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/units.h"
@@ -83,6 +84,7 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
   cycle_in_step_ = 0;
   stage_ = 0;
   bad_in_row_ = 0;
+  gated_in_row_ = 0;
   diag_ = CalibDiagnostics();
   fb_ = NavFeedback();
 }
@@ -278,6 +280,7 @@ void CalibrationFilter::slice_update() {
   const double r[6] = {cfg_.vel_meas_sigma_mps, cfg_.vel_meas_sigma_mps, cfg_.vel_meas_sigma_mps,
                        cfg_.pos_meas_sigma_m,   cfg_.pos_meas_sigma_m,   cfg_.pos_meas_sigma_m};
   double nis = 0.0;
+  bool any_gated = false;
   for (int i = 0; i < 6; ++i) {
     int cols[kNumStates];
     int n = 0;
@@ -287,10 +290,24 @@ void CalibrationFilter::slice_update() {
     if (joseph_scalar_update(&P_, &x_, h, cols, n, z_(i), r[i] * r[i], cfg_.innovation_gate_sigma,
                              &nis))
       ++diag_.updates;
-    else
+    else {
       ++diag_.gated;
+      any_gated = true;
+    }
   }
   diag_.last_nis = nis;
+  gated_in_row_ = any_gated ? gated_in_row_ + 1 : 0;
+  if (cfg_.gated_epochs_divergence > 0 && gated_in_row_ >= cfg_.gated_epochs_divergence) {
+    // Divergence: the innovations are persistently beyond what P allows. Re-open the nav block.
+    for (int s = 0; s < kNumNavStates; ++s) {
+      const double v = std::max(P_(s, s), sigma0_[s] * sigma0_[s]);
+      P_.row(s).setZero();
+      P_.col(s).setZero();
+      P_(s, s) = v;
+    }
+    ++diag_.divergence_inflations;
+    gated_in_row_ = 0;
+  }
 }
 
 void CalibrationFilter::slice_finish() {

@@ -75,6 +75,10 @@ struct CalibConfig {
   // with the sum under the prior) is reset to its prior variance, uncorrelated with everything, and
   // its residual to zero. Individual sigmas then stay at the honest conditional value.
   bool lever_split_unobservable = true;
+  // Gating policy: this many consecutive epochs with a gated scalar are divergence, not outliers:
+  // the nav block of P is re-opened to max(current, initial) variances and its correlations with
+  // the calibration states dropped (counted divergence_inflations). 0 disables.
+  int gated_epochs_divergence = 20;
 };
 
 // Defaults: priors wide enough for an IMU with no calibration at all (1000 ppm scale, 20 arcmin
@@ -102,6 +106,7 @@ struct CalibDiagnostics {
   uint32_t clamps_applied = 0;       // variances scaled down to their ceiling
   uint32_t bad_inputs = 0;           // cycles with non-finite input (skipped)
   uint32_t late_slices = 0;          // slices forced into the ISR by the next epoch
+  uint32_t divergence_inflations = 0;// runs of gated epochs treated as divergence (nav P re-opened)
   double last_nis = 0.0;             // normalised innovation squared of the last epoch (6 dof)
 };
 
@@ -186,6 +191,7 @@ class CalibrationFilter {
   int cycle_in_step_ = 0;
   int stage_ = 0;  // 0 idle, 1..4 slices pending
   int bad_in_row_ = 0;
+  int gated_in_row_ = 0;  // consecutive epochs with a gated scalar
   bool epoch_ok_ = true;
   NavFeedback fb_{};
   CalibDiagnostics diag_{};

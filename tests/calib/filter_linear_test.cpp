@@ -129,3 +129,58 @@ TEST(CalibFilter, LeverArmSplitStaysAtItsPriorAndOnlyTheSumIsDetermined) {
   // nothing learnt about gyro scale y (not excited): not fed back, estimate unchanged
   EXPECT_GT(std::sqrt(P(kGk22, kGk22)), 0.2 * 1500e-6);
 }
+
+// Gating policy: a velocity error jump of 20 mm/s (a divergence: far beyond the converged P) is
+// gated epoch after epoch; after gated_epochs_divergence such epochs the nav block is re-opened
+// once, the jump is then accepted and corrected, and no scalar is gated afterwards.
+TEST(CalibFilter, RunOfGatedEpochsIsTreatedAsDivergence) {
+  const double L = 28.2 * units::kDeg_rad, h = 50.0, T = 0.005;
+  CalibConfig cfg = default_calib_config(2.9e-8, 9.8e-6, 0.0, 0.0);
+  BaseSite site;
+  site.lat_rad = L;
+  site.h_m = h;
+  auto f = std::make_unique<CalibrationFilter>();
+  f->init(cfg, ImuParams(), site);
+  const nav::EarthState es = nav::earth_state(L, h, Vec3::Zero());
+  StateVec x = StateVec::Zero();
+  uint32_t gated_at_end_of_jump = 0;
+  for (int k = 0; k < static_cast<int>(60.0 / T); ++k) {
+    if (k == static_cast<int>(30.0 / T)) x(kDvE) += 0.02;  // the jump
+    const Mat3 C = Mat3::Identity();
+    const Vec3 w = C.transpose() * es.omega_ie_n_radps;
+    ErrorModelPoint pt;
+    pt.C_b_n = C;
+    pt.lat_rad = L;
+    pt.h_m = h;
+    pt.w_ib_b_radps = w;
+    stationary_base_forces(C, L, h, w, Vec3::Zero(), f->matrices(), &pt.f_b_mps2, &pt.f1_b_mps2);
+    NavRows F;
+    nav_error_rows(pt, f->matrices(), &F);
+    x.head<kNumNavStates>() += T * F * x;
+    MeasurementPoint mp;
+    mp.C_b_n = C;
+    mp.lat_rad = L;
+    mp.h_m = h;
+    mp.w_ib_b_radps = w;
+    MeasVec z0;
+    MeasMat H;
+    base_measurement(mp, site, f->matrices(), &z0, &H);
+    if (f->on_cycle_isr_z(pt, H * x, H, T)) {
+      const NavFeedback& fb = f->feedback();
+      x.segment<3>(kPhiE) -= fb.phi_rad;
+      x.segment<3>(kDvE) -= fb.dv_mps;
+      x(kDLat) -= fb.dlat_rad;
+      x(kDLon) -= fb.dlon_rad;
+      x(kDHgt) -= fb.dh_m;
+    }
+    f->background_slice();
+    if (k == static_cast<int>(40.0 / T)) gated_at_end_of_jump = f->diagnostics().gated;
+  }
+  const CalibDiagnostics& d = f->diagnostics();
+  std::printf("gated %u (after 40 s %u), divergence_inflations %u, final dvE %.3g m/s\n", d.gated,
+              gated_at_end_of_jump, d.divergence_inflations, x(kDvE));
+  EXPECT_EQ(d.divergence_inflations, 1u);
+  EXPECT_GE(d.gated, static_cast<uint32_t>(cfg.gated_epochs_divergence));
+  EXPECT_EQ(d.gated, gated_at_end_of_jump);  // nothing gated in the last 20 s
+  EXPECT_LT(std::fabs(x(kDvE)), 1e-4);       // the jump was absorbed
+}
