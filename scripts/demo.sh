@@ -8,7 +8,9 @@ bash scripts/deps.sh
 cmake --preset host >/dev/null
 cmake --build --preset host --target rins-emu
 out=out/demo
-build/bin/rins-emu calibrate --scenario scenarios/paper-table2.toml --out "$out"
+# Two passes: the second re-processes the same data from the first pass's estimates (same wide
+# prior sigmas, no information counted twice); see docs/calibration-results.md section 2, step 6.
+build/bin/rins-emu calibrate --scenario scenarios/paper-table2.toml --out "$out" --passes 2
 python3 - "$out" <<'PY'
 import json, sys
 d = sys.argv[1]
