@@ -425,78 +425,109 @@ inline void fill_truth(const Scenario& s, RunResult* r, const TruthModel& truth,
 
 }  // namespace detail
 
-// Synthetic run: frames from the emulator through the firmware chain.
-inline RunResult run_synthetic(const Scenario& s, const RunOptions& o) {
-  if (std::fabs(s.board.frame_rate_hz / s.board.nav_rate_hz - io::kSamplesPerCycle) > 1e-9)
-    throw CalibInputError(s.source + ": [board] frame_rate_hz / nav_rate_hz must be " +
-                          std::to_string(io::kSamplesPerCycle) + " for the firmware front end");
-  auto pipe = std::make_unique<detail::Pipeline>(s, o);
-  GeneratorOptions go;
-  go.fill_truth_state = false;
-  if (o.duration_s > 0.0) go.duration_s = o.duration_s + 0.1;
-  auto gen = std::make_unique<FrameGenerator>(s, o.seed, go);
-  io::FrontEndConfig fc;
-  fc.piga_counter_bits = s.board.piga_counter_bits;
-  fc.fog_lsb_rad = s.board.fog_lsb_rad;
-  for (int i = 0; i < 3; ++i) fc.piga_lsb_mps[i] = s.board.piga_lsb_mps;
-  fc.fog_delay_samples = static_cast<int>(std::lround(s.board.fog_delay_s * s.board.frame_rate_hz));
-  io::FrontEnd fe;
-  if (!fe.configure(fc)) throw CalibInputError(s.source + ": [board] not accepted by the front end");
-  const double Ts = s.sample_period_s();
-  io::Slot slots[io::kSamplesPerCycle];
-  std::uint8_t bytes[kFrameBytes];
-  io::AlignedCycle ac;
-  Vec3 dth[io::kSamplesPerCycle], dv[io::kSamplesPerCycle];
-  std::uint32_t priming = 0, invalid = 0;
-  bool have_enc = false;
-  double enc_o = 0.0, enc_i = 0.0;
-  const Vec3 outer_axis = s.board.outer_axis == 1 ? Vec3(0, 1, 0) : Vec3(1, 0, 0);
-  std::uint64_t cyc = 0;
-  bool more = true;
-  while (more) {
+// Synthetic run, one 200 Hz cycle per step(): frames from the emulator through the firmware chain.
+// run_synthetic() and `rins-emu hil` (which serves the link between cycles) share this one loop.
+class SyntheticRun {
+ public:
+  SyntheticRun(const Scenario& s, const RunOptions& o) : s_(s) {
+    if (std::fabs(s.board.frame_rate_hz / s.board.nav_rate_hz - io::kSamplesPerCycle) > 1e-9)
+      throw CalibInputError(s.source + ": [board] frame_rate_hz / nav_rate_hz must be " +
+                            std::to_string(io::kSamplesPerCycle));
+    pipe_ = std::make_unique<detail::Pipeline>(s, o);
+    GeneratorOptions go;
+    go.fill_truth_state = false;
+    if (o.duration_s > 0.0) go.duration_s = o.duration_s + 0.1;
+    gen_ = std::make_unique<FrameGenerator>(s, o.seed, go);
+    fc_.piga_counter_bits = s.board.piga_counter_bits;
+    fc_.fog_lsb_rad = s.board.fog_lsb_rad;
+    for (int i = 0; i < 3; ++i) fc_.piga_lsb_mps[i] = s.board.piga_lsb_mps;
+    fc_.fog_delay_samples = static_cast<int>(std::lround(s.board.fog_delay_s * s.board.frame_rate_hz));
+    if (!fe_.configure(fc_)) throw CalibInputError(s.source + ": [board] not accepted by the front end");
+    Ts_ = s.sample_period_s();
+    outer_axis_ = s.board.outer_axis == 1 ? Vec3(0, 1, 0) : Vec3(1, 0, 0);
+  }
+  // One navigation cycle; false when the procedure has finished (then result() is valid).
+  bool step() {
+    if (done_) return false;
     int k = 0;
     for (; k < io::kSamplesPerCycle; ++k) {
-      if (!gen->next(bytes)) break;
+      std::uint8_t bytes[kFrameBytes];
+      if (!gen_->next(bytes)) break;
       FpgaFrame f;
       const FrameDecode d = decode_frame(bytes, &f);
-      slots[k].present = d == FrameDecode::kOk;
-      slots[k].seq = f.seq;
-      slots[k].frame = f;
+      slots_[k].present = d == FrameDecode::kOk;
+      slots_[k].seq = f.seq;
+      slots_[k].frame = f;
     }
-    if (k < io::kSamplesPerCycle) break;
-    fe.process(slots, 0, &ac);
-    ++cyc;
-    if ((ac.flags & io::kCyclePriming) != 0u) {
-      ++priming;
-      continue;
-    }
-    if (!ac.valid()) ++invalid;
-    Vec3 dgim[io::kSamplesPerCycle];
-    for (int j = 0; j < io::kSamplesPerCycle; ++j) {
-      io::to_increments(ac.s[j], fe.config(), &dth[j], &dv[j]);
-      // Gimbal angles at the sample end: encoder reading extrapolated over its age.
-      const double ao = io::encoder_to_rad(ac.s[j].enc_outer), ai = io::encoder_to_rad(ac.s[j].enc_inner);
-      if (!have_enc) {
-        enc_o = ao;
-        enc_i = ai;
-        have_enc = true;
+    bool more = k == io::kSamplesPerCycle;
+    if (more) {
+      fe_.process(slots_, 0, &ac_);
+      ++cyc_;
+      if ((ac_.flags & io::kCyclePriming) != 0u) {
+        ++priming_;
+        t_s_ = static_cast<double>(cyc_) * io::kSamplesPerCycle * Ts_;
+        return true;
       }
-      const double d_o = nav::wrap_pi(ao - enc_o), d_i = nav::wrap_pi(ai - enc_i);
-      enc_o = ao;
-      enc_i = ai;
-      const double inner_mid = ai - 0.5 * d_i;
-      dgim[j] = nav::rot_z(inner_mid).transpose() * (d_o * outer_axis) + Vec3(0.0, 0.0, d_i);
+      if (!ac_.valid()) ++invalid_;
+      Vec3 dgim[io::kSamplesPerCycle];
+      for (int j = 0; j < io::kSamplesPerCycle; ++j) {
+        io::to_increments(ac_.s[j], fe_.config(), &dth_[j], &dv_[j]);
+        // Gimbal angles at the sample end: encoder reading extrapolated over its age (as run_synthetic).
+        const double ao = io::encoder_to_rad(ac_.s[j].enc_outer), ai = io::encoder_to_rad(ac_.s[j].enc_inner);
+        if (!have_enc_) {
+          enc_o_ = ao;
+          enc_i_ = ai;
+          have_enc_ = true;
+        }
+        const double d_o = nav::wrap_pi(ao - enc_o_), d_i = nav::wrap_pi(ai - enc_i_);
+        enc_o_ = ao;
+        enc_i_ = ai;
+        const double inner_mid = ai - 0.5 * d_i;
+        dgim[j] = nav::rot_z(inner_mid).transpose() * (d_o * outer_axis_) + Vec3(0.0, 0.0, d_i);
+      }
+      t_s_ = (static_cast<double>(cyc_) * io::kSamplesPerCycle - fc_.fog_delay_samples) * Ts_;
+      more = pipe_->cycle(dth_, dv_, io::kSamplesPerCycle, Ts_, t_s_, ac_.valid(), dgim);
     }
-    // Aligned cycle c holds the PIGA intervals of frames 20c-16 .. 20c+3 (FOG delay line).
-    const double t_end = (static_cast<double>(cyc) * io::kSamplesPerCycle - fc.fog_delay_samples) * Ts;
-    more = pipe->cycle(dth, dv, io::kSamplesPerCycle, Ts, t_end, ac.valid(), dgim);
+    if (!more) {
+      done_ = true;
+      pipe_->finish(&r_);
+      r_.priming_cycles = priming_;
+      r_.invalid_cycles = invalid_;
+      detail::fill_truth(s_, &r_, gen_->truth(), pipe_->fine_end_s());
+    }
+    return more;
   }
-  RunResult r;
-  pipe->finish(&r);
-  r.priming_cycles = priming;
-  r.invalid_cycles = invalid;
-  detail::fill_truth(s, &r, gen->truth(), pipe->fine_end_s());
-  return r;
+  double t_s() const { return t_s_; }
+  double total_s() const { return s_.total_duration_s(); }
+  bool done() const { return done_; }
+  const RunResult& result() const { return r_; }
+  const detail::Pipeline& pipeline() const { return *pipe_; }
+  bool path_started() const { return t_s_ > pipe_->fine_end_s(); }
+
+ private:
+  Scenario s_;
+  std::unique_ptr<detail::Pipeline> pipe_;
+  std::unique_ptr<FrameGenerator> gen_;
+  io::FrontEndConfig fc_;
+  io::FrontEnd fe_;
+  io::Slot slots_[io::kSamplesPerCycle];
+  io::AlignedCycle ac_;
+  Vec3 dth_[io::kSamplesPerCycle], dv_[io::kSamplesPerCycle];
+  double Ts_ = 0.0, t_s_ = 0.0;
+  std::uint64_t cyc_ = 0;
+  std::uint32_t priming_ = 0, invalid_ = 0;
+  bool have_enc_ = false;
+  double enc_o_ = 0.0, enc_i_ = 0.0;
+  Vec3 outer_axis_ = Vec3(1, 0, 0);
+  bool done_ = false;
+  RunResult r_;
+};
+
+inline RunResult run_synthetic(const Scenario& s, const RunOptions& o) {
+  SyntheticRun run(s, o);
+  while (run.step()) {
+  }
+  return run.result();
 }
 
 // IMU CSV (interfaces.md section 5): any constant rate. Streams the file.

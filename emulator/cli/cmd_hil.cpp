@@ -49,103 +49,6 @@ struct HilArgs {
   std::uint32_t board_id = 0xE0B0A4D1u;
 };
 
-// The running calibration: the run_synthetic() loop of calibrate_runner.h, one cycle per step(). Keep
-// it in step with run_synthetic (tests/host/e2e_hil_test.cpp fails on any difference in the results).
-class CalibrationRun {
- public:
-  CalibrationRun(const Scenario& s, const calrun::RunOptions& o) : s_(s) {
-    if (std::fabs(s.board.frame_rate_hz / s.board.nav_rate_hz - io::kSamplesPerCycle) > 1e-9)
-      throw cli::InputError(s.source + ": [board] frame_rate_hz / nav_rate_hz must be " +
-                            std::to_string(io::kSamplesPerCycle));
-    pipe_ = std::make_unique<calrun::detail::Pipeline>(s, o);
-    GeneratorOptions go;
-    go.fill_truth_state = false;
-    gen_ = std::make_unique<FrameGenerator>(s, o.seed, go);
-    fc_.piga_counter_bits = s.board.piga_counter_bits;
-    fc_.fog_lsb_rad = s.board.fog_lsb_rad;
-    for (int i = 0; i < 3; ++i) fc_.piga_lsb_mps[i] = s.board.piga_lsb_mps;
-    fc_.fog_delay_samples = static_cast<int>(std::lround(s.board.fog_delay_s * s.board.frame_rate_hz));
-    if (!fe_.configure(fc_)) throw cli::InputError(s.source + ": [board] not accepted by the front end");
-    Ts_ = s.sample_period_s();
-    outer_axis_ = s.board.outer_axis == 1 ? Vec3(0, 1, 0) : Vec3(1, 0, 0);
-  }
-  // One navigation cycle; false when the procedure has finished (then result() is valid).
-  bool step() {
-    if (done_) return false;
-    int k = 0;
-    for (; k < io::kSamplesPerCycle; ++k) {
-      std::uint8_t bytes[kFrameBytes];
-      if (!gen_->next(bytes)) break;
-      FpgaFrame f;
-      const FrameDecode d = decode_frame(bytes, &f);
-      slots_[k].present = d == FrameDecode::kOk;
-      slots_[k].seq = f.seq;
-      slots_[k].frame = f;
-    }
-    bool more = k == io::kSamplesPerCycle;
-    if (more) {
-      fe_.process(slots_, 0, &ac_);
-      ++cyc_;
-      if ((ac_.flags & io::kCyclePriming) != 0u) {
-        ++priming_;
-        t_s_ = static_cast<double>(cyc_) * io::kSamplesPerCycle * Ts_;
-        return true;
-      }
-      if (!ac_.valid()) ++invalid_;
-      Vec3 dgim[io::kSamplesPerCycle];
-      for (int j = 0; j < io::kSamplesPerCycle; ++j) {
-        io::to_increments(ac_.s[j], fe_.config(), &dth_[j], &dv_[j]);
-        // Gimbal angles at the sample end: encoder reading extrapolated over its age (as run_synthetic).
-        const double ao = io::encoder_to_rad(ac_.s[j].enc_outer), ai = io::encoder_to_rad(ac_.s[j].enc_inner);
-        if (!have_enc_) {
-          enc_o_ = ao;
-          enc_i_ = ai;
-          have_enc_ = true;
-        }
-        const double d_o = nav::wrap_pi(ao - enc_o_), d_i = nav::wrap_pi(ai - enc_i_);
-        enc_o_ = ao;
-        enc_i_ = ai;
-        const double inner_mid = ai - 0.5 * d_i;
-        dgim[j] = nav::rot_z(inner_mid).transpose() * (d_o * outer_axis_) + Vec3(0.0, 0.0, d_i);
-      }
-      t_s_ = (static_cast<double>(cyc_) * io::kSamplesPerCycle - fc_.fog_delay_samples) * Ts_;
-      more = pipe_->cycle(dth_, dv_, io::kSamplesPerCycle, Ts_, t_s_, ac_.valid(), dgim);
-    }
-    if (!more) {
-      done_ = true;
-      pipe_->finish(&r_);
-      r_.priming_cycles = priming_;
-      r_.invalid_cycles = invalid_;
-      calrun::detail::fill_truth(s_, &r_, gen_->truth(), pipe_->fine_end_s());
-    }
-    return more;
-  }
-  double t_s() const { return t_s_; }
-  double total_s() const { return s_.total_duration_s(); }
-  bool done() const { return done_; }
-  const calrun::RunResult& result() const { return r_; }
-  const calrun::detail::Pipeline& pipeline() const { return *pipe_; }
-  bool path_started() const { return t_s_ > pipe_->fine_end_s(); }
-
- private:
-  Scenario s_;
-  std::unique_ptr<calrun::detail::Pipeline> pipe_;
-  std::unique_ptr<FrameGenerator> gen_;
-  io::FrontEndConfig fc_;
-  io::FrontEnd fe_;
-  io::Slot slots_[io::kSamplesPerCycle];
-  io::AlignedCycle ac_;
-  Vec3 dth_[io::kSamplesPerCycle], dv_[io::kSamplesPerCycle];
-  double Ts_ = 0.0, t_s_ = 0.0;
-  std::uint64_t cyc_ = 0;
-  std::uint32_t priming_ = 0, invalid_ = 0;
-  bool have_enc_ = false;
-  double enc_o_ = 0.0, enc_i_ = 0.0;
-  Vec3 outer_axis_ = Vec3(1, 0, 0);
-  bool done_ = false;
-  calrun::RunResult r_;
-};
-
 class HilBoard final : public link::LinkHandler {
  public:
   HilBoard(const Scenario& s, const calrun::RunOptions& o) : scn_(s), opt_(o) {
@@ -237,7 +140,11 @@ class HilBoard final : public link::LinkHandler {
     if (state_ == link::CalState::kRunning) return link::AckCode::kWrongState;
     Scenario s = scn_;
     for (int i = 0; i < kNumImuParams; ++i) imu_param_si(s.prior, i) = store_.value[i] * imu_param_info(i).si_per_unit;
-    run_ = std::make_unique<CalibrationRun>(s, opt_);
+    try {
+      run_ = std::make_unique<calrun::SyntheticRun>(s, opt_);
+    } catch (const calrun::CalibInputError& e) {
+      throw cli::InputError(e.what());
+    }
     state_ = link::CalState::kRunning;
     results_ = link::Results();
     results_.cal_state = static_cast<std::uint8_t>(state_);
@@ -307,7 +214,7 @@ class HilBoard final : public link::LinkHandler {
   }
   Scenario scn_;
   calrun::RunOptions opt_;
-  std::unique_ptr<CalibrationRun> run_;
+  std::unique_ptr<calrun::SyntheticRun> run_;
   link::CalState state_ = link::CalState::kNone;
   link::Results results_;
   link::ParamValues store_;
