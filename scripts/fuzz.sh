@@ -4,7 +4,9 @@
 # or FUZZ_RUNS inputs over its committed corpus (tests/fuzz/corpus/<name>/, read-only: new inputs go to
 # BUILD/corpus-new/<name>/). Exit status non-zero when a target crashes, leaks or trips a sanitizer;
 # the reproducer is left in BUILD/artifacts/<name>/.
-#   scripts/fuzz.sh [BUILD_DIR]        env: FUZZ_SECONDS, FUZZ_RUNS, FUZZ_TARGETS="frame messages ..."
+#   scripts/fuzz.sh [BUILD_DIR]        env: FUZZ_SECONDS, FUZZ_RUNS, FUZZ_SEED, FUZZ_TARGETS="frame messages ..."
+# FUZZ_SEED=N with FUZZ_RUNS makes a run reproducible (CI uses it so a merge is judged on the same
+# inputs every time); without FUZZ_SEED libFuzzer picks a fresh seed, which is how to explore.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build-fuzz}
@@ -23,6 +25,7 @@ for t in $targets; do
   args=(-max_total_time="$seconds" -timeout=10 -rss_limit_mb=1024 -print_final_stats=1
         -artifact_prefix="$build/artifacts/$t/")
   [ -n "${FUZZ_RUNS:-}" ] && args+=(-runs="$FUZZ_RUNS")
+  [ -n "${FUZZ_SEED:-}" ] && args+=(-seed="$FUZZ_SEED")
   echo "fuzz.sh: fuzz_$t for ${seconds}s over tests/fuzz/corpus/$t"
   if ! "$build/bin/fuzz_$t" "${args[@]}" "$build/corpus-new/$t" "tests/fuzz/corpus/$t" >"$build/fuzz_$t.log" 2>&1; then
     echo "fuzz.sh: fuzz_$t FAILED, see $build/fuzz_$t.log and $build/artifacts/$t/" >&2

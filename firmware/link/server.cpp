@@ -13,7 +13,9 @@ LinkServer::LinkServer(LinkHandler& handler, const std::uint8_t* key, std::size_
 }
 
 void LinkServer::set_telemetry_rate_hz(float r) {
-  if (!(r >= 0.0f)) r = 0.0f;
+  // Rates below kMinTelemetryRateHz (including NaN and negatives) switch telemetry off: the period
+  // 1e6 / r must stay representable in microseconds (a fuzzed 1e-20 Hz overflowed it).
+  if (!(r >= kMinTelemetryRateHz)) r = 0.0f;
   if (r > max_rate_hz_) r = max_rate_hz_;
   telemetry_rate_hz_ = r;
   next_telemetry_us_ = last_t_us_;

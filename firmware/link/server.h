@@ -65,6 +65,7 @@ class LinkServer {
   std::size_t tx_pending() const { return tx_len_; }
 
   float telemetry_rate_hz() const { return telemetry_rate_hz_; }
+  static constexpr float kMinTelemetryRateHz = 1e-3f;  // slower requests turn telemetry off
   void set_telemetry_rate_hz(float r);
   bool reboot_requested() const { return reboot_requested_; }
   const ServerStats& stats() const { return stats_; }

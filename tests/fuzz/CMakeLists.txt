@@ -29,7 +29,7 @@ endforeach()
 find_program(RINS_CLANGXX clang++)
 if(RINS_CLANGXX AND NOT RINS_FUZZ AND NOT RINS_SANITIZE)
   add_test(NAME fuzz_bounded_libfuzzer_run
-           COMMAND ${CMAKE_COMMAND} -E env FUZZ_SECONDS=10 bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh
+           COMMAND ${CMAKE_COMMAND} -E env FUZZ_SECONDS=60 FUZZ_RUNS=200000 FUZZ_SEED=1 bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh
                    ${CMAKE_BINARY_DIR}/fuzz-clang)
   set_tests_properties(fuzz_bounded_libfuzzer_run PROPERTIES LABELS slow TIMEOUT 900)
 endif()

@@ -3,6 +3,7 @@
 // digest check.
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -236,6 +237,29 @@ TEST(LinkServer, TelemetryAtTheChosenRate) {
   w.f32(1000.0f);  // clamped to the 200 Hz loop
   r.request(MsgId::kSetTelemetry, rate);
   EXPECT_FLOAT_EQ(r.s.telemetry_rate_hz(), 200.0f);
+}
+
+TEST(LinkServer, TinyNegativeOrNanTelemetryRatesSwitchTelemetryOff) {
+  // Regression for a libFuzzer find: 2.7e-23 Hz made the period 1e6 / r overflow uint64 (UB).
+  for (float bad : {2.7e-23f, 1e-4f, -5.0f, std::numeric_limits<float>::quiet_NaN()}) {
+    Rig r;
+    std::vector<std::uint8_t> rate(4);
+    Writer w(rate.data(), 4);
+    w.f32(bad);
+    r.request(MsgId::kSetTelemetry, rate);
+    EXPECT_EQ(r.s.telemetry_rate_hz(), 0.0f) << bad;
+    r.s.tick(0);
+    r.s.tick(5000000);
+    EXPECT_TRUE(r.drain().empty()) << bad;
+  }
+  Rig r;  // the slowest accepted rate still gives a finite period: one frame per 1000 s
+  r.s.set_telemetry_rate_hz(LinkServer::kMinTelemetryRateHz);
+  int frames = 0;
+  for (std::uint64_t t_us = 0; t_us <= 2000000000ull; t_us += 100000000ull) {
+    r.s.tick(t_us);
+    frames += static_cast<int>(r.drain().size());
+  }
+  EXPECT_EQ(frames, 3);  // t = 0, 1000 s, 2000 s
 }
 
 TEST(LinkServer, FirmwareUpdateVerifiesDigest) {
