@@ -75,7 +75,13 @@ struct RunResult {
   ImuParams estimate;
   double sigma_si[kNumImuParams] = {};
   bool has_truth = false;
+  // Truth of the run. The biases are those the sensors had at the end of the calibration: the
+  // scenario's constant plus the mean of the bias-instability process over the last
+  // kBiasTruthWindow_s (what the calibrated value is used for next; the constant alone differs from
+  // it by ~1.5 B, e.g. +-1 ug for the paper-grade accelerometers). truth_nominal: the constants.
   ImuParams truth;
+  ImuParams truth_nominal;
+  Vec3 bias_instability_gyro_radps = Vec3::Zero(), bias_instability_accel_mps2 = Vec3::Zero();
   AttitudeResult alignment;       // end of fine alignment, as the firmware found it
   AttitudeResult alignment_truth;
   double duration_s = 0.0;        // data processed
@@ -127,16 +133,12 @@ class Pipeline {
     const double vrw = s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2;
     cfg_ = calib::default_calib_config(arw, vrw, s.noise.gyro_bias_instability_dph * units::kDph_radps,
                                        s.noise.accel_bias_instability_ug * units::kUg_mps2);
-    // Velocity process noise of the filter: 3x the scenario's VRW (9x in variance). Measured
-    // (docs/calibration-results.md section 2): with exactly the delivered VRW the filter is
-    // over-confident on emulated data (zero truth, white noise: accel.scale.y -30 sigma, gyro.scale.x
-    // -17 sigma, seed 1) although the delivered white noise equals the configured one; with 3x all
-    // 34 parameters are within 3 sigma for seeds 1, 2 and the errors are 3-10x smaller. Raising R_v
-    // instead makes it worse: the unmodelled part behaves as a slowly varying velocity error (PIGA
-    // pulse remainder, closed-loop linearisation), which a larger velocity random walk absorbs.
-    double vrw_factor = 3.0;
-    if (const char* e = std::getenv("RINS_CALIB_VRWF")) vrw_factor = std::atof(e);
-    cfg_.accel_vrw_mps_per_sqrt_s *= vrw_factor;
+    // Velocity measurement noise: the PIGA pulse quantisation (the velocity the strapdown integrates
+    // from pulses lags the true one by the I/F converter's carried remainder, uniform over one pulse:
+    // lsb / sqrt(12) per axis), floored at 1e-6 m/s for model residuals. A larger R_v (the old 1e-5)
+    // makes the filter sluggish and, measured, less consistent (docs/calibration-results.md).
+    cfg_.vel_meas_sigma_mps = std::max(1e-6, s.board.piga_lsb_mps / std::sqrt(12.0));
+    if (const char* e = std::getenv("RINS_CALIB_VRWF")) cfg_.accel_vrw_mps_per_sqrt_s *= std::atof(e);
     cfg_.model = o.model;
     cfg_.time_sliced = o.time_sliced;
     cfg_.cycles_per_step = o.cycles_per_step;
@@ -199,8 +201,11 @@ class Pipeline {
       if (cmd_ && !kw_encoder_) {
         // Commanded gimbal rate (linear over the 5 ms cycle): the encoder words are 250-500 us old,
         // and with Kw up to 3.3 (m/s^2)/(rad/s) their lag at 20 deg/s^2 is ~40 ug during each ramp.
-        const Vec3 wa = cmd_->state(t_end - n * dt).omega_tb_b_radps;
-        const Vec3 wb = cmd_->state(t_end).omega_tb_b_radps;
+        // Evaluated at the accelerometers' time t - dt_a (the PIGA respond to the rate then: at
+        // 20 deg/s^2, Kw 3.3 (m/s^2)/(rad/s) and 0.3 ms the difference is 35 ug during each ramp).
+        const double lag_s = comp_.params().accel_lag_s;
+        const Vec3 wa = cmd_->state(t_end - n * dt - lag_s).omega_tb_b_radps;
+        const Vec3 wb = cmd_->state(t_end - lag_s).omega_tb_b_radps;
         for (int k = 0; k < n && k < 64; ++k) {
           const double u = (k + 0.5) / n;
           dkw[k] = ((1.0 - u) * wa + u * wb + we_b) * dt;
@@ -348,6 +353,7 @@ class Pipeline {
     pt.wdot_ib_b_radps2 = wdot_reg;
     pt.kw_rate_independent = use_kw_;
     pt.w_kw_b_radps = (cmd_ && use_kw_) ? w_reg : kw_rate_;  // commanded = encoder rate without quantisation
+    pt.wdot_kw_b_radps2 = (cmd_ && use_kw_) ? wdot_reg : Vec3::Zero();
     if (measured_forces_) {
       pt.f1_b_mps2 = sums.dv_point_mps / T;
       pt.f_b_mps2 = sums.dv_mps / T;
@@ -362,15 +368,22 @@ class Pipeline {
     mp.lon_rad = s.lon_rad;
     mp.h_m = s.h_m;
     mp.w_ib_b_radps = w_end_reg;
-    (void)valid;  // invalid (bridged) cycles still propagate; their data error is in the nav error
-    if (debug_ && (++dbg_n_ % 20) == 0) {
-      calib::MeasVec z;
-      calib::MeasMat H;
-      calib::base_measurement(mp, site_, filter_.matrices(), &z, &H);
-      std::fprintf(stderr, "DBG t=%.3f z_v=%.3e %.3e %.3e z_p=%.3e %.3e %.3e nis=%.2f w=%.3f %.3f %.3f\n", t_end,
-                   z(0), z(1), z(2), z(3), z(4), z(5), filter_.diagnostics().last_nis, w.x(), w.y(), w.z());
+    mp.w_error_free = static_cast<bool>(cmd_);
+    if (cmd_) {
+      const double h = 0.25 * T;
+      mp.wdot_ib_b_radps2 = (cmd_->state(t_end + h).omega_tb_b_radps - cmd_->state(t_end - h).omega_tb_b_radps) / (2.0 * h);
     }
+    (void)valid;  // invalid (bridged) cycles still propagate; their data error is in the nav error
     if (filter_.cycle(pt, mp, T)) {
+      if (debug_) {
+        const calib::CalibDiagnostics& dg = filter_.diagnostics();
+        std::fprintf(stderr, "DBG t=%.3f nu=%+.2f %+.2f %+.2f %+.2f %+.2f %+.2f nis=%.2f w=%.3f %.3f %.3f sv=%.3e %.3e sp=%.3e\n", t_end,
+                     dg.last_nu_norm[0], dg.last_nu_norm[1], dg.last_nu_norm[2], dg.last_nu_norm[3],
+                     dg.last_nu_norm[4], dg.last_nu_norm[5], dg.last_nis, w.x(), w.y(), w.z(),
+                     std::sqrt(filter_.covariance()(calib::kDvE, calib::kDvE)),
+                     std::sqrt(filter_.covariance()(calib::kPhiE, calib::kPhiE)),
+                     std::sqrt(filter_.covariance()(calib::kDLat, calib::kDLat)));
+      }
       const calib::NavFeedback& fb = filter_.feedback();
       nav_.correct(fb.phi_rad, fb.dv_mps, fb.dlat_rad, fb.dlon_rad, fb.dh_m);
       if (fb.params_changed) comp_.set_params(filter_.estimate());
@@ -413,12 +426,19 @@ class Pipeline {
   bool kw_encoder_ = std::getenv("RINS_CALIB_KW_ENC") != nullptr;  // Kw rate from the raw encoders
   bool use_kw_ = false;
   Vec3 kw_rate_ = Vec3::Zero();
-  long dbg_n_ = 0;
 };
 
-inline void fill_truth(const Scenario& s, RunResult* r, const TruthModel& truth, double t_align) {
+constexpr double kBiasTruthWindow_s = 100.0;
+
+inline void fill_truth(const Scenario& s, RunResult* r, const TruthModel& truth, double t_align,
+                       const Vec3& flicker_g_mean_radps, const Vec3& flicker_a_mean_mps2) {
   r->has_truth = true;
+  r->truth_nominal = s.truth;
   r->truth = s.truth;
+  r->bias_instability_gyro_radps = flicker_g_mean_radps;
+  r->bias_instability_accel_mps2 = flicker_a_mean_mps2;
+  r->truth.b_g_radps += flicker_g_mean_radps;
+  r->truth.b_a_mps2 += flicker_a_mean_mps2;
   const Quat q(truth.C_b_n(t_align));
   r->alignment_truth = attitude_of(q, Mat3::Zero());
 }
@@ -460,6 +480,11 @@ class SyntheticRun {
       slots_[k].frame = f;
     }
     bool more = k == io::kSamplesPerCycle;
+    if (more && gen_time_s() > s_.total_duration_s() - detail::kBiasTruthWindow_s) {
+      fl_g_sum_ += gen_->fog().flicker().value();
+      fl_a_sum_ += gen_->piga().flicker().value();
+      ++fl_n_;
+    }
     if (more) {
       fe_.process(slots_, 0, &ac_);
       ++cyc_;
@@ -493,11 +518,14 @@ class SyntheticRun {
       pipe_->finish(&r_);
       r_.priming_cycles = priming_;
       r_.invalid_cycles = invalid_;
-      detail::fill_truth(s_, &r_, gen_->truth(), pipe_->fine_end_s());
+      const double nfl = fl_n_ > 0 ? static_cast<double>(fl_n_) : 1.0;
+      detail::fill_truth(s_, &r_, gen_->truth(), pipe_->fine_end_s(), fl_g_sum_ / nfl, fl_a_sum_ / nfl);
     }
     return more;
   }
   double t_s() const { return t_s_; }
+  // Emulated time of the last generated frame (scenario time axis, s).
+  double gen_time_s() const { return static_cast<double>(cyc_ + 1) * io::kSamplesPerCycle * Ts_; }
   double total_s() const { return s_.total_duration_s(); }
   bool done() const { return done_; }
   const RunResult& result() const { return r_; }
@@ -515,6 +543,8 @@ class SyntheticRun {
   Vec3 dth_[io::kSamplesPerCycle], dv_[io::kSamplesPerCycle];
   double Ts_ = 0.0, t_s_ = 0.0;
   std::uint64_t cyc_ = 0;
+  Vec3 fl_g_sum_ = Vec3::Zero(), fl_a_sum_ = Vec3::Zero();  // bias-instability sums, last window
+  std::uint64_t fl_n_ = 0;
   std::uint32_t priming_ = 0, invalid_ = 0;
   bool have_enc_ = false;
   double enc_o_ = 0.0, enc_i_ = 0.0;
@@ -659,11 +689,16 @@ inline nlohmann::json calibration_json(const RunResult& r, bool truth) {
     nlohmann::json e;
     e["value"] = imu_param_si(src, i) / info.si_per_unit;
     if (!truth) e["sigma"] = r.sigma_si[i] / info.si_per_unit;
+    if (truth) e["value_nominal"] = imu_param_si(r.truth_nominal, i) / info.si_per_unit;
     e["unit"] = info.unit;
     p[info.name] = e;
   }
   j["parameters"] = p;
   j["alignment"] = attitude_json(truth ? r.alignment_truth : r.alignment, !truth);
+  if (truth)
+    j["bias_truth"] = "value = value_nominal (scenario constant) + mean of the emulated bias instability over "
+                      "the last " + std::to_string(static_cast<int>(detail::kBiasTruthWindow_s)) +
+                      " s of the run: the bias the sensor had when the calibration ended";
   if (!truth) {
     nlohmann::json ls;
     const char* ax[3] = {"x", "y", "z"};

@@ -128,7 +128,9 @@ void nav_error_rows(const ErrorModelPoint& pt, const CompensationMatrices& m, Na
   F.block<3, 18>(kDvE, kAk11) =
       C * Lg * Ga * accel_error_matrix(f1, pt.kw_rate_independent ? pt.w_kw_b_radps : w);  // F25
   F.block<3, 3>(kDvE, kRix) = C * (skew(wd) + skew(w) * skew(w));              // F27
-  F.block<3, 1>(kDvE, kDta) = C * w.cross(f1);                                // F28
+  Vec3 f_lag = w.cross(f1);
+  if (pt.kw_rate_independent) f_lag -= Lg * Ga * Kw.cwiseProduct(pt.wdot_kw_b_radps2);
+  F.block<3, 1>(kDvE, kDta) = C * f_lag;                                       // F28
 
   // ---- dp rows: L_dot = vN/(RM+h), lambda_dot = vE/((RN+h) cos L), h_dot = vU
   F(kDLat, kDvN) = 1.0 / e.RMh;
@@ -171,12 +173,22 @@ void base_measurement(const MeasurementPoint& mp, const BaseSite& site,
   (*z)(3) = RMh * (mp.lat_rad - site.lat_rad) - l_n.y();
   (*z)(4) = RNh * cL * (mp.lon_rad - site.lon_rad) - l_n.x();
   (*z)(5) = (mp.h_m - site.h_m) - l_n.z();
+  Vec3 al_n = Vec3::Zero();  // kinematic acceleration of the IMU centre (n frame)
+  if (mp.w_error_free) {
+    al_n = C * (mp.wdot_ib_b_radps2.cross(l) + w_eb.cross(w_eb.cross(l)));
+    const double dt = m.p.accel_lag_s;
+    z->segment<3>(0) += dt * al_n;
+    (*z)(3) += dt * vl_n.y();
+    (*z)(4) += dt * vl_n.x();
+    (*z)(5) += dt * vl_n.z();
+  }
 
   const Mat3 ClC = C * skew(l) * C.transpose();
   H.block<3, 3>(0, kPhiE) = -skew(vl_n) + ClC * skew(w_ie);
   H.block<3, 3>(0, kDvE).setIdentity();
   H.block<3, 1>(0, kDLat) = -ClC * dwie_dL;
-  H.block<3, 9>(0, kGk11) = C * skew(l) * m.Gg * gyro_error_matrix(mp.w_ib_b_radps, true);
+  if (!mp.w_error_free)
+    H.block<3, 9>(0, kGk11) = C * skew(l) * m.Gg * gyro_error_matrix(mp.w_ib_b_radps, true);
   H.block<3, 3>(0, kLox) = C * skew(w_eb);
 
   Mat3 Pen;  // ENU -> (N, E, U)
@@ -186,6 +198,10 @@ void base_measurement(const MeasurementPoint& mp, const BaseSite& site,
   H(4, kDLon) = RNh * cL;
   H(5, kDHgt) = 1.0;
   H.block<3, 3>(3, kLox) = Pen * C;
+  if (mp.w_error_free) {
+    H.block<3, 1>(0, kDta) = -al_n;
+    H.block<3, 1>(3, kDta) = -Pen * vl_n;
+  }
 }
 
 }  // namespace calib

@@ -32,6 +32,10 @@ struct ErrorModelPoint {
   // then the Kw regressor is w_kw and the Kw x gyro-error coupling is absent from F24.
   bool kw_rate_independent = false;
   Vec3 w_kw_b_radps = Vec3::Zero();
+  // Its time derivative (rad/s^2). With an independent rate the compensation evaluates it at the
+  // accelerometers' own time t - dt_a (compensation.h), so an error of the lag estimate leaves
+  // Kw .* wdot_kw * (dt_a error) in the force: part of F28.
+  Vec3 wdot_kw_b_radps2 = Vec3::Zero();
 };
 
 // Gyro error Jacobian M_g(w) (3x9): compensated rate error = Gg * M_g(w) * X_g. With
@@ -64,7 +68,17 @@ struct MeasurementPoint {
   Mat3 C_b_n = Mat3::Identity();
   Vec3 v_n_mps = Vec3::Zero();
   double lat_rad = 0.0, lon_rad = 0.0, h_m = 0.0;
-  Vec3 w_ib_b_radps = Vec3::Zero();  // compensated body rate at that instant
+  Vec3 w_ib_b_radps = Vec3::Zero();  // body rate at that instant (rad/s)
+  // true: w_ib_b_radps comes from an error-free source (the commanded gimbal profile plus the earth
+  // rate), so the lever-arm velocity C (w_eb x l) carries no gyro error and H has no gyro columns;
+  // false: it is the compensated gyro rate, whose residual errors enter through l.
+  bool w_error_free = false;
+  // With w_error_free: the body angular acceleration (rad/s^2) of the same source. The velocity and
+  // position the strapdown integrates from accelerometer data that lag the gyros by dt_a refer to
+  // t - dt_a for their kinematic part (the lag correction of compensation.h only rotates gravity):
+  // the predicted lever-arm velocity is taken at t - dt_a, v - dt_a * a_lever (and the position
+  // likewise), and the lag state gets the columns -a_lever, -v_lever.
+  Vec3 wdot_ib_b_radps2 = Vec3::Zero();
 };
 
 // z = [v - C (w_eb x l) (m/s, E N U); position of the IMU centre minus (site + lever arm) in metres,

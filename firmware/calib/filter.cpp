@@ -26,10 +26,18 @@ CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_
   s.lever_outer_m.setConstant(30.0 * kMm_m);
   s.lever_inner_m.setConstant(30.0 * kMm_m);
   s.accel_lag_s = 1.0 * kMs_s;
-  c.gyro_arw_rad_per_sqrt_s = gyro_arw;
-  c.accel_vrw_mps_per_sqrt_s = accel_vrw;
-  c.gyro_bias_rw_radps_per_sqrt_s = gyro_bi_radps / std::sqrt(1000.0);
-  c.accel_bias_rw_mps2_per_sqrt_s = accel_bi_mps2 / std::sqrt(1000.0);
+  // Bias instability (flicker, Allan floor 0.664 B from seconds to ~1000 s) in a Markov filter
+  // (docs/calibration-model.md section 6): its slow part as a bias random walk, its fast part as
+  // extra white noise, both matched to the flicker's Allan variance at the time scale kFlickerMatch_s
+  // of the path (one to two stages): random walk sigma_A^2(tau) = q tau / 3 -> q = 3 (0.664 B)^2 / T;
+  // white noise sigma_A^2(tau) = N^2 / tau -> N^2 = T (0.664 B)^2 added to ARW^2 / VRW^2.
+  const double kFlickerMatch_s = 150.0;
+  const double fg = 0.664 * gyro_bi_radps, fa = 0.664 * accel_bi_mps2;
+  c.gyro_arw_rad_per_sqrt_s = std::sqrt(gyro_arw * gyro_arw + kFlickerMatch_s * fg * fg);
+  c.accel_vrw_mps_per_sqrt_s = std::sqrt(accel_vrw * accel_vrw + kFlickerMatch_s * fa * fa);
+  c.gyro_bias_rw_radps_per_sqrt_s = fg * std::sqrt(3.0 / kFlickerMatch_s);
+  c.accel_bias_rw_mps2_per_sqrt_s = fa * std::sqrt(3.0 / kFlickerMatch_s);
+  c.pos_meas_sigma_m = 1e-5;
   return c;
 }
 
@@ -182,7 +190,7 @@ void CalibrationFilter::propagate_dense(const PhiA& A, const PhiB& B, CovMat* P)
 bool CalibrationFilter::joseph_scalar_update(CovMat* Pp, StateVec* x,
                                              const MatRC<1, kNumStates>& h, const int* cols,
                                              int ncols, double z, double r, double gate_sigma,
-                                             double* nis) {
+                                             double* nis, double* nu_norm) {
   CovMat& P = *Pp;
   StateVec a = StateVec::Zero();  // P h^T
   double hx = 0.0;
@@ -195,6 +203,7 @@ bool CalibrationFilter::joseph_scalar_update(CovMat* Pp, StateVec* x,
   for (int j = 0; j < ncols; ++j) s += h(0, cols[j]) * a(cols[j]);
   if (!(s > 0.0) || !std::isfinite(s)) return false;
   const double nu = z - hx;
+  if (nu_norm != nullptr) *nu_norm = nu / std::sqrt(s);
   if (nu * nu > gate_sigma * gate_sigma * s) return false;
   const StateVec k = a / s;
   // Joseph form (I - k h) P (I - k h)^T + r k k^T, expanded with hP = a^T (P symmetric):
@@ -288,7 +297,7 @@ void CalibrationFilter::slice_update() {
       if (H_(i, c) != 0.0 && active_[c]) cols[n++] = c;
     const MatRC<1, kNumStates> h = H_.row(i);
     if (joseph_scalar_update(&P_, &x_, h, cols, n, z_(i), r[i] * r[i], cfg_.innovation_gate_sigma,
-                             &nis))
+                             &nis, &diag_.last_nu_norm[i]))
       ++diag_.updates;
     else {
       ++diag_.gated;

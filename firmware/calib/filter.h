@@ -108,6 +108,10 @@ struct CalibDiagnostics {
   uint32_t late_slices = 0;          // slices forced into the ISR by the next epoch
   uint32_t divergence_inflations = 0;// runs of gated epochs treated as divergence (nav P re-opened)
   double last_nis = 0.0;             // normalised innovation squared of the last epoch (6 dof)
+  // Normalised innovations nu / sqrt(h P h^T + r) of the last epoch's sequential scalar updates
+  // (v_E, v_N, v_U, lat, lon, h order of base_measurement; gated ones included): N(0,1) when the
+  // filter is consistent.
+  double last_nu_norm[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
 };
 
 class CalibrationFilter {
@@ -149,7 +153,7 @@ class CalibrationFilter {
   // Returns false (and leaves P, x unchanged) when gated or the innovation variance is not positive.
   static bool joseph_scalar_update(CovMat* P, StateVec* x, const MatRC<1, kNumStates>& h,
                                    const int* cols, int ncols, double z, double r, double gate_sigma,
-                                   double* nis);
+                                   double* nis, double* nu_norm = nullptr);
 
  private:
   bool isr_common(const ErrorModelPoint& pt, const MeasurementPoint* mp, const MeasVec* z,
