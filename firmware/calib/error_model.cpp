@@ -199,8 +199,15 @@ void base_measurement(const MeasurementPoint& mp, const BaseSite& site,
   H(5, kDHgt) = 1.0;
   H.block<3, 3>(3, kLox) = Pen * C;
   if (mp.w_error_free) {
+    // The lag terms dt (a_lever, v_lever) depend on dt, l and the attitude (phi: C -> (I - [phi x]) C).
+    const double dt = m.p.accel_lag_s;
+    const Mat3 Wd = skew(mp.wdot_ib_b_radps2) + skew(w_eb) * skew(w_eb);
     H.block<3, 1>(0, kDta) = -al_n;
     H.block<3, 1>(3, kDta) = -Pen * vl_n;
+    H.block<3, 3>(0, kPhiE) += dt * skew(al_n);
+    H.block<3, 3>(3, kPhiE) += dt * Pen * skew(vl_n);
+    H.block<3, 3>(0, kLox) -= dt * C * Wd;
+    H.block<3, 3>(3, kLox) -= dt * Pen * C * skew(w_eb);
   }
 }
 

@@ -52,7 +52,9 @@ struct Nominal {
 
 // Truth sensor model (rate form): gyro forward model; accelerometer at r = lever_inner from the IMU
 // centre, data lagged by dt (df_b/dt = -w x f_b), forward model of interfaces.md section 3.
-void sensors(const Nominal& n, Vec3* w_m, Vec3* wd_m, Vec3* f_m) {
+// indep_rate: the Kw term of the truth responds to the rate at the accelerometers' time t - dt
+// (w - dt wd), as the commanded-rate compensation assumes (kw_rate_independent / w_error_free).
+void sensors(const Nominal& n, Vec3* w_m, Vec3* wd_m, Vec3* f_m, bool indep_rate = false) {
   const ImuParams& p = n.p;
   const Mat3 I = Mat3::Identity();
   *w_m = (I + p.S_g) * n.w + p.b_g_radps;
@@ -62,7 +64,7 @@ void sensors(const Nominal& n, Vec3* w_m, Vec3* wd_m, Vec3* f_m) {
   const Vec3 fl = fP + p.accel_lag_s * n.w.cross(fP);
   const double g02 = units::kG0_mps2 * units::kG0_mps2;
   *f_m = (I + p.S_a) * fl + p.b_a_mps2 + p.K2_mps2.cwiseProduct(fl.cwiseProduct(fl)) / g02 +
-         p.Kw_mps2_per_radps.cwiseProduct(n.w);
+         p.Kw_mps2_per_radps.cwiseProduct(indep_rate ? Vec3(n.w - p.accel_lag_s * n.wd) : n.w);
 }
 
 struct Computed {
@@ -73,7 +75,7 @@ struct Computed {
   CompensationMatrices m;
 };
 
-Computed computed_from_error(const Nominal& n, const VecN<kNumStates>& e) {
+Computed computed_from_error(const Nominal& n, const VecN<kNumStates>& e, bool indep_rate = false) {
   Computed c;
   c.C = nav::dcm_from_rotvec(-Vec3(e.segment<3>(kPhiE))) * n.C;
   c.v = n.v + e.segment<3>(kDvE);
@@ -85,10 +87,11 @@ Computed computed_from_error(const Nominal& n, const VecN<kNumStates>& e) {
     imu_param_si(est, i) -= e(state_of_imu_param(i));  // residual = true - estimate
   make_compensation_matrices(est, &c.m);
   Vec3 w_m, wd_m, f_m;
-  sensors(n, &w_m, &wd_m, &f_m);
+  sensors(n, &w_m, &wd_m, &f_m, indep_rate);
   c.w = compensate_gyro_rate(c.m, w_m);
   c.wd = c.m.Gg * wd_m;
-  c.f1 = compensate_accel_point(c.m, f_m, c.w);
+  // Independent (commanded) rate for the Kw term, evaluated at t - dt_hat (calibrate_runner.h).
+  c.f1 = compensate_accel_point(c.m, f_m, indep_rate ? Vec3(n.w - est.accel_lag_s * n.wd) : c.w);
   c.f = compensate_accel_lag_size(c.m, c.f1, c.w, c.wd);
   return c;
 }
@@ -107,8 +110,8 @@ Rates mech(const Mat3& C, const Vec3& v, double L, double h, const Vec3& w, cons
   return r;
 }
 
-VecN<kNumNavStates> error_rate(const Nominal& n, const VecN<kNumStates>& e) {
-  const Computed c = computed_from_error(n, e);
+VecN<kNumNavStates> error_rate(const Nominal& n, const VecN<kNumStates>& e, bool indep_rate = false) {
+  const Computed c = computed_from_error(n, e, indep_rate);
   const Rates rc = mech(c.C, c.v, c.L, c.h, c.w, c.f);
   const Rates rt = mech(n.C, n.v, n.L, n.h, n.w, n.fO);
   const Mat3 E = c.C * n.C.transpose();
@@ -120,15 +123,20 @@ VecN<kNumNavStates> error_rate(const Nominal& n, const VecN<kNumStates>& e) {
   return d;
 }
 
-MeasVec measurement(const Nominal& n, const VecN<kNumStates>& e, const BaseSite& site) {
-  const Computed c = computed_from_error(n, e);
+// error_free_rate: the lever-arm velocity uses the true (commanded) rate and angular acceleration,
+// and the lag terms of base_measurement are active.
+MeasVec measurement(const Nominal& n, const VecN<kNumStates>& e, const BaseSite& site,
+                    bool error_free_rate = false) {
+  const Computed c = computed_from_error(n, e, error_free_rate);
   MeasurementPoint mp;
   mp.C_b_n = c.C;
   mp.v_n_mps = c.v;
   mp.lat_rad = c.L;
   mp.lon_rad = c.lam;
   mp.h_m = c.h;
-  mp.w_ib_b_radps = c.w;
+  mp.w_ib_b_radps = error_free_rate ? n.w : c.w;
+  mp.w_error_free = error_free_rate;
+  mp.wdot_ib_b_radps2 = n.wd;
   MeasVec z;
   MeasMat H;
   base_measurement(mp, site, c.m, &z, &H);
@@ -263,4 +271,80 @@ TEST(CalibModel, MeasurementIsZeroForAPerfectSystemWhileRotating) {
   base_measurement(mp, site, m, &z, &H);
   EXPECT_LT(z.head<3>().cwiseAbs().maxCoeff(), 1e-14);
   EXPECT_LT(z.tail<3>().cwiseAbs().maxCoeff(), 1e-9);  // metres (radius variation over 3 cm)
+}
+
+// The same two checks for the configuration the calibration runs with on the emulated board: the
+// Kw term and the lever-arm velocity use the commanded gimbal rate (no gyro error in them), the Kw
+// rate is taken at the accelerometers' time t - dt_a, and the measurement predicts the lever-arm
+// motion at t - dt_a (F28 gains -Ga Kw .* wdot, H gains the lag columns).
+TEST(CalibModelFD, CommandedRateSystemMatrixMatchesFiniteDifferences) {
+  Nominal n;
+  n.p.accel_lag_s = 0.3 * units::kMs_s;
+  const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
+  const Computed c0 = computed_from_error(n, e0, true);
+  ErrorModelPoint pt;
+  pt.C_b_n = n.C;
+  pt.v_n_mps = n.v;
+  pt.lat_rad = n.L;
+  pt.h_m = n.h;
+  pt.w_ib_b_radps = n.w;
+  pt.wdot_ib_b_radps2 = n.wd;
+  pt.f1_b_mps2 = c0.f1;
+  pt.f_b_mps2 = c0.f;
+  pt.kw_rate_independent = true;
+  pt.w_kw_b_radps = n.w - n.p.accel_lag_s * n.wd;
+  pt.wdot_kw_b_radps2 = n.wd;
+  NavRows F;
+  nav_error_rows(pt, c0.m, &F);
+  NavRows Fd;
+  for (int s = 0; s < kNumStates; ++s) {
+    VecN<kNumStates> ep = e0, em = e0;
+    const double hs = step_of(s);
+    ep(s) += hs;
+    em(s) -= hs;
+    Fd.col(s) = (error_rate(n, ep, true) - error_rate(n, em, true)) / (2.0 * hs);
+  }
+  const Group rows[] = {{"phi", kPhiE, 3}, {"dv", kDvE, 3}, {"dp", kDLat, 3}};
+  int nonzero = 0;
+  compare_blocks<kNumNavStates>(F, Fd, rows, 3, &nonzero);
+  EXPECT_GE(nonzero, 13);
+  // The Kw .* wdot part of F28 is what the commanded-rate model adds: it must be there.
+  EXPECT_GT(std::fabs(F(kDvE + 1, kDta) - (n.C * n.w.cross(c0.f1))(1)), 1e-3);
+}
+
+TEST(CalibModelFD, CommandedRateMeasurementMatrixMatchesFiniteDifferences) {
+  Nominal n;
+  n.p.accel_lag_s = 0.3 * units::kMs_s;
+  BaseSite site;
+  site.lat_rad = n.L - 1e-7;
+  site.lon_rad = n.lam + 2e-7;
+  site.h_m = n.h - 0.3;
+  const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
+  const Computed c0 = computed_from_error(n, e0, true);
+  MeasurementPoint mp;
+  mp.C_b_n = n.C;
+  mp.v_n_mps = n.v;
+  mp.lat_rad = n.L;
+  mp.lon_rad = n.lam;
+  mp.h_m = n.h;
+  mp.w_ib_b_radps = n.w;
+  mp.w_error_free = true;
+  mp.wdot_ib_b_radps2 = n.wd;
+  MeasVec z;
+  MeasMat H;
+  base_measurement(mp, site, c0.m, &z, &H);
+  MeasMat Hd;
+  for (int s = 0; s < kNumStates; ++s) {
+    VecN<kNumStates> ep = e0, em = e0;
+    const double hs = step_of(s);
+    ep(s) += hs;
+    em(s) -= hs;
+    Hd.col(s) = (measurement(n, ep, site, true) - measurement(n, em, site, true)) / (2.0 * hs);
+  }
+  const Group rows[] = {{"vel", 0, 3}, {"pos", 3, 3}};
+  int nonzero = 0;
+  compare_blocks<6>(H, Hd, rows, 2, &nonzero);
+  EXPECT_GE(nonzero, 9);  // H11 I H13 H16 H17(lag) | H21 H23 H26 H27(lag); no gyro columns
+  EXPECT_EQ((H.block<3, 9>(0, kGk11).cwiseAbs().maxCoeff()), 0.0);
+  EXPECT_NE(H(0, kDta), 0.0);
 }
