@@ -1,9 +1,11 @@
 // Issue 5 "must show" 2 (partial, the groups that meet it today): the whole online procedure on the
-// Table 2 scenario (frames -> io -> compensation -> nav -> filter), seed 1. Asserted against truth:
-// Kw within 0.006 (m/s^2)/(rad/s), gyro misalignment within 15 arcsec, accel misalignment within
-// 9 arcsec, accel lag within 0.05 ms, lever-arm sum within 2 mm, no gated update. The groups that do
-// not yet meet half the paper's error (biases, scale factors, individual lever arms) are reported in
-// docs/calibration-results.md, not asserted.
+// Table 2 scenario (frames -> io -> compensation -> nav -> filter), seed 1, two passes as the demo.
+// Asserted against truth: Kw within 0.006 (m/s^2)/(rad/s), gyro and accel scale within 3 ppm, gyro
+// misalignment within 15 arcsec, accel misalignment within 9 arcsec, accel lag within 0.05 ms,
+// lever-arm sum within 2 mm, no gated update, and every error within 4 of its own sigma (the
+// Monte Carlo consistency is in docs/calibration-results.md). The biases (limited by the scenario's
+// bias instability) and the individual lever arms (only their sum is observable) are reported
+// there, not asserted against the targets.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -20,6 +22,7 @@ TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
   const Scenario s = load_scenario(root + "/scenarios/paper-table2.toml");
   calrun::RunOptions o;
   o.convergence = false;
+  o.passes = 2;
   const calrun::RunResult r = calrun::run_calibration(s, o);
   EXPECT_EQ(r.diag.gated, 0u);
   EXPECT_EQ(r.diag.recoveries, 0u);
@@ -35,6 +38,13 @@ TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
                         "accel.misalign.yz", "accel.misalign.zx", "accel.misalign.zy"})
     EXPECT_LT(err(n), 9.0) << n;
   EXPECT_LT(err("timing.accel_lag"), 0.05);
+  for (const char* n : {"gyro.scale.x", "gyro.scale.y", "gyro.scale.z", "accel.scale.x", "accel.scale.y",
+                        "accel.scale.z"})
+    EXPECT_LT(err(n), 3.0) << n;
+  for (int i = 0; i < kNumImuParams; ++i) {
+    const double e = std::fabs(imu_param_si(r.estimate, i) - imu_param_si(r.truth, i));
+    EXPECT_LT(e, 4.0 * r.sigma_si[i]) << imu_param_info(i).name;
+  }
   const Vec3 sum_true = s.truth.lever_outer_m + s.truth.lever_inner_m;
   EXPECT_LT((r.lever_sum_m - sum_true).cwiseAbs().maxCoeff(), 2e-3);
 }
