@@ -1,6 +1,8 @@
 // rins-emu calibrate: the whole online self-calibration procedure on the emulated board
 // (shared/spec/interfaces.md section 2): coarse alignment, fine alignment, the rotation path with the
-// 43-state filter (firmware/calib), results to DIR/calibration.json, truth.json, convergence.csv.
+// 43-state filter (firmware/calib), results to DIR/calibration.json, truth.json, convergence.csv and,
+// with --flash FILE, into the firmware's parameter store in a flash image (param_flash.h) that
+// `rins-emu run --flash FILE` boots with.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -9,6 +11,7 @@
 
 #include "calibrate_runner.h"
 #include "commands.h"
+#include "param_flash.h"
 
 namespace {
 
@@ -16,7 +19,7 @@ using namespace rins;
 using namespace rins::emu;
 
 struct CalibrateArgs {
-  std::string scenario, out, model = "paper", imu_csv;
+  std::string scenario, out, model = "paper", imu_csv, flash;
   std::uint64_t seed = 0;
   bool have_seed = false;
   int passes = 1;
@@ -41,6 +44,9 @@ void run(const CalibrateArgs& a) {
     throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
   o.seed = a.have_seed ? a.seed : s.seed;
   o.imu_csv = a.imu_csv;
+  // --flash: checked (and loaded) before any work, so a bad FILE ends with exit 2 and nothing written.
+  hal_emu::EmuFlash flash = paramflash::make_board_flash();
+  const bool flash_had_image = !a.flash.empty() && paramflash::load_flash_file(a.flash, flash);
   std::error_code ec;
   std::filesystem::create_directories(a.out, ec);
   if (ec) throw cli::InputError("--out: cannot create directory " + a.out + ": " + ec.message());
@@ -56,6 +62,19 @@ void run(const CalibrateArgs& a) {
   if (r.has_truth)
     calrun::write_text(a.out + "/truth.json", calrun::calibration_json(r, true).dump(2) + "\n");
   calrun::write_text(a.out + "/convergence.csv", calrun::convergence_csv(r));
+  if (!a.flash.empty()) {
+    const paramflash::StoreOutcome so =
+        paramflash::store_to_flash_file(a.flash, flash, r.estimate, r.duration_s, r.path_s);
+    if (!a.quiet) {
+      if (so.had_previous)
+        std::printf("calibrate: stored parameter set seq %u (run %u) in %s; previous set seq %u kept as the "
+                    "second copy\n", so.stored.seq, so.stored.meta.run_count, a.flash.c_str(), so.previous_seq);
+      else
+        std::printf("calibrate: stored parameter set seq %u (run %u) in %s (%s)\n", so.stored.seq,
+                    so.stored.meta.run_count, a.flash.c_str(),
+                    flash_had_image ? "the image held no valid set" : "new image");
+    }
+  }
   if (!a.quiet)
     std::printf("calibrate: model %s, %.1f s of data (path %.1f s with the filter), %u epochs, "
                 "%u gated, %u recoveries; wrote %s/{calibration.json%s,convergence.csv} (%.2f s wall)\n",
@@ -74,7 +93,11 @@ void setup(CLI::App& sub) {
                  "process an IMU increment log (interfaces.md section 5) instead of synthesized frames");
   sub.add_option("--seed", a->seed, "noise seed, overrides the scenario's seed")
       ->each([a](const std::string&) { a->have_seed = true; });
-  sub.add_flag("--quiet", a->quiet, "no summary line");
+  sub.add_option("--flash", a->flash,
+                 "flash image file of the emulated board (rins-emu run --flash): loaded if it exists, the "
+                 "final estimates saved into its parameter store as the newest copy (the previous set stays "
+                 "the second copy), then written back");
+  sub.add_flag("--quiet", a->quiet, "no summary lines");
   sub.callback([a] { run(*a); });
 }
 

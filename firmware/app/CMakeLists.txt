@@ -2,5 +2,7 @@
 # store (docs/firmware.md). Firmware rules apply.
 add_library(rins_app STATIC compensation.cpp param_store.cpp rotation_scheduler.cpp firmware.cpp)
 target_include_directories(rins_app PUBLIC ${PROJECT_SOURCE_DIR}/firmware)
-target_link_libraries(rins_app PUBLIC rins_io rins_nav rins_hal rins_fw_common)
+# rins_calib: app::Compensation delegates to calib::SensorCompensation (one implementation of the
+# compensation formulas, the one the calibration filter runs with).
+target_link_libraries(rins_app PUBLIC rins_io rins_nav rins_calib rins_hal rins_fw_common)
 rins_firmware_target(rins_app)

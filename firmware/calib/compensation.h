@@ -54,6 +54,9 @@ struct CycleSums {
 class SensorCompensation {
  public:
   void set_params(const ImuParams& p);
+  // The same from matrices already made with make_compensation_matrices() (app::Compensation checks
+  // m.valid first and so needs them only once per parameter set).
+  void set_matrices(const CompensationMatrices& m) { m_ = m; }
   const ImuParams& params() const { return m_.p; }
   const CompensationMatrices& matrices() const { return m_; }
   // Forget the previous sample (wdot = 0 for the next one), e.g. after a gap in the data.
