@@ -62,6 +62,11 @@ void run(const CalibrateArgs& a) {
   if (r.has_truth)
     calrun::write_text(a.out + "/truth.json", calrun::calibration_json(r, true).dump(2) + "\n");
   calrun::write_text(a.out + "/convergence.csv", calrun::convergence_csv(r));
+  if (!a.quiet)
+    std::printf("calibrate: model %s, %.1f s of data (path %.1f s with the filter), %u epochs, "
+                "%u gated, %u recoveries; wrote %s/{calibration.json%s,convergence.csv} (%.2f s wall)\n",
+                r.model.c_str(), r.duration_s, r.path_s, r.diag.epochs, r.diag.gated,
+                r.diag.recoveries, a.out.c_str(), r.has_truth ? ",truth.json" : "", wall);
   if (!a.flash.empty()) {
     const paramflash::StoreOutcome so =
         paramflash::store_to_flash_file(a.flash, flash, r.estimate, r.duration_s, r.path_s);
@@ -75,11 +80,6 @@ void run(const CalibrateArgs& a) {
                     flash_had_image ? "the image held no valid set" : "new image");
     }
   }
-  if (!a.quiet)
-    std::printf("calibrate: model %s, %.1f s of data (path %.1f s with the filter), %u epochs, "
-                "%u gated, %u recoveries; wrote %s/{calibration.json%s,convergence.csv} (%.2f s wall)\n",
-                r.model.c_str(), r.duration_s, r.path_s, r.diag.epochs, r.diag.gated,
-                r.diag.recoveries, a.out.c_str(), r.has_truth ? ",truth.json" : "", wall);
 }
 
 void setup(CLI::App& sub) {
