@@ -151,9 +151,11 @@ class Pipeline {
       cfg_.accel_vrw_mps_per_sqrt_s *= std::atof(e);
     }
     if (std::getenv("RINS_CALIB_NOSLICE")) cfg_.time_sliced = false;
+    if (std::getenv("RINS_CALIB_NOMID")) cfg_.midpoint_linearisation = false;
     if (const char* e = std::getenv("RINS_CALIB_SO")) cfg_.second_order_corr_s = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_N")) cfg_.cycles_per_step = std::atoi(e);
     if (const char* e = std::getenv("RINS_CALIB_RI")) cfg_.prior_sigma.lever_inner_m.setConstant(std::atof(e));
+    if (const char* e = std::getenv("RINS_CALIB_RO")) cfg_.prior_sigma.lever_outer_m.setConstant(std::atof(e));
     if (const char* e = std::getenv("RINS_CALIB_ARW")) cfg_.gyro_arw_rad_per_sqrt_s = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_VRW")) cfg_.accel_vrw_mps_per_sqrt_s = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_BS")) {

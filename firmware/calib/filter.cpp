@@ -51,6 +51,7 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
   est_ = initial_estimate;
   prior_ = initial_estimate;
   make_compensation_matrices(est_, &m_);
+  m_lin_ = m_;
   const double RMh = nav::meridian_radius_m(site.lat_rad) + site.h_m;
   const double RNh = nav::prime_vertical_radius_m(site.lat_rad) + site.h_m;
   const double cL = std::cos(site.lat_rad);
@@ -65,6 +66,9 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
   sigma0_[kDHgt] = cfg_.init_pos_sigma_m;
   for (int i = 0; i < kNumCalStates; ++i)
     sigma0_[state_of_imu_param(i)] = std::fabs(imu_param_si(cfg_.prior_sigma, i));
+  // A zero prior sigma fixes a parameter at its initial value: the state is inactive.
+  for (int s = kCalBase; s < kNumStates; ++s)
+    if (!(sigma0_[s] > 0.0)) active_[s] = false;
   // Floors and ceilings of the variances.
   const double nav_floor[kNumNavStates] = {1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9,
                                            1e-7 / RMh, 1e-7 / (RNh * cL), 1e-7};
@@ -101,6 +105,29 @@ void CalibrationFilter::init_covariance() {
   P_.setZero();
   for (int s = 0; s < kNumStates; ++s)
     if (active_[s]) P_(s, s) = sigma0_[s] * sigma0_[s];
+}
+
+void CalibrationFilter::update_linearisation_point() {
+  if (!cfg_.midpoint_linearisation) {
+    m_lin_ = m_;
+    return;
+  }
+  ImuParams e = est_;
+  bool any = false;
+  for (int i = 0; i < kNumCalStates; ++i) {
+    const int s = state_of_imu_param(i);
+    if (active_[s] && !fed_[s] && x_(s) != 0.0) {
+      imu_param_si(e, i) += 0.5 * x_(s);
+      any = true;
+    }
+  }
+  if (!any) {
+    m_lin_ = m_;
+    return;
+  }
+  e.S_g(0, 1) = e.S_g(0, 2) = e.S_g(1, 2) = 0.0;
+  make_compensation_matrices(e, &m_lin_);
+  if (!m_lin_.valid) m_lin_ = m_;
 }
 
 ImuParams CalibrationFilter::estimate_total() const {
@@ -222,6 +249,26 @@ void CalibrationFilter::add_process_noise(double Tf) {
   for (int i = 0; i < 3; ++i) {
     P_(kPhiE + i, kPhiE + i) += qg;
     P_(kDvE + i, kDvE + i) += qa;
+  }
+  // The velocity noise integrated over the epoch also moves the position (white acceleration noise
+  // through the double integrator): cov(p, v) = q T^2 / 2, var(p) = q T^3 / 3 per axis, in the
+  // position states' units (rad of latitude/longitude, m of height). Without these terms the filter
+  // believed the position to a few um (velocity measured to 1e-6 m/s every epoch) while the
+  // within-epoch integral of the VRW moves it by ~0.4 um per epoch: position innovations walked to
+  // 10 sigma in a static minute, the gate then froze the filter (measured: zero truth, VRW only,
+  // lever states off: 91 412 gated scalars; with the terms: none).
+  {
+    const double RMh = nav::meridian_radius_m(site_.lat_rad) + site_.h_m;
+    const double RNc = (nav::prime_vertical_radius_m(site_.lat_rad) + site_.h_m) * std::cos(site_.lat_rad);
+    const double k[3] = {1.0 / RMh, 1.0 / RNc, 1.0};  // (lat <- north, lon <- east, h <- up)
+    const int vi[3] = {kDvN, kDvE, kDvU};
+    const double qpv = qa * Tf / 2.0, qpp = qa * Tf * Tf / 3.0;
+    for (int i = 0; i < 3; ++i) {
+      const int p = kDLat + i;
+      P_(p, p) += qpp * k[i] * k[i];
+      P_(p, vi[i]) += qpv * k[i];
+      P_(vi[i], p) += qpv * k[i];
+    }
   }
   P_.block<3, 3>(kDvE, kDvE) += Q2_lat_;
   const double qbg = cfg_.gyro_bias_rw_radps_per_sqrt_s * cfg_.gyro_bias_rw_radps_per_sqrt_s * Tf;
@@ -375,6 +422,7 @@ void CalibrationFilter::slice_finish() {
     make_compensation_matrices(est_, &m_);
   }
   fb_.params_changed = any;
+  update_linearisation_point();
 }
 
 bool CalibrationFilter::on_cycle_isr(const ErrorModelPoint& pt, const MeasurementPoint& mp,
@@ -405,7 +453,7 @@ bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementP
     return false;
   }
   NavRows F;
-  nav_error_rows(pt, m_, &F);
+  nav_error_rows(pt, m_lin_, &F);
   const PhiA Fnn = F.block<kNumNavStates, kNumNavStates>(0, 0);
   const PhiB Fnc = F.block<kNumNavStates, kNumCalStates>(0, kCalBase);
   const PhiB B_new = B_acc_ + T_s * (Fnn * B_acc_ + Fnc);
@@ -445,7 +493,11 @@ bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementP
     B_acc_.setZero();
     T_acc_s_ = 0.0;
     if (mpp != nullptr) {
-      base_measurement(mp, site_, m_, &z_, &H_);
+      base_measurement(mp, site_, m_, &z_, &H_);  // z with the applied set (what the nav did)
+      if (cfg_.midpoint_linearisation) {
+        MeasVec z_lin;
+        base_measurement(mp, site_, m_lin_, &z_lin, &H_);
+      }
     } else {
       z_ = *zp;
       H_ = *Hp;

@@ -79,6 +79,12 @@ struct CalibConfig {
   // the nav block of P is re-opened to max(current, initial) variances and its correlations with
   // the calibration states dropped (counted divergence_inflations). 0 disables.
   int gated_epochs_divergence = 20;
+  // F and H are evaluated at the midpoint between the applied estimates and the best estimates
+  // (applied + residuals not yet fed back): the nav error the compensation makes with the applied
+  // set is f(applied) - f(true), whose secant slope is the Jacobian at the midpoint to second order.
+  // At the applied set (false) the unfed residuals - hundreds of ppm / ug while the bias, scale and
+  // quadratic terms of one axis are not yet separated - leave second-order terms (S x b ~ 0.2 ug).
+  bool midpoint_linearisation = true;
 };
 
 // Defaults: priors wide enough for an IMU with no calibration at all (1000 ppm scale, 20 arcmin
@@ -168,12 +174,14 @@ class CalibrationFilter {
   void apply_floors_and_clamps();
   void project_lever_split();
   bool feedback_due(int s);
+  void update_linearisation_point();
 
   CalibConfig cfg_{};
   BaseSite site_{};
   ImuParams est_{};
   ImuParams prior_{};
   CompensationMatrices m_{};
+  CompensationMatrices m_lin_{};  // F/H linearisation point (midpoint_linearisation)
   bool active_[kNumStates];
   double sigma0_[kNumStates];
   double floor_var_[kNumStates];
