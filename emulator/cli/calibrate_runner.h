@@ -156,6 +156,7 @@ class Pipeline {
     if (const char* e = std::getenv("RINS_CALIB_N")) cfg_.cycles_per_step = std::atoi(e);
     if (const char* e = std::getenv("RINS_CALIB_RI")) cfg_.prior_sigma.lever_inner_m.setConstant(std::atof(e));
     if (const char* e = std::getenv("RINS_CALIB_RO")) cfg_.prior_sigma.lever_outer_m.setConstant(std::atof(e));
+    if (const char* e = std::getenv("RINS_CALIB_KWP")) cfg_.prior_sigma.Kw_mps2_per_radps.setConstant(std::atof(e));
     if (const char* e = std::getenv("RINS_CALIB_ARW")) cfg_.gyro_arw_rad_per_sqrt_s = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_VRW")) cfg_.accel_vrw_mps_per_sqrt_s = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_BS")) {
@@ -164,6 +165,7 @@ class Pipeline {
     }
     nav::StrapdownConfig sc;
     sc.height_mode = nav::HeightMode::kFree;
+    if (std::getenv("RINS_CALIB_NOSCULL")) sc.comp.sculling = false;
     nav_.set_config(sc);
     nav::FineConfig fc;
     fc.gyro_arw_rad_per_sqrt_s = arw;
@@ -714,7 +716,7 @@ inline nlohmann::json calibration_json(const RunResult& r, bool truth) {
                    {"covariance_resets", r.diag.covariance_resets},
                    {"late_slices", r.diag.late_slices}, {"bad_inputs", r.diag.bad_inputs},
                    {"divergence_inflations", r.diag.divergence_inflations},
-                   {"invalid_cycles", r.invalid_cycles}, {"path_s", r.path_s},
+                   {"invalid_cycles", r.invalid_cycles}, {"nav_rejected_cycles", r.nav_rejected}, {"path_s", r.path_s},
                    {"passes", r.passes}};
   }
   return j;
