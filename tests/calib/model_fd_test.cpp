@@ -184,21 +184,25 @@ void compare_blocks(const MatRC<R, kNumStates>& An, const MatRC<R, kNumStates>& 
     }
 }
 
-}  // namespace
-
-TEST(CalibModelFD, SystemMatrixMatchesFiniteDifferences) {
-  const Nominal n;
+// F of nav_error_rows at the nominal point vs central differences of error_rate (all 43 columns).
+// commanded: the configuration of the emulated board (Kw rate from the commanded profile at t - dt_a).
+NavRows check_system_fd(const Nominal& n, bool commanded, int min_nonzero_blocks) {
   const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
-  const Computed c0 = computed_from_error(n, e0);
+  const Computed c0 = computed_from_error(n, e0, commanded);
   ErrorModelPoint pt;
   pt.C_b_n = n.C;
   pt.v_n_mps = n.v;
   pt.lat_rad = n.L;
   pt.h_m = n.h;
-  pt.w_ib_b_radps = c0.w;
-  pt.wdot_ib_b_radps2 = c0.wd;
+  pt.w_ib_b_radps = commanded ? n.w : c0.w;
+  pt.wdot_ib_b_radps2 = commanded ? n.wd : c0.wd;
   pt.f1_b_mps2 = c0.f1;
   pt.f_b_mps2 = c0.f;
+  if (commanded) {
+    pt.kw_rate_independent = true;
+    pt.w_kw_b_radps = n.w - n.p.accel_lag_s * n.wd;
+    pt.wdot_kw_b_radps2 = n.wd;
+  }
   NavRows F;
   nav_error_rows(pt, c0.m, &F);
   NavRows Fd;
@@ -207,29 +211,32 @@ TEST(CalibModelFD, SystemMatrixMatchesFiniteDifferences) {
     const double hs = step_of(s);
     ep(s) += hs;
     em(s) -= hs;
-    Fd.col(s) = (error_rate(n, ep) - error_rate(n, em)) / (2.0 * hs);
+    Fd.col(s) = (error_rate(n, ep, commanded) - error_rate(n, em, commanded)) / (2.0 * hs);
   }
   const Group rows[] = {{"phi", kPhiE, 3}, {"dv", kDvE, 3}, {"dp", kDLat, 3}};
   int nonzero = 0;
   compare_blocks<kNumNavStates>(F, Fd, rows, 3, &nonzero);
-  EXPECT_GE(nonzero, 13);  // F11 F12 F13 F14 F21 F22 F23 F24 F25 F27 F28 F32 F33
+  EXPECT_GE(nonzero, min_nonzero_blocks);
+  return F;
 }
 
-TEST(CalibModelFD, MeasurementMatrixMatchesFiniteDifferences) {
-  const Nominal n;
+// H of base_measurement at the nominal point vs central differences of measurement().
+MeasMat check_measurement_fd(const Nominal& n, bool error_free_rate, int min_nonzero_blocks) {
   BaseSite site;
   site.lat_rad = n.L - 1e-7;
   site.lon_rad = n.lam + 2e-7;
   site.h_m = n.h - 0.3;
   const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
-  const Computed c0 = computed_from_error(n, e0);
+  const Computed c0 = computed_from_error(n, e0, error_free_rate);
   MeasurementPoint mp;
   mp.C_b_n = n.C;
   mp.v_n_mps = n.v;
   mp.lat_rad = n.L;
   mp.lon_rad = n.lam;
   mp.h_m = n.h;
-  mp.w_ib_b_radps = c0.w;
+  mp.w_ib_b_radps = error_free_rate ? n.w : c0.w;
+  mp.w_error_free = error_free_rate;
+  mp.wdot_ib_b_radps2 = n.wd;
   MeasVec z;
   MeasMat H;
   base_measurement(mp, site, c0.m, &z, &H);
@@ -239,12 +246,24 @@ TEST(CalibModelFD, MeasurementMatrixMatchesFiniteDifferences) {
     const double hs = step_of(s);
     ep(s) += hs;
     em(s) -= hs;
-    Hd.col(s) = (measurement(n, ep, site) - measurement(n, em, site)) / (2.0 * hs);
+    Hd.col(s) = (measurement(n, ep, site, error_free_rate) - measurement(n, em, site, error_free_rate)) /
+                (2.0 * hs);
   }
   const Group rows[] = {{"vel", 0, 3}, {"pos", 3, 3}};
   int nonzero = 0;
   compare_blocks<6>(H, Hd, rows, 2, &nonzero);
-  EXPECT_GE(nonzero, 8);  // H11 I H13 H14 H16 | H21 H23 H26
+  EXPECT_GE(nonzero, min_nonzero_blocks);
+  return H;
+}
+
+}  // namespace
+
+TEST(CalibModelFD, SystemMatrixMatchesFiniteDifferences) {
+  check_system_fd(Nominal(), false, 13);  // F11 F12 F13 F14 F21 F22 F23 F24 F25 F27 F28 F32 F33
+}
+
+TEST(CalibModelFD, MeasurementMatrixMatchesFiniteDifferences) {
+  check_measurement_fd(Nominal(), false, 8);  // H11 I H13 H14 H16 | H21 H23 H26
 }
 
 TEST(CalibModel, MeasurementIsZeroForAPerfectSystemWhileRotating) {
@@ -280,71 +299,17 @@ TEST(CalibModel, MeasurementIsZeroForAPerfectSystemWhileRotating) {
 TEST(CalibModelFD, CommandedRateSystemMatrixMatchesFiniteDifferences) {
   Nominal n;
   n.p.accel_lag_s = 0.3 * units::kMs_s;
-  const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
-  const Computed c0 = computed_from_error(n, e0, true);
-  ErrorModelPoint pt;
-  pt.C_b_n = n.C;
-  pt.v_n_mps = n.v;
-  pt.lat_rad = n.L;
-  pt.h_m = n.h;
-  pt.w_ib_b_radps = n.w;
-  pt.wdot_ib_b_radps2 = n.wd;
-  pt.f1_b_mps2 = c0.f1;
-  pt.f_b_mps2 = c0.f;
-  pt.kw_rate_independent = true;
-  pt.w_kw_b_radps = n.w - n.p.accel_lag_s * n.wd;
-  pt.wdot_kw_b_radps2 = n.wd;
-  NavRows F;
-  nav_error_rows(pt, c0.m, &F);
-  NavRows Fd;
-  for (int s = 0; s < kNumStates; ++s) {
-    VecN<kNumStates> ep = e0, em = e0;
-    const double hs = step_of(s);
-    ep(s) += hs;
-    em(s) -= hs;
-    Fd.col(s) = (error_rate(n, ep, true) - error_rate(n, em, true)) / (2.0 * hs);
-  }
-  const Group rows[] = {{"phi", kPhiE, 3}, {"dv", kDvE, 3}, {"dp", kDLat, 3}};
-  int nonzero = 0;
-  compare_blocks<kNumNavStates>(F, Fd, rows, 3, &nonzero);
-  EXPECT_GE(nonzero, 13);
+  const NavRows F = check_system_fd(n, true, 13);
   // The Kw .* wdot part of F28 is what the commanded-rate model adds: it must be there.
+  const Computed c0 = computed_from_error(n, VecN<kNumStates>::Zero(), true);
   EXPECT_GT(std::fabs(F(kDvE + 1, kDta) - (n.C * n.w.cross(c0.f1))(1)), 1e-3);
 }
 
 TEST(CalibModelFD, CommandedRateMeasurementMatrixMatchesFiniteDifferences) {
   Nominal n;
   n.p.accel_lag_s = 0.3 * units::kMs_s;
-  BaseSite site;
-  site.lat_rad = n.L - 1e-7;
-  site.lon_rad = n.lam + 2e-7;
-  site.h_m = n.h - 0.3;
-  const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
-  const Computed c0 = computed_from_error(n, e0, true);
-  MeasurementPoint mp;
-  mp.C_b_n = n.C;
-  mp.v_n_mps = n.v;
-  mp.lat_rad = n.L;
-  mp.lon_rad = n.lam;
-  mp.h_m = n.h;
-  mp.w_ib_b_radps = n.w;
-  mp.w_error_free = true;
-  mp.wdot_ib_b_radps2 = n.wd;
-  MeasVec z;
-  MeasMat H;
-  base_measurement(mp, site, c0.m, &z, &H);
-  MeasMat Hd;
-  for (int s = 0; s < kNumStates; ++s) {
-    VecN<kNumStates> ep = e0, em = e0;
-    const double hs = step_of(s);
-    ep(s) += hs;
-    em(s) -= hs;
-    Hd.col(s) = (measurement(n, ep, site, true) - measurement(n, em, site, true)) / (2.0 * hs);
-  }
-  const Group rows[] = {{"vel", 0, 3}, {"pos", 3, 3}};
-  int nonzero = 0;
-  compare_blocks<6>(H, Hd, rows, 2, &nonzero);
-  EXPECT_GE(nonzero, 9);  // H11 I H13 H16 H17(lag) | H21 H23 H26 H27(lag); no gyro columns
+  // H11 I H13 H16 H17(lag) | H21 H23 H26 H27(lag); no gyro columns
+  const MeasMat H = check_measurement_fd(n, true, 9);
   EXPECT_EQ((H.block<3, 9>(0, kGk11).cwiseAbs().maxCoeff()), 0.0);
   EXPECT_NE(H(0, kDta), 0.0);
 }
