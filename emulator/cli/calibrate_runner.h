@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <random>
 #include <fstream>
 #include <functional>
 #include <memory>
@@ -321,6 +322,12 @@ class Pipeline {
                   double t_end, bool valid) {
     const nav::UpdateStatus st = nav_.update(dth, dv, n, dt);
     if (st != nav::UpdateStatus::kOk) return;
+    if (inject_vrw_ > 0.0) {  // diagnostic: white velocity noise added in the n frame, bypassing the sensors
+      std::normal_distribution<double> n01(0.0, 1.0);
+      const double sd = inject_vrw_ * std::sqrt(n * dt);
+      const Vec3 dvn(sd * n01(inject_rng_), sd * n01(inject_rng_), sd * n01(inject_rng_));
+      nav_.correct(Vec3::Zero(), -dvn, 0.0, 0.0, 0.0);
+    }
     const nav::CycleData& cd = nav_.last_cycle();
     const nav::NavState& s = nav_.state();
     const double T = sums.T_s;
@@ -430,6 +437,8 @@ class Pipeline {
   bool kw_encoder_ = std::getenv("RINS_CALIB_KW_ENC") != nullptr;  // Kw rate from the raw encoders
   bool use_kw_ = false;
   Vec3 kw_rate_ = Vec3::Zero();
+  double inject_vrw_ = std::getenv("RINS_CALIB_INJECT_VRW") ? std::atof(std::getenv("RINS_CALIB_INJECT_VRW")) : 0.0;
+  std::mt19937_64 inject_rng_{std::getenv("RINS_CALIB_INJECT_SEED") ? std::strtoull(std::getenv("RINS_CALIB_INJECT_SEED"), nullptr, 10) : 1ull};
 };
 
 constexpr double kBiasTruthWindow_s = 100.0;
