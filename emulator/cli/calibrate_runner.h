@@ -153,6 +153,7 @@ class Pipeline {
     }
     if (std::getenv("RINS_CALIB_NOSLICE")) cfg_.time_sliced = false;
     if (std::getenv("RINS_CALIB_NOMID")) cfg_.midpoint_linearisation = false;
+    if (std::getenv("RINS_CALIB_NOLEVERFB")) cfg_.feed_back_lever_arms = false;
     if (const char* e = std::getenv("RINS_CALIB_SO")) cfg_.second_order_corr_s = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_N")) cfg_.cycles_per_step = std::atoi(e);
     if (const char* e = std::getenv("RINS_CALIB_RI")) cfg_.prior_sigma.lever_inner_m.setConstant(std::atof(e));

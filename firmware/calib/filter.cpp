@@ -142,6 +142,7 @@ ImuParams CalibrationFilter::estimate_total() const {
 
 bool CalibrationFilter::feedback_due(int s) {
   if (fed_[s]) return true;
+  if (!cfg_.feed_back_lever_arms && s >= kLox && s <= kRiz) return false;
   const double r2 = cfg_.feedback_sigma_ratio * cfg_.feedback_sigma_ratio;
   bool due;
   if (s >= kLox && s <= kRiz) {  // lever arms: by their sum (the only observable combination)

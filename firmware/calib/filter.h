@@ -85,6 +85,7 @@ struct CalibConfig {
   // At the applied set (false) the unfed residuals - hundreds of ppm / ug while the bias, scale and
   // quadratic terms of one axis are not yet separated - leave second-order terms (S x b ~ 0.2 ug).
   bool midpoint_linearisation = true;
+  bool feed_back_lever_arms = true;  // false: lever-arm residuals stay in the state (diagnostics)
 };
 
 // Defaults: priors wide enough for an IMU with no calibration at all (1000 ppm scale, 20 arcmin
