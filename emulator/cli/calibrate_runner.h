@@ -357,7 +357,10 @@ class Pipeline {
                   nav::dcm_from_quat(s.q_b_n).transpose() * wie_n;
     }
     calib::ErrorModelPoint pt;
-    pt.C_b_n = cd.C_b_n_mid;
+    // RINS_CALIB_TRUEC (diagnostics, synthetic runs): F and H at the emulator's true attitude instead
+    // of the strapdown's (docs/calibration-results.md section 2b).
+    const bool true_c = cmd_ && std::getenv("RINS_CALIB_TRUEC") != nullptr;
+    pt.C_b_n = true_c ? cmd_->state(t_end - 0.5 * T).C_b_n : cd.C_b_n_mid;
     pt.v_n_mps = s.v_n_mps;
     pt.lat_rad = s.lat_rad;
     pt.h_m = s.h_m;
@@ -374,7 +377,7 @@ class Pipeline {
                                     &pt.f_b_mps2, &pt.f1_b_mps2);
     }
     calib::MeasurementPoint mp;
-    mp.C_b_n = nav::dcm_from_quat(s.q_b_n);
+    mp.C_b_n = true_c ? cmd_->state(t_end).C_b_n : nav::dcm_from_quat(s.q_b_n);
     mp.v_n_mps = s.v_n_mps;
     mp.lat_rad = s.lat_rad;
     mp.lon_rad = s.lon_rad;
