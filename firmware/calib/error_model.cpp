@@ -153,62 +153,90 @@ void stationary_base_forces(const Mat3& C_b_n, double lat_rad, double h_m, const
   *f1_b = f + wd.cross(r) + w.cross(w.cross(r)) + m.p.accel_lag_s * w.cross(f);
 }
 
-void base_measurement(const MeasurementPoint& mp, const BaseSite& site,
-                      const CompensationMatrices& m, MeasVec* z, MeasMat* Hp) {
+namespace {
+
+// The kinematics both the residual and the Jacobian of the measurement need, for lever arm l.
+struct LeverKinematics {
+  Mat3 C;
+  Vec3 l, w_ie, dwie_dL, w_eb, vl_n, l_n, al_n;
+  double RMh, RNh, cL;
+};
+
+LeverKinematics lever_kinematics(const MeasurementPoint& mp, const CompensationMatrices& m) {
+  LeverKinematics k;
+  k.C = mp.C_b_n;
+  k.l = m.p.lever_outer_m;
+  const double W = nav::wgs84::kOmegaIe_radps;
+  const double sL = std::sin(mp.lat_rad);
+  k.cL = std::cos(mp.lat_rad);
+  k.w_ie = Vec3(0.0, W * k.cL, W * sL);
+  k.dwie_dL = Vec3(0.0, -W * sL, W * k.cL);
+  k.w_eb = mp.w_ib_b_radps - k.C.transpose() * k.w_ie;
+  k.vl_n = k.C * k.w_eb.cross(k.l);
+  k.RMh = nav::meridian_radius_m(mp.lat_rad) + mp.h_m;
+  k.RNh = nav::prime_vertical_radius_m(mp.lat_rad) + mp.h_m;
+  k.l_n = k.C * k.l;
+  // kinematic acceleration of the IMU centre (n frame), used with the accelerometer lag
+  k.al_n = mp.w_error_free ? Vec3(k.C * (mp.wdot_ib_b_radps2.cross(k.l) + k.w_eb.cross(k.w_eb.cross(k.l))))
+                           : Vec3::Zero();
+  return k;
+}
+
+}  // namespace
+
+void measurement_residual(const MeasurementPoint& mp, const BaseSite& site,
+                          const CompensationMatrices& m, MeasVec* z) {
+  const LeverKinematics k = lever_kinematics(mp, m);
+  z->segment<3>(0) = mp.v_n_mps - k.vl_n;
+  (*z)(3) = k.RMh * (mp.lat_rad - site.lat_rad) - k.l_n.y();
+  (*z)(4) = k.RNh * k.cL * (mp.lon_rad - site.lon_rad) - k.l_n.x();
+  (*z)(5) = (mp.h_m - site.h_m) - k.l_n.z();
+  if (mp.w_error_free) {
+    const double dt = m.p.accel_lag_s;
+    z->segment<3>(0) += dt * k.al_n;
+    (*z)(3) += dt * k.vl_n.y();
+    (*z)(4) += dt * k.vl_n.x();
+    (*z)(5) += dt * k.vl_n.z();
+  }
+}
+
+void measurement_matrix(const MeasurementPoint& mp, const CompensationMatrices& m, MeasMat* Hp) {
+  const LeverKinematics k = lever_kinematics(mp, m);
   MeasMat& H = *Hp;
   H.setZero();
-  const Mat3& C = mp.C_b_n;
-  const Vec3& l = m.p.lever_outer_m;
-  const double W = nav::wgs84::kOmegaIe_radps;
-  const double sL = std::sin(mp.lat_rad), cL = std::cos(mp.lat_rad);
-  const Vec3 w_ie(0.0, W * cL, W * sL);
-  const Vec3 dwie_dL(0.0, -W * sL, W * cL);
-  const Vec3 w_eb = mp.w_ib_b_radps - C.transpose() * w_ie;
-  const Vec3 vl_n = C * w_eb.cross(l);
-  const double RMh = nav::meridian_radius_m(mp.lat_rad) + mp.h_m;
-  const double RNh = nav::prime_vertical_radius_m(mp.lat_rad) + mp.h_m;
-  const Vec3 l_n = C * l;
-
-  z->segment<3>(0) = mp.v_n_mps - vl_n;
-  (*z)(3) = RMh * (mp.lat_rad - site.lat_rad) - l_n.y();
-  (*z)(4) = RNh * cL * (mp.lon_rad - site.lon_rad) - l_n.x();
-  (*z)(5) = (mp.h_m - site.h_m) - l_n.z();
-  Vec3 al_n = Vec3::Zero();  // kinematic acceleration of the IMU centre (n frame)
-  if (mp.w_error_free) {
-    al_n = C * (mp.wdot_ib_b_radps2.cross(l) + w_eb.cross(w_eb.cross(l)));
-    const double dt = m.p.accel_lag_s;
-    z->segment<3>(0) += dt * al_n;
-    (*z)(3) += dt * vl_n.y();
-    (*z)(4) += dt * vl_n.x();
-    (*z)(5) += dt * vl_n.z();
-  }
-
-  const Mat3 ClC = C * skew(l) * C.transpose();
-  H.block<3, 3>(0, kPhiE) = -skew(vl_n) + ClC * skew(w_ie);
+  const Mat3& C = k.C;
+  const Mat3 ClC = C * skew(k.l) * C.transpose();
+  H.block<3, 3>(0, kPhiE) = -skew(k.vl_n) + ClC * skew(k.w_ie);
   H.block<3, 3>(0, kDvE).setIdentity();
-  H.block<3, 1>(0, kDLat) = -ClC * dwie_dL;
+  H.block<3, 1>(0, kDLat) = -ClC * k.dwie_dL;
   if (!mp.w_error_free)
-    H.block<3, 9>(0, kGk11) = C * skew(l) * m.Gg * gyro_error_matrix(mp.w_ib_b_radps, true);
-  H.block<3, 3>(0, kLox) = C * skew(w_eb);
+    H.block<3, 9>(0, kGk11) = C * skew(k.l) * m.Gg * gyro_error_matrix(mp.w_ib_b_radps, true);
+  H.block<3, 3>(0, kLox) = C * skew(k.w_eb);
 
   Mat3 Pen;  // ENU -> (N, E, U)
   Pen << 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0;
-  H.block<3, 3>(3, kPhiE) = -Pen * skew(l_n);
-  H(3, kDLat) = RMh;
-  H(4, kDLon) = RNh * cL;
+  H.block<3, 3>(3, kPhiE) = -Pen * skew(k.l_n);
+  H(3, kDLat) = k.RMh;
+  H(4, kDLon) = k.RNh * k.cL;
   H(5, kDHgt) = 1.0;
   H.block<3, 3>(3, kLox) = Pen * C;
   if (mp.w_error_free) {
     // The lag terms dt (a_lever, v_lever) depend on dt, l and the attitude (phi: C -> (I - [phi x]) C).
     const double dt = m.p.accel_lag_s;
-    const Mat3 Wd = skew(mp.wdot_ib_b_radps2) + skew(w_eb) * skew(w_eb);
-    H.block<3, 1>(0, kDta) = -al_n;
-    H.block<3, 1>(3, kDta) = -Pen * vl_n;
-    H.block<3, 3>(0, kPhiE) += dt * skew(al_n);
-    H.block<3, 3>(3, kPhiE) += dt * Pen * skew(vl_n);
+    const Mat3 Wd = skew(mp.wdot_ib_b_radps2) + skew(k.w_eb) * skew(k.w_eb);
+    H.block<3, 1>(0, kDta) = -k.al_n;
+    H.block<3, 1>(3, kDta) = -Pen * k.vl_n;
+    H.block<3, 3>(0, kPhiE) += dt * skew(k.al_n);
+    H.block<3, 3>(3, kPhiE) += dt * Pen * skew(k.vl_n);
     H.block<3, 3>(0, kLox) -= dt * C * Wd;
-    H.block<3, 3>(3, kLox) -= dt * Pen * C * skew(w_eb);
+    H.block<3, 3>(3, kLox) -= dt * Pen * C * skew(k.w_eb);
   }
+}
+
+void base_measurement(const MeasurementPoint& mp, const BaseSite& site,
+                      const CompensationMatrices& m, MeasVec* z, MeasMat* H) {
+  measurement_residual(mp, site, m, z);
+  measurement_matrix(mp, m, H);
 }
 
 }  // namespace calib

@@ -85,6 +85,10 @@ struct MeasurementPoint {
 // rows (north, east, up) = (L, lambda, h) order], which is zero for a perfect system; H = dz/dX.
 void base_measurement(const MeasurementPoint& mp, const BaseSite& site,
                       const CompensationMatrices& m, MeasVec* z, MeasMat* H);
+// The two halves: z with the compensation the strapdown applied, H at a linearisation point.
+void measurement_residual(const MeasurementPoint& mp, const BaseSite& site,
+                          const CompensationMatrices& m, MeasVec* z);
+void measurement_matrix(const MeasurementPoint& mp, const CompensationMatrices& m, MeasMat* H);
 
 }  // namespace calib
 }  // namespace rins

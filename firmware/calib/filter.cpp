@@ -55,6 +55,9 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
   const double RMh = nav::meridian_radius_m(site.lat_rad) + site.h_m;
   const double RNh = nav::prime_vertical_radius_m(site.lat_rad) + site.h_m;
   const double cL = std::cos(site.lat_rad);
+  pos_per_m_[0] = 1.0 / RMh;
+  pos_per_m_[1] = 1.0 / (RNh * cL);
+  pos_per_m_[2] = 1.0;
   for (int s = 0; s < kNumStates; ++s) active_[s] = true;
   if (cfg_.model == CalibModel::kTraditional)
     for (int s = kAkwx; s <= kAkwz; ++s) active_[s] = false;
@@ -108,37 +111,27 @@ void CalibrationFilter::init_covariance() {
 }
 
 void CalibrationFilter::update_linearisation_point() {
-  if (!cfg_.midpoint_linearisation) {
-    m_lin_ = m_;
-    return;
-  }
-  ImuParams e = est_;
-  bool any = false;
-  for (int i = 0; i < kNumCalStates; ++i) {
-    const int s = state_of_imu_param(i);
-    if (active_[s] && !fed_[s] && x_(s) != 0.0) {
-      imu_param_si(e, i) += 0.5 * x_(s);
-      any = true;
-    }
-  }
-  if (!any) {
-    m_lin_ = m_;
-    return;
-  }
-  e.S_g(0, 1) = e.S_g(0, 2) = e.S_g(1, 2) = 0.0;
-  make_compensation_matrices(e, &m_lin_);
-  if (!m_lin_.valid) m_lin_ = m_;
+  m_lin_ = m_;
+  if (!cfg_.midpoint_linearisation) return;
+  bool any = false;  // nothing pending: the midpoint is the applied set
+  for (int s = kCalBase; s < kNumStates && !any; ++s) any = active_[s] && !fed_[s] && x_(s) != 0.0;
+  if (!any) return;
+  CompensationMatrices mid;
+  make_compensation_matrices(with_unfed_residuals(0.5), &mid);
+  if (mid.valid) m_lin_ = mid;
 }
 
-ImuParams CalibrationFilter::estimate_total() const {
+ImuParams CalibrationFilter::with_unfed_residuals(double fraction) const {
   ImuParams e = est_;
   for (int i = 0; i < kNumCalStates; ++i) {
     const int s = state_of_imu_param(i);
-    if (active_[s] && !fed_[s]) imu_param_si(e, i) += x_(s);
+    if (active_[s] && !fed_[s]) imu_param_si(e, i) += fraction * x_(s);
   }
   e.S_g(0, 1) = e.S_g(0, 2) = e.S_g(1, 2) = 0.0;
   return e;
 }
+
+ImuParams CalibrationFilter::estimate_total() const { return with_unfed_residuals(1.0); }
 
 bool CalibrationFilter::feedback_due(int s) {
   if (fed_[s]) return true;
@@ -259,16 +252,14 @@ void CalibrationFilter::add_process_noise(double Tf) {
   // 10 sigma in a static minute, the gate then froze the filter (measured: zero truth, VRW only,
   // lever states off: 91 412 gated scalars; with the terms: none).
   {
-    const double RMh = nav::meridian_radius_m(site_.lat_rad) + site_.h_m;
-    const double RNc = (nav::prime_vertical_radius_m(site_.lat_rad) + site_.h_m) * std::cos(site_.lat_rad);
-    const double k[3] = {1.0 / RMh, 1.0 / RNc, 1.0};  // (lat <- north, lon <- east, h <- up)
-    const int vi[3] = {kDvN, kDvE, kDvU};
+    const int vi[3] = {kDvN, kDvE, kDvU};  // (lat <- north, lon <- east, h <- up)
     const double qpv = qa * Tf / 2.0, qpp = qa * Tf * Tf / 3.0;
     for (int i = 0; i < 3; ++i) {
       const int p = kDLat + i;
-      P_(p, p) += qpp * k[i] * k[i];
-      P_(p, vi[i]) += qpv * k[i];
-      P_(vi[i], p) += qpv * k[i];
+      const double k = pos_per_m_[i];
+      P_(p, p) += qpp * k * k;
+      P_(p, vi[i]) += qpv * k;
+      P_(vi[i], p) += qpv * k;
     }
   }
   P_.block<3, 3>(kDvE, kDvE) += Q2_lat_;
@@ -494,11 +485,8 @@ bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementP
     B_acc_.setZero();
     T_acc_s_ = 0.0;
     if (mpp != nullptr) {
-      base_measurement(mp, site_, m_, &z_, &H_);  // z with the applied set (what the nav did)
-      if (cfg_.midpoint_linearisation) {
-        MeasVec z_lin;
-        base_measurement(mp, site_, m_lin_, &z_lin, &H_);
-      }
+      measurement_residual(mp, site_, m_, &z_);  // z with the applied set (what the nav did)
+      measurement_matrix(mp, m_lin_, &H_);         // H at the linearisation point
     } else {
       z_ = *zp;
       H_ = *Hp;

@@ -176,6 +176,8 @@ class CalibrationFilter {
   void project_lever_split();
   bool feedback_due(int s);
   void update_linearisation_point();
+  // est_ plus `fraction` of the residuals not yet fed back (S_g kept lower triangular).
+  ImuParams with_unfed_residuals(double fraction) const;
 
   CalibConfig cfg_{};
   BaseSite site_{};
@@ -183,6 +185,7 @@ class CalibrationFilter {
   ImuParams prior_{};
   CompensationMatrices m_{};
   CompensationMatrices m_lin_{};  // F/H linearisation point (midpoint_linearisation)
+  double pos_per_m_[3] = {0.0, 0.0, 0.0};  // position states per metre (N -> lat, E -> lon, U -> h)
   bool active_[kNumStates];
   double sigma0_[kNumStates];
   double floor_var_[kNumStates];
