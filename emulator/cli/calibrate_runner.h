@@ -132,18 +132,27 @@ class Pipeline {
     t_path_end_ = s.total_duration_s();
     const double arw = s.noise.gyro_arw_dpsh * units::kDpsh_radps;
     const double vrw = s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2;
+    // RINS_CALIB_FM (diagnostics): the Allan matching time of the bias-instability model, s.
+    const char* fm = std::getenv("RINS_CALIB_FM");
     cfg_ = calib::default_calib_config(arw, vrw, s.noise.gyro_bias_instability_dph * units::kDph_radps,
-                                       s.noise.accel_bias_instability_ug * units::kUg_mps2);
-    // Velocity measurement noise: the PIGA pulse quantisation (the velocity the strapdown integrates
-    // from pulses lags the true one by the I/F converter's carried remainder, uniform over one pulse:
-    // lsb / sqrt(12) per axis), floored at 1e-6 m/s for model residuals. A larger R_v (the old 1e-5)
-    // makes the filter sluggish and, measured, less consistent (docs/calibration-results.md).
+                                       s.noise.accel_bias_instability_ug * units::kUg_mps2,
+                                       fm ? std::atof(fm) : calib::kFlickerMatchDefault_s);
+    // Velocity measurement noise, used only when the velocity rows are switched on
+    // (CalibConfig::use_velocity_measurement, off by default): the PIGA pulse quantisation (the
+    // velocity the strapdown integrates from pulses lags the true one by the I/F converter's carried
+    // remainder, uniform over one pulse: lsb / sqrt(12) per axis), floored at 1e-6 m/s. The remainder
+    // is a slowly varying sawtooth, not white: no R_v made the velocity rows consistent (measured,
+    // docs/calibration-results.md section 2c).
     cfg_.vel_meas_sigma_mps = std::max(1e-6, s.board.piga_lsb_mps / std::sqrt(12.0));
     if (const char* e = std::getenv("RINS_CALIB_VRWF")) cfg_.accel_vrw_mps_per_sqrt_s *= std::atof(e);
     cfg_.model = o.model;
     cfg_.time_sliced = o.time_sliced;
     cfg_.cycles_per_step = o.cycles_per_step;
-    if (const char* e = std::getenv("RINS_CALIB_RV")) cfg_.vel_meas_sigma_mps = std::atof(e);
+    if (std::getenv("RINS_CALIB_VEL")) cfg_.use_velocity_measurement = true;  // velocity rows on
+    if (const char* e = std::getenv("RINS_CALIB_RV")) {
+      cfg_.vel_meas_sigma_mps = std::atof(e);
+      cfg_.use_velocity_measurement = true;
+    }
     if (const char* e = std::getenv("RINS_CALIB_FBR")) cfg_.feedback_sigma_ratio = std::atof(e);
     if (std::getenv("RINS_CALIB_NOLEVERPROJ")) cfg_.lever_split_unobservable = false;
     if (const char* e = std::getenv("RINS_CALIB_RP")) cfg_.pos_meas_sigma_m = std::atof(e);
@@ -153,6 +162,7 @@ class Pipeline {
     }
     if (std::getenv("RINS_CALIB_NOSLICE")) cfg_.time_sliced = false;
     if (std::getenv("RINS_CALIB_NOMID")) cfg_.midpoint_linearisation = false;
+    if (std::getenv("RINS_CALIB_MID")) cfg_.midpoint_linearisation = true;
     if (std::getenv("RINS_CALIB_NOLEVERFB")) cfg_.feed_back_lever_arms = false;
     if (const char* e = std::getenv("RINS_CALIB_SO")) cfg_.second_order_corr_s = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_N")) cfg_.cycles_per_step = std::atoi(e);
@@ -400,6 +410,7 @@ class Pipeline {
                      std::sqrt(filter_.covariance()(calib::kDLat, calib::kDLat)));
       }
       const calib::NavFeedback& fb = filter_.feedback();
+      if (debug_) std::fprintf(stderr, "FB t=%.3f phi %+.3e %+.3e %+.3e\n", t_end, fb.phi_rad.x(), fb.phi_rad.y(), fb.phi_rad.z());
       nav_.correct(fb.phi_rad, fb.dv_mps, fb.dlat_rad, fb.dlon_rad, fb.dh_m);
       if (fb.params_changed) comp_.set_params(filter_.estimate());
     }

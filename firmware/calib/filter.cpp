@@ -10,7 +10,7 @@ namespace rins {
 namespace calib {
 
 CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_bi_radps,
-                                 double accel_bi_mps2) {
+                                 double accel_bi_mps2, double flicker_match_s) {
   using namespace units;
   CalibConfig c;
   ImuParams& s = c.prior_sigma;
@@ -28,10 +28,15 @@ CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_
   s.accel_lag_s = 1.0 * kMs_s;
   // Bias instability (flicker, Allan floor 0.664 B from seconds to ~1000 s) in a Markov filter
   // (docs/calibration-model.md section 6): its slow part as a bias random walk, its fast part as
-  // extra white noise, both matched to the flicker's Allan variance at the time scale kFlickerMatch_s
-  // of the path (one to two stages): random walk sigma_A^2(tau) = q tau / 3 -> q = 3 (0.664 B)^2 / T;
-  // white noise sigma_A^2(tau) = N^2 / tau -> N^2 = T (0.664 B)^2 added to ARW^2 / VRW^2.
-  const double kFlickerMatch_s = 150.0;
+  // extra white noise, both matched to the flicker's Allan variance at the time scale kFlickerMatch_s:
+  // random walk sigma_A^2(tau) = q tau / 3 -> q = 3 (0.664 B)^2 / T; white noise
+  // sigma_A^2(tau) = N^2 / tau -> N^2 = T (0.664 B)^2 added to ARW^2 / VRW^2. T (default
+  // kFlickerMatchDefault_s = 50 s, about half a stage) is a design choice: a flat Allan floor cannot
+  // be matched everywhere by RW + white. Chosen by Monte Carlo on the Table 2 scenario (seeds 1-30:
+  // 27 of 28 parameters with RMS(e/s) in [0.6, 1.6], 23 with 150 s; the larger T the more
+  // pessimistic every sigma); seeds 101-130: 24 of 28, the four others conservative (0.52-0.57)
+  // (docs/calibration-results.md section 2c).
+  const double kFlickerMatch_s = flicker_match_s > 0.0 ? flicker_match_s : kFlickerMatchDefault_s;
   const double fg = 0.664 * gyro_bi_radps, fa = 0.664 * accel_bi_mps2;
   c.gyro_arw_rad_per_sqrt_s = std::sqrt(gyro_arw * gyro_arw + kFlickerMatch_s * fg * fg);
   c.accel_vrw_mps_per_sqrt_s = std::sqrt(accel_vrw * accel_vrw + kFlickerMatch_s * fa * fa);
@@ -329,7 +334,8 @@ void CalibrationFilter::slice_update() {
                        cfg_.pos_meas_sigma_m,   cfg_.pos_meas_sigma_m,   cfg_.pos_meas_sigma_m};
   double nis = 0.0;
   bool any_gated = false;
-  for (int i = 0; i < 6; ++i) {
+  for (int i = 0; i < 3; ++i) diag_.last_nu_norm[i] = 0.0;
+  for (int i = cfg_.use_velocity_measurement ? 0 : 3; i < 6; ++i) {
     int cols[kNumStates];
     int n = 0;
     for (int c = 0; c < kNumStates; ++c)

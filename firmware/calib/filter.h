@@ -8,7 +8,8 @@
 //  - the following cycles each run one bounded slice (PSINS "TDUpdate" idea):
 //      slice 1: P_nc <- A P_nc + B P_cc                       (9x34, ~13k MACs)
 //      slice 2: P_nn <- (A P_nn + B P_cn) A^T + P_nc' B^T, + Q, symmetrise
-//      slice 3: 6 sequential scalar Joseph-form updates (sparse rows of H)
+//      slice 3: 3 (position rows; 6 with use_velocity_measurement) sequential scalar Joseph-form
+//               updates (sparse rows of H)
 //      slice 4: guards (finite, positive variances), floors/clamps, feedback
 //    (time_sliced = false runs all slices in the epoch cycle).
 //  - feedback (closed loop): the posterior nav errors, carried to the current cycle through the
@@ -57,6 +58,13 @@ struct CalibConfig {
   double gyro_bias_rw_radps_per_sqrt_s = 0.0;               // bias instability as a random walk
   double accel_bias_rw_mps2_per_sqrt_s = 0.0;
   double vel_meas_sigma_mps = 1e-5;  // quantisation (PIGA pulse), model residuals
+  // The velocity rows of the measurement (paper eq. (23)). Off by default: the strapdown velocity
+  // carries the PIGA pulse remainder, a bounded but slowly varying (sawtooth) error that is not the
+  // white R_v the update assumes; with it the filter was overconfident (noise-free Table 2: accel
+  // scale y -11 sigma; 10 noisy runs: gyro scale x RMS(e/s) 3.7 with the remainder, 3.9 without it).
+  // The position rows carry the same kinematics integrated, which averages the remainder out:
+  // position-only is consistent (docs/calibration-results.md section 2c).
+  bool use_velocity_measurement = false;
   double pos_meas_sigma_m = 1e-4;
   double innovation_gate_sigma = 30.0;  // reject a scalar innovation beyond this many sigma
   // Second-order term of the bilinear Kw .* (gyro error) coupling (the accelerometers respond to the
@@ -79,22 +87,26 @@ struct CalibConfig {
   // the nav block of P is re-opened to max(current, initial) variances and its correlations with
   // the calibration states dropped (counted divergence_inflations). 0 disables.
   int gated_epochs_divergence = 20;
-  // F and H are evaluated at the midpoint between the applied estimates and the best estimates
-  // (applied + residuals not yet fed back): the nav error the compensation makes with the applied
-  // set is f(applied) - f(true), whose secant slope is the Jacobian at the midpoint to second order.
-  // At the applied set (false) the unfed residuals - hundreds of ppm / ug while the bias, scale and
-  // quadratic terms of one axis are not yet separated - leave second-order terms (S x b ~ 0.2 ug).
-  bool midpoint_linearisation = true;
+  // true: F and H at the midpoint between the applied estimates and the best estimates (applied +
+  // residuals not yet fed back), the secant slope of f(applied) - f(true) to second order. Off by
+  // default: the second-order error it was introduced for (noise-free Table 2, accel scale y
+  // -11 sigma) was the PIGA remainder in the velocity rows, not linearisation (without the remainder,
+  // or with position rows only, the applied set gives max 0.2 sigma in 2 passes), and with noise
+  // the estimate-dependent Jacobians made the filter less consistent (docs/calibration-results.md 2c).
+  bool midpoint_linearisation = false;
   bool feed_back_lever_arms = true;  // false: lever-arm residuals stay in the state (diagnostics)
 };
 
 // Defaults: priors wide enough for an IMU with no calibration at all (1000 ppm scale, 20 arcmin
 // misalignment, 0.1 deg/h, 2000 ug, Kw 5 (m/s^2)/(rad/s), lever arms 30 mm, lag 1 ms); noise from
-// the paper-grade sensor specs. Bias instabilities B (IEEE-952 coefficient, SI) become random walks
-// q = (B^2 / 1000 s) (docs/calibration-model.md section 6).
+// the paper-grade sensor specs. Bias instabilities B (IEEE-952 coefficient, SI) become a random walk
+// plus white noise matched to the flicker's Allan variance at 50 s (docs/calibration-model.md
+// section 6). Position rows only (use_velocity_measurement), F/H at the applied estimates.
+constexpr double kFlickerMatchDefault_s = 50.0;  // Allan matching time of the bias-instability model
 CalibConfig default_calib_config(double gyro_arw_rad_per_sqrt_s, double accel_vrw_mps_per_sqrt_s,
                                  double gyro_bias_instability_radps,
-                                 double accel_bias_instability_mps2);
+                                 double accel_bias_instability_mps2,
+                                 double flicker_match_s = kFlickerMatchDefault_s);
 
 struct NavFeedback {
   Vec3 phi_rad = Vec3::Zero();   // subtract from the attitude: q := exp(phi) q

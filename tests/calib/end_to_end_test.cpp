@@ -2,7 +2,7 @@
 // Table 2 scenario (frames -> io -> compensation -> nav -> filter), seed 1, two passes as the demo.
 // Asserted against truth: Kw within 0.006 (m/s^2)/(rad/s), gyro and accel scale within 3 ppm, gyro
 // misalignment within 15 arcsec, accel misalignment within 9 arcsec, accel lag within 0.05 ms,
-// lever-arm sum within 2 mm, no gated update, and every error within 4 of its own sigma (the
+// lever-arm sum within 2 mm, no gated update, and every error within 3 of its own sigma (the
 // Monte Carlo consistency is in docs/calibration-results.md). The biases (limited by the scenario's
 // bias instability) and the individual lever arms (only their sum is observable) are reported
 // there, not asserted against the targets.
@@ -43,7 +43,7 @@ TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
     EXPECT_LT(err(n), 3.0) << n;
   for (int i = 0; i < kNumImuParams; ++i) {
     const double e = std::fabs(imu_param_si(r.estimate, i) - imu_param_si(r.truth, i));
-    EXPECT_LT(e, 4.0 * r.sigma_si[i]) << imu_param_info(i).name;
+    EXPECT_LT(e, 3.0 * r.sigma_si[i]) << imu_param_info(i).name;
   }
   const Vec3 sum_true = s.truth.lever_outer_m + s.truth.lever_inner_m;
   EXPECT_LT((r.lever_sum_m - sum_true).cwiseAbs().maxCoeff(), 2e-3);

@@ -79,6 +79,7 @@ TEST(CalibFilter, LeverArmSplitStaysAtItsPriorAndOnlyTheSumIsDetermined) {
   const double L = 28.2 * units::kDeg_rad, h = 50.0, T = 0.005;
   CalibConfig cfg = default_calib_config(2.9e-8, 9.8e-6, 0.0, 0.0);
   cfg.time_sliced = false;
+  cfg.use_velocity_measurement = true;  // the split projection with both rows (1.7 mm sum in 60 s)
   BaseSite site;
   site.lat_rad = L;
   site.h_m = h;
@@ -136,6 +137,7 @@ TEST(CalibFilter, LeverArmSplitStaysAtItsPriorAndOnlyTheSumIsDetermined) {
 TEST(CalibFilter, RunOfGatedEpochsIsTreatedAsDivergence) {
   const double L = 28.2 * units::kDeg_rad, h = 50.0, T = 0.005;
   CalibConfig cfg = default_calib_config(2.9e-8, 9.8e-6, 0.0, 0.0);
+  cfg.use_velocity_measurement = true;  // a velocity jump is seen at once by the velocity rows
   BaseSite site;
   site.lat_rad = L;
   site.h_m = h;

@@ -264,7 +264,12 @@ RunStatus run(const Io& io, SummaryRecord* summary) {
   site.lon_rad = su.lon_rad;
   site.h_m = su.h_m;
   // Paper-grade noise: ARW 1e-4 deg/sqrt(h), VRW 2 ug/sqrt(Hz), no bias instability.
-  const calib::CalibConfig ccfg = calib::default_calib_config(2.908882086657216e-8, 1.96133e-5, 0.0, 0.0);
+  calib::CalibConfig ccfg = calib::default_calib_config(2.908882086657216e-8, 1.96133e-5, 0.0, 0.0);
+  // This replay has no commanded profile (its regressors are the measured gyro rates) and checks a
+  // 60 s recording within a few seconds of data: it keeps the velocity rows (six scalar updates per
+  // epoch, the heavier configuration, so the timing budget covers both) and the midpoint Jacobians.
+  ccfg.use_velocity_measurement = true;
+  ccfg.midpoint_linearisation = true;
 
   nav::StrapdownConfig cfg;
   cfg.height_mode = nav::HeightMode::kHeldHeight;
