@@ -64,6 +64,10 @@ struct RunOptions {
   // Default 1: the online firmware (rins-emu hil) makes one pass; the CLI's --passes 2 is the
   // recommended procedure from an uncalibrated prior.
   int passes = 1;
+  // The filter's white-noise model when > 0 (tests: noise-free sensors with a paper-grade filter);
+  // otherwise the scenario's [noise] (the same ARW/VRW the emulated sensors have).
+  double filter_gyro_arw_rad_per_sqrt_s = 0.0;
+  double filter_accel_vrw_mps_per_sqrt_s = 0.0;
 };
 
 struct AttitudeResult {
@@ -134,7 +138,9 @@ class Pipeline {
     const double vrw = s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2;
     // RINS_CALIB_FM (diagnostics): the Allan matching time of the bias-instability model, s.
     const char* fm = std::getenv("RINS_CALIB_FM");
-    cfg_ = calib::default_calib_config(arw, vrw, s.noise.gyro_bias_instability_dph * units::kDph_radps,
+    const double arw_f = o.filter_gyro_arw_rad_per_sqrt_s > 0.0 ? o.filter_gyro_arw_rad_per_sqrt_s : arw;
+    const double vrw_f = o.filter_accel_vrw_mps_per_sqrt_s > 0.0 ? o.filter_accel_vrw_mps_per_sqrt_s : vrw;
+    cfg_ = calib::default_calib_config(arw_f, vrw_f, s.noise.gyro_bias_instability_dph * units::kDph_radps,
                                        s.noise.accel_bias_instability_ug * units::kUg_mps2,
                                        fm ? std::atof(fm) : calib::kFlickerMatchDefault_s);
     // Velocity measurement noise, used only when the velocity rows are switched on

@@ -8,7 +8,9 @@
 // there, not asserted against the targets.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "../../emulator/cli/calibrate_runner.h"
@@ -47,4 +49,36 @@ TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
   }
   const Vec3 sum_true = s.truth.lever_outer_m + s.truth.lever_inner_m;
   EXPECT_LT((r.lever_sum_m - sum_true).cwiseAbs().maxCoeff(), 2e-3);
+}
+
+// The model against exact truth: the same Table 2 scenario with noise-free sensors (the PIGA pulse
+// remainder and the FOG/encoder quantisation stay), the filter with paper-grade ARW/VRW, 2 passes.
+// With the position rows (default) every parameter ends within 0.5 of its sigma (measured max 0.07);
+// with the velocity rows the pulse remainder alone gave 11 sigma (docs/calibration-results.md 2c).
+TEST(CalibEndToEnd, NoiseFreeTable2TruthIsRecoveredWithinHalfSigma) {
+  const std::string file = __FILE__;
+  const std::string root = file.substr(0, file.rfind("/tests/calib/"));
+  Scenario s = load_scenario(root + "/scenarios/paper-table2.toml");
+  s.noise.gyro_arw_dpsh = 0.0;
+  s.noise.gyro_bias_instability_dph = 0.0;
+  s.noise.accel_vrw_ugpsHz = 0.0;
+  s.noise.accel_bias_instability_ug = 0.0;
+  calrun::RunOptions o;
+  o.convergence = false;
+  o.passes = 2;
+  o.filter_gyro_arw_rad_per_sqrt_s = 1e-4 * units::kDpsh_radps;
+  o.filter_accel_vrw_mps_per_sqrt_s = 2.0 * units::kUgpsHz_mps2;
+  const calrun::RunResult r = calrun::run_calibration(s, o);
+  EXPECT_EQ(r.diag.gated, 0u);
+  double worst = 0.0;
+  for (int i = 0; i < kNumImuParams; ++i) {
+    const double z = (imu_param_si(r.estimate, i) - imu_param_si(r.truth, i)) / r.sigma_si[i];
+    if (std::string(imu_param_info(i).name).rfind("lever.", 0) == 0) continue;  // the split: prior
+    EXPECT_LT(std::fabs(z), 0.5) << imu_param_info(i).name;
+    worst = std::max(worst, std::fabs(z));
+  }
+  const Vec3 sum_true = s.truth.lever_outer_m + s.truth.lever_inner_m;
+  for (int a = 0; a < 3; ++a)
+    EXPECT_LT(std::fabs(r.lever_sum_m[a] - sum_true[a]), 0.5 * r.lever_sum_sigma_m[a]) << a;
+  std::printf("noise-free Table 2: worst |error/sigma| %.3f\n", worst);
 }
