@@ -61,7 +61,8 @@ struct CalibConfig {
   // The velocity rows of the measurement (paper eq. (23)). Off by default: the strapdown velocity
   // carries the PIGA pulse remainder, a bounded but slowly varying (sawtooth) error that is not the
   // white R_v the update assumes; with it the filter was overconfident (noise-free Table 2: accel
-  // scale y -11 sigma; 10 noisy runs: gyro scale x RMS(e/s) 3.7 with the remainder, 3.9 without it).
+  // scale y -11 sigma), and with sensor noise the velocity rows made gyro scale x inconsistent even
+  // without the remainder (10 runs, RMS(e/s): 2.1-3.0 with it, 3.7-3.9 without; position rows 0.97).
   // The position rows carry the same kinematics integrated, which averages the remainder out:
   // position-only is consistent (docs/calibration-results.md section 2c).
   bool use_velocity_measurement = false;
