@@ -75,7 +75,9 @@ void run(const McArgs& a) {
     const ImuParamInfo& info = imu_param_info(p);
     double se2 = 0, ss = 0, sn2 = 0, sn = 0;
     for (const auto& r : res) {
-      const double e = (imu_param_si(r.estimate, p) - imu_param_si(s.truth, p)) / info.si_per_unit;
+      // The run's truth (truth.json): for the biases the scenario constant plus the mean emulated
+      // bias instability of the run's last 100 s, the bias the sensors had when the calibration ended.
+      const double e = (imu_param_si(r.estimate, p) - imu_param_si(r.truth, p)) / info.si_per_unit;
       const double sg = r.sigma_si[p] / info.si_per_unit;
       se2 += e * e;
       ss += sg;
@@ -84,7 +86,7 @@ void run(const McArgs& a) {
       sn += ne;
     }
     const double n = a.runs;
-    const double truth = imu_param_si(s.truth, p) / info.si_per_unit;
+    const double truth = imu_param_si(s.truth, p) / info.si_per_unit;  // the constant (table column)
     std::printf("%-20s %-16s %12.5g %12.4g %12.4g %10.3f %10.3f\n", info.name, info.unit, truth,
                 std::sqrt(se2 / n), ss / n, std::sqrt(sn2 / n), sn / n);
     j["parameters"][info.name] = {{"unit", info.unit},          {"truth", truth},

@@ -32,10 +32,10 @@ CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_
   // random walk sigma_A^2(tau) = q tau / 3 -> q = 3 (0.664 B)^2 / T; white noise
   // sigma_A^2(tau) = N^2 / tau -> N^2 = T (0.664 B)^2 added to ARW^2 / VRW^2. T (default
   // kFlickerMatchDefault_s = 50 s, about half a stage) is a design choice: a flat Allan floor cannot
-  // be matched everywhere by RW + white. Chosen by Monte Carlo on the Table 2 scenario (seeds 1-30:
-  // 27 of 28 parameters with RMS(e/s) in [0.6, 1.6], 23 with 150 s; the larger T the more
-  // pessimistic every sigma); seeds 101-130: 24 of 28, the four others conservative (0.52-0.57)
-  // (docs/calibration-results.md section 2c).
+  // be matched everywhere by RW + white (the larger T the larger the white part and every sigma).
+  // Chosen by 30-run Monte Carlos on the Table 2 scenario: seeds 1-30 25 of 28 parameters with
+  // RMS(e/s) in [0.6, 1.6] with 50 s and 100 s, 23 with 150 s; seeds 101-130 23 with 50 s and 100 s,
+  // the others conservative (docs/calibration-results.md sections 2c, 4).
   const double kFlickerMatch_s = flicker_match_s > 0.0 ? flicker_match_s : kFlickerMatchDefault_s;
   const double fg = 0.664 * gyro_bi_radps, fa = 0.664 * accel_bi_mps2;
   c.gyro_arw_rad_per_sqrt_s = std::sqrt(gyro_arw * gyro_arw + kFlickerMatch_s * fg * fg);

@@ -3,3 +3,10 @@ rins_add_gtest(calib_test SOURCES model_fd_test.cpp filter_linear_test.cpp robus
 # Monte Carlo and end-to-end runs: Release CI pass only.
 rins_add_gtest(calib_slow_test SOURCES filter_linear_mc_test.cpp end_to_end_test.cpp
                LIBS rins_calib rins_nav rins_emulator rins_io LABELS slow TIMEOUT 900)
+# rins-emu montecarlo reports what the individual calibrate runs give (errors against each run's
+# truth.json, the biases at the end of the run), two seeds of the Table 2 scenario.
+if(TARGET rins-emu)
+  add_test(NAME calib_montecarlo_matches_calibrate
+           COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/montecarlo_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
+  set_tests_properties(calib_montecarlo_matches_calibrate PROPERTIES LABELS slow TIMEOUT 300)
+endif()
