@@ -13,10 +13,10 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <random>
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -373,9 +373,7 @@ class Pipeline {
                   nav::dcm_from_quat(s.q_b_n).transpose() * wie_n;
     }
     calib::ErrorModelPoint pt;
-    // RINS_CALIB_TRUEC (diagnostics, synthetic runs): F and H at the emulator's true attitude instead
-    // of the strapdown's (docs/calibration-results.md section 2b).
-    const bool true_c = cmd_ && std::getenv("RINS_CALIB_TRUEC") != nullptr;
+    const bool true_c = cmd_ && true_c_;
     pt.C_b_n = true_c ? cmd_->state(t_end - 0.5 * T).C_b_n : cd.C_b_n_mid;
     pt.v_n_mps = s.v_n_mps;
     pt.lat_rad = s.lat_rad;
@@ -453,6 +451,9 @@ class Pipeline {
   double next_conv_t_ = 0.0;
   std::vector<std::vector<double>> conv_;
   bool debug_ = std::getenv("RINS_CALIB_DEBUG") != nullptr;
+  // RINS_CALIB_TRUEC (diagnostics, synthetic runs): F and H at the emulator's true attitude instead
+  // of the strapdown's (docs/calibration-results.md section 2b). Read once, not every cycle.
+  bool true_c_ = std::getenv("RINS_CALIB_TRUEC") != nullptr;
   bool measured_forces_ = std::getenv("RINS_CALIB_MEASURED_F") != nullptr;
   bool kw_from_encoders_ = std::getenv("RINS_CALIB_KW_GYRO") == nullptr;
   bool kw_encoder_ = std::getenv("RINS_CALIB_KW_ENC") != nullptr;  // Kw rate from the raw encoders

@@ -334,8 +334,9 @@ void CalibrationFilter::slice_update() {
                        cfg_.pos_meas_sigma_m,   cfg_.pos_meas_sigma_m,   cfg_.pos_meas_sigma_m};
   double nis = 0.0;
   bool any_gated = false;
-  for (int i = 0; i < 3; ++i) diag_.last_nu_norm[i] = 0.0;
-  for (int i = cfg_.use_velocity_measurement ? 0 : 3; i < 6; ++i) {
+  const int first_row = cfg_.use_velocity_measurement ? 0 : 3;  // rows 0-2 velocity, 3-5 position
+  for (int i = 0; i < first_row; ++i) diag_.last_nu_norm[i] = 0.0;
+  for (int i = first_row; i < 6; ++i) {
     int cols[kNumStates];
     int n = 0;
     for (int c = 0; c < kNumStates; ++c)

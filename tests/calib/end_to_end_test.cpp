@@ -18,10 +18,18 @@
 using namespace rins;
 using namespace rins::emu;
 
-TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
+namespace {
+
+Scenario table2_scenario() {
   const std::string file = __FILE__;
   const std::string root = file.substr(0, file.rfind("/tests/calib/"));
-  const Scenario s = load_scenario(root + "/scenarios/paper-table2.toml");
+  return load_scenario(root + "/scenarios/paper-table2.toml");
+}
+
+}  // namespace
+
+TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
+  const Scenario s = table2_scenario();
   calrun::RunOptions o;
   o.convergence = false;
   o.passes = 2;
@@ -56,9 +64,7 @@ TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
 // With the position rows (default) every parameter ends within 0.5 of its sigma (measured max 0.07);
 // with the velocity rows the pulse remainder alone gave 11 sigma (docs/calibration-results.md 2c).
 TEST(CalibEndToEnd, NoiseFreeTable2TruthIsRecoveredWithinHalfSigma) {
-  const std::string file = __FILE__;
-  const std::string root = file.substr(0, file.rfind("/tests/calib/"));
-  Scenario s = load_scenario(root + "/scenarios/paper-table2.toml");
+  Scenario s = table2_scenario();
   s.noise.gyro_arw_dpsh = 0.0;
   s.noise.gyro_bias_instability_dph = 0.0;
   s.noise.accel_vrw_ugpsHz = 0.0;
