@@ -71,14 +71,15 @@ void run(const McArgs& a) {
   j["first_seed"] = seed0;
   std::printf("%-20s %-16s %12s %12s %12s %10s %10s\n", "parameter", "unit", "truth", "rms_error",
               "mean_sigma", "rms(e/s)", "mean(e/s)");
-  for (int p = 0; p < kNumImuParams; ++p) {
-    const ImuParamInfo& info = imu_param_info(p);
+  // One row: errors and sigmas (display units) of every run.
+  struct Stats {
+    double rms_e, mean_s, rms_n, mean_n;
+  };
+  auto stats = [&](auto error_sigma) {
     double se2 = 0, ss = 0, sn2 = 0, sn = 0;
     for (const auto& r : res) {
-      // The run's truth (truth.json): for the biases the scenario constant plus the mean emulated
-      // bias instability of the run's last 100 s, the bias the sensors had when the calibration ended.
-      const double e = (imu_param_si(r.estimate, p) - imu_param_si(r.truth, p)) / info.si_per_unit;
-      const double sg = r.sigma_si[p] / info.si_per_unit;
+      double e = 0, sg = 0;
+      error_sigma(r, &e, &sg);
       se2 += e * e;
       ss += sg;
       const double ne = sg > 0 ? e / sg : 0.0;
@@ -86,13 +87,39 @@ void run(const McArgs& a) {
       sn += ne;
     }
     const double n = a.runs;
+    return Stats{std::sqrt(se2 / n), ss / n, std::sqrt(sn2 / n), sn / n};
+  };
+  auto row = [&](nlohmann::json* dst, const std::string& name, const char* unit, double truth,
+                 const Stats& st) {
+    std::printf("%-20s %-16s %12.5g %12.4g %12.4g %10.3f %10.3f\n", name.c_str(), unit, truth, st.rms_e,
+                st.mean_s, st.rms_n, st.mean_n);
+    (*dst)[name] = {{"unit", unit},          {"truth", truth},
+                    {"rms_error", st.rms_e}, {"mean_sigma", st.mean_s},
+                    {"rms_normalized_error", st.rms_n},
+                    {"mean_normalized_error", st.mean_n}};
+  };
+  for (int p = 0; p < kNumImuParams; ++p) {
+    const ImuParamInfo& info = imu_param_info(p);
+    // The run's truth (truth.json): for the biases the scenario constant plus the mean emulated
+    // bias instability of the run's last 100 s, the bias the sensors had when the calibration ended.
+    const Stats st = stats([&](const calrun::RunResult& r, double* e, double* sg) {
+      *e = (imu_param_si(r.estimate, p) - imu_param_si(r.truth, p)) / info.si_per_unit;
+      *sg = r.sigma_si[p] / info.si_per_unit;
+    });
     const double truth = imu_param_si(s.truth, p) / info.si_per_unit;  // the constant (table column)
-    std::printf("%-20s %-16s %12.5g %12.4g %12.4g %10.3f %10.3f\n", info.name, info.unit, truth,
-                std::sqrt(se2 / n), ss / n, std::sqrt(sn2 / n), sn / n);
-    j["parameters"][info.name] = {{"unit", info.unit},          {"truth", truth},
-                                  {"rms_error", std::sqrt(se2 / n)}, {"mean_sigma", ss / n},
-                                  {"rms_normalized_error", std::sqrt(sn2 / n)},
-                                  {"mean_normalized_error", sn / n}};
+    row(&j["parameters"], info.name, info.unit, truth, st);
+  }
+  // The lever arms enter the data only through their sum (docs/calibration-model.md section 4): the
+  // individual arms keep a prior-proportional split of it in every run, so their error / sigma is
+  // the same number in every run, not a statistic. The sum (calibration.json "derived") is.
+  const char* ax[3] = {"x", "y", "z"};
+  for (int i = 0; i < 3; ++i) {
+    const Stats st = stats([&](const calrun::RunResult& r, double* e, double* sg) {
+      *e = (r.lever_sum_m[i] - r.truth.lever_outer_m[i] - r.truth.lever_inner_m[i]) / units::kMm_m;
+      *sg = r.lever_sum_sigma_m[i] / units::kMm_m;
+    });
+    row(&j["derived"], std::string("lever.total.") + ax[i], "mm",
+        (s.truth.lever_outer_m[i] + s.truth.lever_inner_m[i]) / units::kMm_m, st);
   }
   calrun::write_text(a.json, j.dump(2) + "\n");
   std::printf("wrote %s\n", a.json.c_str());
