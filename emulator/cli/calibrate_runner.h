@@ -136,13 +136,20 @@ class Pipeline {
     t_path_end_ = s.total_duration_s();
     const double arw = s.noise.gyro_arw_dpsh * units::kDpsh_radps;
     const double vrw = s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2;
-    // RINS_CALIB_FM (diagnostics): the Allan matching time of the bias-instability model, s.
-    const char* fm = std::getenv("RINS_CALIB_FM");
+    // RINS_CALIB_FLICKER_G / RINS_CALIB_FLICKER_A (diagnostics): "tangent_s,factor" of the gyro /
+    // accel bias-instability bound (calib::FlickerBound), instead of the defaults.
+    auto bound = [](const char* name, calib::FlickerBound b) {
+      const char* e = std::getenv(name);
+      double t = 0.0, k = 0.0;
+      if (e && std::sscanf(e, "%lf,%lf", &t, &k) == 2 && t > 0.0 && k > 0.0) b = {t, k};
+      return b;
+    };
     const double arw_f = o.filter_gyro_arw_rad_per_sqrt_s > 0.0 ? o.filter_gyro_arw_rad_per_sqrt_s : arw;
     const double vrw_f = o.filter_accel_vrw_mps_per_sqrt_s > 0.0 ? o.filter_accel_vrw_mps_per_sqrt_s : vrw;
     cfg_ = calib::default_calib_config(arw_f, vrw_f, s.noise.gyro_bias_instability_dph * units::kDph_radps,
                                        s.noise.accel_bias_instability_ug * units::kUg_mps2,
-                                       fm ? std::atof(fm) : calib::kFlickerMatchDefault_s);
+                                       bound("RINS_CALIB_FLICKER_G", calib::kGyroFlickerBound),
+                                       bound("RINS_CALIB_FLICKER_A", calib::kAccelFlickerBound));
     // Velocity measurement noise, used only when the velocity rows are switched on
     // (CalibConfig::use_velocity_measurement, off by default): the PIGA pulse quantisation (the
     // velocity the strapdown integrates from pulses lags the true one by the I/F converter's carried

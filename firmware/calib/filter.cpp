@@ -10,7 +10,8 @@ namespace rins {
 namespace calib {
 
 CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_bi_radps,
-                                 double accel_bi_mps2, double flicker_match_s) {
+                                 double accel_bi_mps2, const FlickerBound& gyro_bound,
+                                 const FlickerBound& accel_bound) {
   using namespace units;
   CalibConfig c;
   ImuParams& s = c.prior_sigma;
@@ -26,22 +27,16 @@ CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_
   s.lever_outer_m.setConstant(30.0 * kMm_m);
   s.lever_inner_m.setConstant(30.0 * kMm_m);
   s.accel_lag_s = 1.0 * kMs_s;
-  // Bias instability (flicker, Allan floor 0.664 B from seconds to ~1000 s) in a Markov filter
-  // (docs/calibration-model.md section 6): its slow part as a bias random walk, its fast part as
-  // extra white noise, both matched to the flicker's Allan variance at the time scale kFlickerMatch_s:
-  // random walk sigma_A^2(tau) = q tau / 3 -> q = 3 (0.664 B)^2 / T; white noise
-  // sigma_A^2(tau) = N^2 / tau -> N^2 = T (0.664 B)^2 added to ARW^2 / VRW^2. T (default
-  // kFlickerMatchDefault_s = 50 s, about half a stage) is a design choice: a flat Allan floor cannot
-  // be matched everywhere by RW + white (the larger T the larger the white part and every sigma).
-  // Chosen by 30-run Monte Carlos on the Table 2 scenario: seeds 1-30 25 of 28 parameters with
-  // RMS(e/s) in [0.6, 1.6] with 50 s and 100 s, 23 with 150 s; seeds 101-130 23 with 50 s and 100 s,
-  // the others conservative (docs/calibration-results.md sections 2c, 4).
-  const double kFlickerMatch_s = flicker_match_s > 0.0 ? flicker_match_s : kFlickerMatchDefault_s;
+  // Bias instability (flicker) in a Markov filter (docs/calibration-model.md section 5): its fast
+  // part as extra white noise, its slow part as a bias random walk, an upper bound of the flicker's
+  // Allan variance (FlickerBound). Chosen by 30-run Monte Carlos on the Table 2 scenario, seeds 1-30
+  // and 101-130 (docs/calibration-results.md section 2d).
   const double fg = 0.664 * gyro_bi_radps, fa = 0.664 * accel_bi_mps2;
-  c.gyro_arw_rad_per_sqrt_s = std::sqrt(gyro_arw * gyro_arw + kFlickerMatch_s * fg * fg);
-  c.accel_vrw_mps_per_sqrt_s = std::sqrt(accel_vrw * accel_vrw + kFlickerMatch_s * fa * fa);
-  c.gyro_bias_rw_radps_per_sqrt_s = fg * std::sqrt(3.0 / kFlickerMatch_s);
-  c.accel_bias_rw_mps2_per_sqrt_s = fa * std::sqrt(3.0 / kFlickerMatch_s);
+  c.gyro_arw_rad_per_sqrt_s = std::sqrt(gyro_arw * gyro_arw + flicker_white_var_s(gyro_bound) * fg * fg);
+  c.accel_vrw_mps_per_sqrt_s =
+      std::sqrt(accel_vrw * accel_vrw + flicker_white_var_s(accel_bound) * fa * fa);
+  c.gyro_bias_rw_radps_per_sqrt_s = fg * std::sqrt(flicker_rw_rate_per_s(gyro_bound));
+  c.accel_bias_rw_mps2_per_sqrt_s = fa * std::sqrt(flicker_rw_rate_per_s(accel_bound));
   c.pos_meas_sigma_m = 1e-5;
   return c;
 }

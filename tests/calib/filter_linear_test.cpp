@@ -5,6 +5,7 @@
 // dense propagation, and the scalar Joseph update == the textbook form.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -185,4 +186,37 @@ TEST(CalibFilter, RunOfGatedEpochsIsTreatedAsDivergence) {
   EXPECT_GE(d.gated, static_cast<uint32_t>(cfg.gated_epochs_divergence));
   EXPECT_EQ(d.gated, gated_at_end_of_jump);  // nothing gated in the last 20 s
   EXPECT_LT(std::fabs(x(kDvE)), 1e-4);       // the jump was absorbed
+}
+
+// The bias-instability model (FlickerBound): white noise + random walk whose Allan variance
+// N^2 / tau + q tau / 3 bounds the flicker floor (0.664 B)^2 from above at every tau, touching
+// factor * floor at tangent_s; with B = 0 the noise is the sensor's own ARW / VRW.
+TEST(CalibFilter, BiasInstabilityModelBoundsTheFlickerAllanFloor) {
+  const double arw = 2.9e-8, vrw = 1.96e-5, bg = 1.5e-9, ba = 5e-6;  // SI
+  const CalibConfig c0 = default_calib_config(arw, vrw, 0.0, 0.0);
+  EXPECT_DOUBLE_EQ(c0.gyro_arw_rad_per_sqrt_s, arw);
+  EXPECT_DOUBLE_EQ(c0.accel_vrw_mps_per_sqrt_s, vrw);
+  EXPECT_EQ(c0.gyro_bias_rw_radps_per_sqrt_s, 0.0);
+  EXPECT_EQ(c0.accel_bias_rw_mps2_per_sqrt_s, 0.0);
+  const FlickerBound bounds[] = {kGyroFlickerBound, kAccelFlickerBound, {20.0, 1.0}, {400.0, 3.0}};
+  for (const FlickerBound& b : bounds) {
+    const CalibConfig c = default_calib_config(arw, vrw, bg, ba, b, b);
+    struct Axis {
+      double white2, base2, rw, floor2;
+    } axes[2] = {{c.gyro_arw_rad_per_sqrt_s * c.gyro_arw_rad_per_sqrt_s, arw * arw,
+                  c.gyro_bias_rw_radps_per_sqrt_s, std::pow(0.664 * bg, 2)},
+                 {c.accel_vrw_mps_per_sqrt_s * c.accel_vrw_mps_per_sqrt_s, vrw * vrw,
+                  c.accel_bias_rw_mps2_per_sqrt_s, std::pow(0.664 * ba, 2)}};
+    for (const Axis& a : axes) {
+      auto allan2 = [&](double tau_s) { return (a.white2 - a.base2) / tau_s + a.rw * a.rw * tau_s / 3.0; };
+      EXPECT_NEAR(allan2(b.tangent_s) / a.floor2, b.factor, 1e-9 * b.factor);
+      double min_ratio = 1e300;
+      for (double tau_s = 0.1; tau_s < 1e5; tau_s *= 1.01) min_ratio = std::min(min_ratio, allan2(tau_s) / a.floor2);
+      EXPECT_GE(min_ratio, b.factor * (1.0 - 1e-9));
+      EXPECT_LE(min_ratio, b.factor * (1.0 + 1e-4));  // the grid comes within 0.5 % of tangent_s
+      // overstated elsewhere: a decade either side by (10 + 1/10) / 2
+      EXPECT_NEAR(allan2(10.0 * b.tangent_s) / a.floor2, 5.05 * b.factor, 1e-9 * b.factor);
+      EXPECT_NEAR(allan2(0.1 * b.tangent_s) / a.floor2, 5.05 * b.factor, 1e-9 * b.factor);
+    }
+  }
 }
