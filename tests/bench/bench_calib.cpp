@@ -1,7 +1,8 @@
 // Benchmarks of the self-calibration (issue 5, "must show" 6):
 //  - the covariance time update: block-structured (only the 9 nav rows of Phi differ from I) vs a
 //    dense 43x43 Phi P Phi^T, in the same run;
-//  - one epoch's measurement update (6 sequential scalar Joseph updates);
+//  - one epoch's measurement update: 3 sequential scalar Joseph updates (position rows, the
+//    default) and 6 (with the velocity rows, the target replay's configuration);
 //  - one navigation cycle of the filter's ISR part (F rows + Phi accumulation);
 //  - the whole default calibration in-process: 2100 s of 4 kHz frames -> io front end ->
 //    compensation -> nav -> 43-state filter (scenarios/paper-table2.toml), one core.
@@ -61,7 +62,9 @@ void BM_CovPropagateDense(benchmark::State& st) {
 }
 BENCHMARK(BM_CovPropagateDense);
 
-void BM_EpochUpdate6Scalar(benchmark::State& st) {
+// Arg: the first measurement row (3: position rows only, 0: velocity and position rows).
+void BM_EpochUpdate(benchmark::State& st) {
+  const int first_row = static_cast<int>(st.range(0));
   Fixture f;
   MeasurementPoint mp;
   mp.C_b_n = nav::dcm_from_rotvec(Vec3(0.1, 0.2, 0.3));
@@ -79,7 +82,7 @@ void BM_EpochUpdate6Scalar(benchmark::State& st) {
   for (auto _ : st) {
     CovMat P = f.P;
     StateVec x = StateVec::Zero();
-    for (int i = 0; i < 6; ++i) {
+    for (int i = first_row; i < 6; ++i) {
       int cols[kNumStates], n = 0;
       for (int c = 0; c < kNumStates; ++c)
         if (H(i, c) != 0.0) cols[n++] = c;
@@ -89,7 +92,7 @@ void BM_EpochUpdate6Scalar(benchmark::State& st) {
     benchmark::DoNotOptimize(P.data());
   }
 }
-BENCHMARK(BM_EpochUpdate6Scalar);
+BENCHMARK(BM_EpochUpdate)->Arg(3)->Arg(0);
 
 void BM_FilterCycleIsr(benchmark::State& st) {
   auto f = std::make_unique<CalibrationFilter>();
