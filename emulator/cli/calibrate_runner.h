@@ -64,6 +64,7 @@ struct RunOptions {
   // Default 1: the online firmware (rins-emu hil) makes one pass; the CLI's --passes 2 is the
   // recommended procedure from an uncalibrated prior.
   int passes = 1;
+  int pass_index = 0;  // set by run_calibration: 0 for the first pass
   // The filter's white-noise model when > 0 (tests: noise-free sensors with a paper-grade filter);
   // otherwise the scenario's [noise] (the same ARW/VRW the emulated sensors have).
   double filter_gyro_arw_rad_per_sqrt_s = 0.0;
@@ -167,6 +168,10 @@ class Pipeline {
       cfg_.use_velocity_measurement = true;
     }
     if (const char* e = std::getenv("RINS_CALIB_FBR")) cfg_.feedback_sigma_ratio = std::atof(e);
+    // RINS_CALIB_FBR2 (diagnostics): the feedback ratio of passes 2.. (0: the compensation stays at the
+    // previous pass's estimates, residuals kept in the state).
+    if (const char* e = std::getenv("RINS_CALIB_FBR2"))
+      if (o.pass_index > 0) cfg_.feedback_sigma_ratio = std::atof(e);
     if (std::getenv("RINS_CALIB_NOLEVERPROJ")) cfg_.lever_split_unobservable = false;
     if (const char* e = std::getenv("RINS_CALIB_RP")) cfg_.pos_meas_sigma_m = std::atof(e);
     if (const char* e = std::getenv("RINS_CALIB_QS")) {
@@ -696,7 +701,9 @@ inline RunResult run_calibration(const Scenario& s, const RunOptions& o) {
   Scenario sk = s;
   for (int k = 1; k < passes; ++k) {
     sk.prior = r.estimate;  // relinearise about the previous pass (same data, same prior sigmas)
-    r = o.imu_csv.empty() ? run_synthetic(sk, o) : run_csv(sk, o);
+    RunOptions ok = o;
+    ok.pass_index = k;
+    r = o.imu_csv.empty() ? run_synthetic(sk, ok) : run_csv(sk, ok);
   }
   r.passes = passes;
   return r;
