@@ -162,9 +162,10 @@ struct LeverKinematics {
   double RMh, RNh, cL;
 };
 
-LeverKinematics lever_kinematics(const MeasurementPoint& mp, const CompensationMatrices& m) {
+LeverKinematics lever_kinematics(const MeasurementPoint& mp, const CompensationMatrices& m,
+                                 const Mat3& C_b_n) {
   LeverKinematics k;
-  k.C = mp.C_b_n;
+  k.C = C_b_n;
   k.l = m.p.lever_outer_m;
   const double W = nav::wgs84::kOmegaIe_radps;
   const double sL = std::sin(mp.lat_rad);
@@ -186,7 +187,7 @@ LeverKinematics lever_kinematics(const MeasurementPoint& mp, const CompensationM
 
 void measurement_residual(const MeasurementPoint& mp, const BaseSite& site,
                           const CompensationMatrices& m, MeasVec* z) {
-  const LeverKinematics k = lever_kinematics(mp, m);
+  const LeverKinematics k = lever_kinematics(mp, m, mp.C_b_n);
   z->segment<3>(0) = mp.v_n_mps - k.vl_n;
   (*z)(3) = k.RMh * (mp.lat_rad - site.lat_rad) - k.l_n.y();
   (*z)(4) = k.RNh * k.cL * (mp.lon_rad - site.lon_rad) - k.l_n.x();
@@ -201,7 +202,7 @@ void measurement_residual(const MeasurementPoint& mp, const BaseSite& site,
 }
 
 void measurement_matrix(const MeasurementPoint& mp, const CompensationMatrices& m, MeasMat* Hp) {
-  const LeverKinematics k = lever_kinematics(mp, m);
+  const LeverKinematics k = lever_kinematics(mp, m, mp.have_C_lin ? mp.C_b_n_lin : mp.C_b_n);
   MeasMat& H = *Hp;
   H.setZero();
   const Mat3& C = k.C;

@@ -79,6 +79,10 @@ struct MeasurementPoint {
   // the predicted lever-arm velocity is taken at t - dt_a, v - dt_a * a_lever (and the position
   // likewise), and the lag state gets the columns -a_lever, -v_lever.
   Vec3 wdot_ib_b_radps2 = Vec3::Zero();
+  // true: H is evaluated at C_b_n_lin instead of C_b_n (z always uses C_b_n, the strapdown attitude
+  // the predicted lever-arm position refers to): a reference attitude for the Jacobians.
+  bool have_C_lin = false;
+  Mat3 C_b_n_lin = Mat3::Identity();
 };
 
 // z = [v - C (w_eb x l) (m/s, E N U); position of the IMU centre minus (site + lever arm) in metres,

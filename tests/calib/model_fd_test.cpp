@@ -266,15 +266,22 @@ TEST(CalibModelFD, MeasurementMatrixMatchesFiniteDifferences) {
   check_measurement_fd(Nominal(), false, 8);  // H11 I H13 H14 H16 | H21 H23 H26
 }
 
+namespace {
+// The base site at the nominal point and the nominal compensation.
+void nominal_site(const Nominal& n, BaseSite* site, CompensationMatrices* m) {
+  site->lat_rad = n.L;
+  site->lon_rad = n.lam;
+  site->h_m = n.h;
+  make_compensation_matrices(n.p, m);
+}
+}  // namespace
+
 TEST(CalibModel, MeasurementIsZeroForAPerfectSystemWhileRotating) {
   // IMU centre on the rotating gimbal: v = C (w_eb x l), position = site + C l (ENU offset).
   const Nominal n;
   BaseSite site;
-  site.lat_rad = n.L;
-  site.lon_rad = n.lam;
-  site.h_m = n.h;
   CompensationMatrices m;
-  make_compensation_matrices(n.p, &m);
+  nominal_site(n, &site, &m);
   const nav::EarthState es = nav::earth_state(n.L, n.h, Vec3::Zero());
   const Vec3 w_eb = n.w - n.C.transpose() * es.omega_ie_n_radps;
   const Vec3 l_n = n.C * n.p.lever_outer_m;
@@ -290,6 +297,36 @@ TEST(CalibModel, MeasurementIsZeroForAPerfectSystemWhileRotating) {
   base_measurement(mp, site, m, &z, &H);
   EXPECT_LT(z.head<3>().cwiseAbs().maxCoeff(), 1e-14);
   EXPECT_LT(z.tail<3>().cwiseAbs().maxCoeff(), 1e-9);  // metres (radius variation over 3 cm)
+}
+
+// MeasurementPoint::C_b_n_lin (the reference attitude of the Jacobians): H is the matrix at that
+// attitude, z still the residual at the strapdown attitude C_b_n.
+TEST(CalibModel, ReferenceAttitudeMovesHOnlyNotTheResidual) {
+  const Nominal n;
+  BaseSite site;
+  CompensationMatrices m;
+  nominal_site(n, &site, &m);
+  MeasurementPoint mp;
+  mp.C_b_n = n.C;
+  mp.lat_rad = n.L + 1e-7;
+  mp.lon_rad = n.lam - 2e-7;
+  mp.h_m = n.h + 0.01;
+  mp.v_n_mps = Vec3(1e-3, -2e-3, 5e-4);
+  mp.w_ib_b_radps = n.w;
+  MeasurementPoint ref = mp;
+  ref.have_C_lin = true;
+  ref.C_b_n_lin = nav::dcm_from_rotvec(Vec3(2e-3, -1e-3, 5e-3)) * n.C;
+  MeasurementPoint at_ref = mp;
+  at_ref.C_b_n = ref.C_b_n_lin;
+  MeasVec z_mp, z_ref, z_at;
+  MeasMat H_mp, H_ref, H_at;
+  base_measurement(mp, site, m, &z_mp, &H_mp);
+  base_measurement(ref, site, m, &z_ref, &H_ref);
+  base_measurement(at_ref, site, m, &z_at, &H_at);
+  EXPECT_TRUE(z_ref == z_mp);
+  EXPECT_TRUE(H_ref == H_at);
+  EXPECT_GT((H_ref - H_mp).cwiseAbs().maxCoeff(), 1e-5);  // the attitude does move H
+  EXPECT_GT((z_at - z_mp).cwiseAbs().maxCoeff(), 1e-6);   // and would move z
 }
 
 // The same two checks for the configuration the calibration runs with on the emulated board: the
