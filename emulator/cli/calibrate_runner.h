@@ -26,6 +26,7 @@
 
 #include "calib/compensation.h"
 #include "calib/filter.h"
+#include "calib/reference_attitude.h"
 #include "common/fpga_frame.h"
 #include "common/imu_params.h"
 #include "common/units.h"
@@ -162,12 +163,15 @@ class Pipeline {
     cfg_.model = o.model;
     cfg_.time_sliced = o.time_sliced;
     cfg_.cycles_per_step = o.cycles_per_step;
+    use_reference_attitude_ = o.pass_index > 0 || std::getenv("RINS_CALIB_REFC1") != nullptr;
     if (std::getenv("RINS_CALIB_VEL")) cfg_.use_velocity_measurement = true;  // velocity rows on
     if (const char* e = std::getenv("RINS_CALIB_RV")) {
       cfg_.vel_meas_sigma_mps = std::atof(e);
       cfg_.use_velocity_measurement = true;
     }
     if (const char* e = std::getenv("RINS_CALIB_FBR")) cfg_.feedback_sigma_ratio = std::atof(e);
+    // RINS_CALIB_REFC (diagnostics): the reference attitude's time constant, s (0: strapdown).
+    if (const char* e = std::getenv("RINS_CALIB_REFC")) cfg_.reference_attitude_tau_s = std::atof(e);
     // RINS_CALIB_FBR2 (diagnostics): the feedback ratio of passes 2.. (0: the compensation stays at the
     // previous pass's estimates, residuals kept in the state).
     if (const char* e = std::getenv("RINS_CALIB_FBR2"))
@@ -386,7 +390,21 @@ class Pipeline {
     }
     calib::ErrorModelPoint pt;
     const bool true_c = cmd_ && true_c_;
-    pt.C_b_n = true_c ? cmd_->state(t_end - 0.5 * T).C_b_n : cd.C_b_n_mid;
+    // F and H at the reference attitude (calib::ReferenceAttitude): the gimbal attitude of the
+    // commanded profile (body -> turntable base, what the encoders give) carried by the low-passed
+    // base attitude of the strapdown, from the second pass on (use_reference_attitude_). Without a
+    // commanded profile (IMU CSV input): the strapdown's.
+    bool ref_c = false;
+    Mat3 C_ref_mid, C_ref_end;
+    if (cmd_ && use_reference_attitude_ && cfg_.reference_attitude_tau_s > 0.0) {
+      const Mat3 C_n_t = cmd_->C_t_n().transpose();
+      const Mat3 G_mid = C_n_t * cmd_->state(t_end - 0.5 * T).C_b_n, G_end = C_n_t * cmd_->state(t_end).C_b_n;
+      ref_att_.update(nav::dcm_from_quat(s.q_b_n), G_end, T, cfg_.reference_attitude_tau_s);
+      C_ref_mid = ref_att_.at(G_mid);
+      C_ref_end = ref_att_.at(G_end);
+      ref_c = true;
+    }
+    pt.C_b_n = true_c ? cmd_->state(t_end - 0.5 * T).C_b_n : (ref_c ? C_ref_mid : cd.C_b_n_mid);
     pt.v_n_mps = s.v_n_mps;
     pt.lat_rad = s.lat_rad;
     pt.h_m = s.h_m;
@@ -399,11 +417,15 @@ class Pipeline {
       pt.f1_b_mps2 = sums.dv_point_mps / T;
       pt.f_b_mps2 = sums.dv_mps / T;
     } else {
-      calib::stationary_base_forces(cd.C_b_n_mid, s.lat_rad, s.h_m, w_reg, wdot_reg, filter_.matrices(),
+      calib::stationary_base_forces(ref_c && refc_forces_ ? C_ref_mid : cd.C_b_n_mid, s.lat_rad, s.h_m, w_reg, wdot_reg, filter_.matrices(),
                                     &pt.f_b_mps2, &pt.f1_b_mps2);
     }
     calib::MeasurementPoint mp;
     mp.C_b_n = true_c ? cmd_->state(t_end).C_b_n : nav::dcm_from_quat(s.q_b_n);
+    if (ref_c) {
+      mp.have_C_lin = true;
+      mp.C_b_n_lin = C_ref_end;
+    }
     mp.v_n_mps = s.v_n_mps;
     mp.lat_rad = s.lat_rad;
     mp.lon_rad = s.lon_rad;
@@ -466,6 +488,16 @@ class Pipeline {
   // RINS_CALIB_TRUEC (diagnostics, synthetic runs): F and H at the emulator's true attitude instead
   // of the strapdown's (docs/calibration-results.md section 2b). Read once, not every cycle.
   bool true_c_ = std::getenv("RINS_CALIB_TRUEC") != nullptr;
+  calib::ReferenceAttitude ref_att_;
+  // RINS_CALIB_REFC_NOF (diagnostics): the F regressors' specific force at the strapdown attitude.
+  bool refc_forces_ = std::getenv("RINS_CALIB_REFC_NOF") == nullptr;
+  // The reference attitude from the second pass on: a pass from the uncalibrated prior has real,
+  // mrad-size attitude errors (600 ppm scale errors leave ~2 mrad per rotation until estimated) that
+  // F and H must follow (Table 2 seed 1, one pass: max 8.9 sigma with it, 4.4 without); once the
+  // compensation is the previous pass's, what moves the strapdown attitude is noise.
+  // RINS_CALIB_REFC1 (diagnostics): also in the first pass (a start from a calibrated prior).
+  bool use_reference_attitude_ = true;
+  Mat3 R_f_ = Mat3::Identity();
   bool measured_forces_ = std::getenv("RINS_CALIB_MEASURED_F") != nullptr;
   bool kw_from_encoders_ = std::getenv("RINS_CALIB_KW_GYRO") == nullptr;
   bool kw_encoder_ = std::getenv("RINS_CALIB_KW_ENC") != nullptr;  // Kw rate from the raw encoders

@@ -96,6 +96,12 @@ struct CalibConfig {
   // the estimate-dependent Jacobians made the filter less consistent (docs/calibration-results.md 2c).
   bool midpoint_linearisation = false;
   bool feed_back_lever_arms = true;  // false: lever-arm residuals stay in the state (diagnostics)
+  // Time constant (s) of the reference attitude F and H are evaluated at (calib::ReferenceAttitude,
+  // built by the caller from the gimbal attitude; the filter takes the attitude of ErrorModelPoint and
+  // MeasurementPoint::C_b_n_lin as given). 300 s: long against the epoch-to-epoch corrections, short
+  // against the path (30 s: gyro.scale.x RMS(e/s) 1.87, 300 s: 1.01, strapdown attitude: 5.87;
+  // calibration-results.md section 2e). <= 0: the strapdown attitude.
+  double reference_attitude_tau_s = 300.0;
 };
 
 // Bias-instability model of one sensor type: the flicker bias (IEEE-952 coefficient B, Allan
@@ -108,12 +114,12 @@ struct FlickerBound {
   double tangent_s;  // s, where the model touches factor * f^2
   double factor;     // >= 1: the model's Allan variance / the floor's, at tangent_s
 };
-// Gyro: the tightest bound, touching the floor at 100 s (about one stage of the path). Accel: twice
-// the floor at 50 s; with the tight bound the accelerometer-bias random walk is 4x smaller and the
-// gyro x scale factor, which trades with accelerometer-bias changes through the tilt, comes out
-// overconfident (30 runs, RMS(e/s) 1.8-2.0; docs/calibration-results.md section 2d).
+// Both: the tightest bound, touching the floor at 100 s (about one stage of the path). With F/H at the
+// strapdown attitude the accelerometers needed twice the floor at 50 s to cover the noise-driven
+// gyro.scale.x systematic; with the reference attitude (reference_attitude_tau_s) they do not
+// (docs/calibration-results.md sections 2d, 2e).
 constexpr FlickerBound kGyroFlickerBound = {100.0, 1.0};
-constexpr FlickerBound kAccelFlickerBound = {50.0, 2.0};
+constexpr FlickerBound kAccelFlickerBound = {100.0, 1.0};
 // White-noise N^2 and random-walk q (per s) of a bound, in units of f^2.
 inline double flicker_white_var_s(const FlickerBound& b) { return 0.5 * b.factor * b.tangent_s; }
 inline double flicker_rw_rate_per_s(const FlickerBound& b) { return 1.5 * b.factor / b.tangent_s; }
