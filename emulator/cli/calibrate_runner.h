@@ -65,7 +65,7 @@ struct RunOptions {
   // Default 1: the online firmware (rins-emu hil) makes one pass; the CLI's --passes 2 is the
   // recommended procedure from an uncalibrated prior.
   int passes = 1;
-  int pass_index = 0;  // set by run_calibration: 0 for the first pass
+  int pass_index = 0;  // set by run_calibration: 0 for the first pass (the reference attitude from 1)
   // The filter's white-noise model when > 0 (tests: noise-free sensors with a paper-grade filter);
   // otherwise the scenario's [noise] (the same ARW/VRW the emulated sensors have).
   double filter_gyro_arw_rad_per_sqrt_s = 0.0;
@@ -398,7 +398,8 @@ class Pipeline {
     Mat3 C_ref_mid, C_ref_end;
     if (cmd_ && use_reference_attitude_ && cfg_.reference_attitude_tau_s > 0.0) {
       const Mat3 C_n_t = cmd_->C_t_n().transpose();
-      const Mat3 G_mid = C_n_t * cmd_->state(t_end - 0.5 * T).C_b_n, G_end = C_n_t * cmd_->state(t_end).C_b_n;
+      const Mat3 G_mid = C_n_t * cmd_->state(t_end - 0.5 * T).C_b_n;
+      const Mat3 G_end = C_n_t * cmd_->state(t_end).C_b_n;
       ref_att_.update(nav::dcm_from_quat(s.q_b_n), G_end, T, cfg_.reference_attitude_tau_s);
       C_ref_mid = ref_att_.at(G_mid);
       C_ref_end = ref_att_.at(G_end);
@@ -417,8 +418,8 @@ class Pipeline {
       pt.f1_b_mps2 = sums.dv_point_mps / T;
       pt.f_b_mps2 = sums.dv_mps / T;
     } else {
-      calib::stationary_base_forces(ref_c && refc_forces_ ? C_ref_mid : cd.C_b_n_mid, s.lat_rad, s.h_m, w_reg, wdot_reg, filter_.matrices(),
-                                    &pt.f_b_mps2, &pt.f1_b_mps2);
+      calib::stationary_base_forces(ref_c && refc_forces_ ? C_ref_mid : cd.C_b_n_mid, s.lat_rad, s.h_m,
+                                    w_reg, wdot_reg, filter_.matrices(), &pt.f_b_mps2, &pt.f1_b_mps2);
     }
     calib::MeasurementPoint mp;
     mp.C_b_n = true_c ? cmd_->state(t_end).C_b_n : nav::dcm_from_quat(s.q_b_n);
@@ -497,7 +498,6 @@ class Pipeline {
   // compensation is the previous pass's, what moves the strapdown attitude is noise.
   // RINS_CALIB_REFC1 (diagnostics): also in the first pass (a start from a calibrated prior).
   bool use_reference_attitude_ = true;
-  Mat3 R_f_ = Mat3::Identity();
   bool measured_forces_ = std::getenv("RINS_CALIB_MEASURED_F") != nullptr;
   bool kw_from_encoders_ = std::getenv("RINS_CALIB_KW_GYRO") == nullptr;
   bool kw_encoder_ = std::getenv("RINS_CALIB_KW_ENC") != nullptr;  // Kw rate from the raw encoders
