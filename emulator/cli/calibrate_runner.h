@@ -376,17 +376,20 @@ class Pipeline {
     w_prev_ = w;
     have_w_prev_ = true;
     Vec3 w_reg = w, wdot_reg = wdot, w_end_reg = w + 0.5 * T * wdot;
+    const Mat3 C_b_n_end = nav::dcm_from_quat(s.q_b_n);  // strapdown attitude at the cycle end
+    TruthState cmd_mid, cmd_end;  // the commanded profile at the cycle midpoint and end
     if (cmd_) {
+      cmd_mid = cmd_->state(t_end - 0.5 * T);
+      cmd_end = cmd_->state(t_end);
       const Vec3 wie_n(0.0, nav::wgs84::kOmegaIe_radps * std::cos(site_.lat_rad),
                        nav::wgs84::kOmegaIe_radps * std::sin(site_.lat_rad));
       const Vec3 wie_b = cd.C_b_n_mid.transpose() * wie_n;
       const double tm = t_end - 0.5 * T, h = 0.25 * T;
-      const Vec3 wtb = cmd_->state(tm).omega_tb_b_radps;
+      const Vec3 wtb = cmd_mid.omega_tb_b_radps;
       const Vec3 wtb_dot = (cmd_->state(tm + h).omega_tb_b_radps - cmd_->state(tm - h).omega_tb_b_radps) / (2.0 * h);
       w_reg = wtb + wie_b;
       wdot_reg = wtb_dot - wtb.cross(wie_b);  // d/dt (C_n_b w_ie) = -(w_nb x C_n_b w_ie)
-      w_end_reg = cmd_->state(t_end).omega_tb_b_radps +
-                  nav::dcm_from_quat(s.q_b_n).transpose() * wie_n;
+      w_end_reg = cmd_end.omega_tb_b_radps + C_b_n_end.transpose() * wie_n;
     }
     calib::ErrorModelPoint pt;
     const bool true_c = cmd_ && true_c_;
@@ -398,14 +401,13 @@ class Pipeline {
     Mat3 C_ref_mid, C_ref_end;
     if (cmd_ && use_reference_attitude_ && cfg_.reference_attitude_tau_s > 0.0) {
       const Mat3 C_n_t = cmd_->C_t_n().transpose();
-      const Mat3 G_mid = C_n_t * cmd_->state(t_end - 0.5 * T).C_b_n;
-      const Mat3 G_end = C_n_t * cmd_->state(t_end).C_b_n;
-      ref_att_.update(nav::dcm_from_quat(s.q_b_n), G_end, T, cfg_.reference_attitude_tau_s);
+      const Mat3 G_mid = C_n_t * cmd_mid.C_b_n, G_end = C_n_t * cmd_end.C_b_n;
+      ref_att_.update(C_b_n_end, G_end, T, cfg_.reference_attitude_tau_s);
       C_ref_mid = ref_att_.at(G_mid);
       C_ref_end = ref_att_.at(G_end);
       ref_c = true;
     }
-    pt.C_b_n = true_c ? cmd_->state(t_end - 0.5 * T).C_b_n : (ref_c ? C_ref_mid : cd.C_b_n_mid);
+    pt.C_b_n = true_c ? cmd_mid.C_b_n : (ref_c ? C_ref_mid : cd.C_b_n_mid);
     pt.v_n_mps = s.v_n_mps;
     pt.lat_rad = s.lat_rad;
     pt.h_m = s.h_m;
@@ -422,7 +424,7 @@ class Pipeline {
                                     w_reg, wdot_reg, filter_.matrices(), &pt.f_b_mps2, &pt.f1_b_mps2);
     }
     calib::MeasurementPoint mp;
-    mp.C_b_n = true_c ? cmd_->state(t_end).C_b_n : nav::dcm_from_quat(s.q_b_n);
+    mp.C_b_n = true_c ? cmd_end.C_b_n : C_b_n_end;
     if (ref_c) {
       mp.have_C_lin = true;
       mp.C_b_n_lin = C_ref_end;
@@ -497,7 +499,7 @@ class Pipeline {
   // F and H must follow (Table 2 seed 1, one pass: max 8.9 sigma with it, 4.4 without); once the
   // compensation is the previous pass's, what moves the strapdown attitude is noise.
   // RINS_CALIB_REFC1 (diagnostics): also in the first pass (a start from a calibrated prior).
-  bool use_reference_attitude_ = true;
+  bool use_reference_attitude_ = false;  // set in the constructor
   bool measured_forces_ = std::getenv("RINS_CALIB_MEASURED_F") != nullptr;
   bool kw_from_encoders_ = std::getenv("RINS_CALIB_KW_GYRO") == nullptr;
   bool kw_encoder_ = std::getenv("RINS_CALIB_KW_ENC") != nullptr;  // Kw rate from the raw encoders

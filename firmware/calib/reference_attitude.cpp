@@ -1,7 +1,5 @@
 #include "calib/reference_attitude.h"
 
-#include <cmath>
-
 #include "nav/attitude.h"
 
 namespace rins {

@@ -27,7 +27,7 @@ lab_path = os.path.join(work, "lab.toml")
 open(lab_path, "w").write(lab)
 
 
-def rms_gyro_scale_x(env_extra, tag):
+def rms_scale_factors(env_extra, tag):
     env = dict(os.environ, **env_extra)
     out = os.path.join(work, f"mc_{tag}.json")
     subprocess.run([emu, "montecarlo", "--scenario", lab_path, "--runs", "10", "--jobs", "2", "--passes", "1",
@@ -36,8 +36,8 @@ def rms_gyro_scale_x(env_extra, tag):
     return p["gyro.scale.x"]["rms_normalized_error"], p["accel.scale.y"]["rms_normalized_error"]
 
 
-with_ref = rms_gyro_scale_x({"RINS_CALIB_REFC1": "1"}, "ref")
-without = rms_gyro_scale_x({"RINS_CALIB_REFC": "0"}, "noref")
+with_ref = rms_scale_factors({"RINS_CALIB_REFC1": "1"}, "ref")
+without = rms_scale_factors({"RINS_CALIB_REFC": "0"}, "noref")
 print(f"gyro.scale.x / accel.scale.y RMS(e/s): reference attitude {with_ref[0]:.2f} / {with_ref[1]:.2f}, "
       f"strapdown attitude {without[0]:.2f} / {without[1]:.2f}")
 ok = with_ref[0] < 2.0 and with_ref[1] < 2.0 and without[0] > 3.0
