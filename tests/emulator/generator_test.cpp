@@ -182,6 +182,41 @@ TEST(Generator, SameSeedSameBytesOtherSeedDifferent) {
   EXPECT_GT(diff, a.size() / 10);  // noise differs nearly everywhere
 }
 
+// The two lever arms reach the data only as their sum (docs/calibration-model.md section 4): the
+// accelerometers sense the specific force of the triad centre, l_outer + l_inner from the rotation
+// centre, the gyros sense the rate, which is the same everywhere on the rigid body. Three splits of
+// one sum give the same frames, byte for byte, through a rotation with sensor noise on; a sum 1 mm
+// different does not. So no estimator can recover the split from these data: only the sum
+// (calibration.json derived.lever.total) can be compared with truth. Dyadic values: the sums are exact.
+TEST(Generator, LeverArmsReachTheFramesOnlyAsTheirSum) {
+  Scenario s = fast_path(load_scenario(std::string(RINS_SOURCE_DIR) + "/scenarios/paper-table2.toml"));
+  auto frames = [&](const Vec3& outer_m, const Vec3& inner_m) {
+    s.truth.lever_outer_m = outer_m;
+    s.truth.lever_inner_m = inner_m;
+    GeneratorOptions o;
+    o.duration_s = 8.0;  // the first rotation (O+90, 1..6.5 s) and its ramps
+    FrameGenerator g(s, 3, o);
+    std::vector<std::uint8_t> all;
+    std::uint8_t b[kFrameBytes];
+    while (g.next(b)) all.insert(all.end(), b, b + kFrameBytes);
+    return all;
+  };
+  const Vec3 outer(0.03125, -0.015625, 0.0390625), inner(0.00390625, -0.0029296875, 0.00244140625);
+  const Vec3 sum = outer + inner;
+  const auto a = frames(outer, inner);
+  const auto b = frames(sum, Vec3::Zero());
+  const auto c = frames(Vec3::Zero(), sum);
+  const auto d = frames(outer + Vec3(0.0, 0.0, 0.0009765625), inner);  // sum + ~1 mm along z
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(a.size(), c.size());
+  ASSERT_EQ(a.size(), d.size());
+  EXPECT_TRUE(a == b);
+  EXPECT_TRUE(a == c);
+  std::size_t diff = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) diff += a[i] != d[i];
+  EXPECT_GT(diff, 100u);  // the sum is in the data: 1 mm changes the PIGA counts during the rotation
+}
+
 TEST(Generator, HardwareInTheLoopCommandsMoveTheGimbal) {
   Scenario s = ideal_scenario();
   GeneratorOptions o;
