@@ -61,9 +61,10 @@ struct RunOptions {
   // Passes over the data: pass k+1 starts from the estimates of pass k (the linearisation point and
   // the compensation; the prior sigmas stay the uncalibrated ones, so no information is reused).
   // From a zero prior the Table 2 errors (600 ppm, 10 arcmin, 800 ug, Kw 3) make second-order terms
-  // the linear model misses: pass 1 ends 3-6 sigma off, pass 2 within ~2.5 sigma (calibration-results.md).
-  // Default 1: the online firmware (rins-emu hil) makes one pass; the CLI's --passes 2 is the
-  // recommended procedure from an uncalibrated prior.
+  // the linear model misses: pass 1 ends up to ~5 sigma off (30 runs: RMS(e/s) up to 5.2), pass 2 is
+  // consistent; a single pass from a calibrated [prior] is consistent too (calibration-results.md
+  // section 2f). Default 1: the online firmware (rins-emu hil) makes one pass; the CLI's --passes 2
+  // is the recommended procedure from an uncalibrated prior.
   int passes = 1;
   int pass_index = 0;  // set by run_calibration: 0 for the first pass (the reference attitude from 1)
   // The filter's white-noise model when > 0 (tests: noise-free sensors with a paper-grade filter);
@@ -99,7 +100,24 @@ struct RunResult {
   calib::CalibDiagnostics diag;
   std::uint32_t invalid_cycles = 0, priming_cycles = 0, nav_rejected = 0;
   int passes = 1;
+  // How the (last) pass was run: from a calibrated set (false: nominal parameters), and with F/H at
+  // the reference attitude. run_calibration: calibrated_start of the first pass, the first pass
+  // (1-based) with the reference attitude (0: none).
+  bool calibrated_start = false;
+  bool reference_attitude = false;
+  int reference_attitude_from_pass = 0;
 };
+
+// The lever-arm sums of r->estimate (lever.outer + lever.inner, the combination the data determine)
+// and their sigmas from the filter's covariance.
+inline void lever_sums(const calib::CalibrationFilter& f, RunResult* r) {
+  const calib::CovMat& P = f.covariance();
+  for (int i = 0; i < 3; ++i) {
+    r->lever_sum_m[i] = r->estimate.lever_outer_m[i] + r->estimate.lever_inner_m[i];
+    const int a = calib::kLox + i, b = calib::kRix + i;
+    r->lever_sum_sigma_m[i] = std::sqrt(std::max(0.0, P(a, a) + P(b, b) + 2 * P(a, b)));
+  }
+}
 
 // ---------------------------------------------------------------------------------------------
 namespace detail {
@@ -163,7 +181,13 @@ class Pipeline {
     cfg_.model = o.model;
     cfg_.time_sliced = o.time_sliced;
     cfg_.cycles_per_step = o.cycles_per_step;
-    use_reference_attitude_ = o.pass_index > 0 || std::getenv("RINS_CALIB_REFC1") != nullptr;
+    // The reference attitude of F/H (calib::ReferenceAttitude) in every pass that starts from a
+    // calibrated set: the second and later passes, and a first pass from a non-zero [prior] (what the
+    // board has stored from an earlier calibration). A pass from nominal parameters keeps the
+    // strapdown attitude: its real mrad attitude errors must reach F/H at once (calibration-model.md
+    // section 5, calibration-results.md section 2f).
+    calibrated_start_ = o.pass_index > 0 || !imu_params_nominal(s.prior);
+    use_reference_attitude_ = calibrated_start_ || std::getenv("RINS_CALIB_REFC1") != nullptr;
     if (std::getenv("RINS_CALIB_VEL")) cfg_.use_velocity_measurement = true;  // velocity rows on
     if (const char* e = std::getenv("RINS_CALIB_RV")) {
       cfg_.vel_meas_sigma_mps = std::atof(e);
@@ -295,6 +319,8 @@ class Pipeline {
                                               " s, before the end of fine alignment (" +
                                               fmt_s(t_fine_end_) + " s)");
     r->model = cfg_.model == calib::CalibModel::kPaper ? "paper" : "traditional";
+    r->calibrated_start = calibrated_start_;
+    r->reference_attitude = cmd_ && use_reference_attitude_ && cfg_.reference_attitude_tau_s > 0.0;
     r->estimate = filter_.estimate_total();
     for (int i = 0; i < kNumImuParams; ++i) r->sigma_si[i] = filter_.param_sigma(i);
     r->alignment = align_;
@@ -302,12 +328,7 @@ class Pipeline {
     r->path_s = t_last_ - t_fine_end_;
     r->diag = filter_.diagnostics();
     r->nav_rejected = nav_.rejected_cycles();
-    const calib::CovMat& P = filter_.covariance();
-    for (int i = 0; i < 3; ++i) {
-      r->lever_sum_m[i] = r->estimate.lever_outer_m[i] + r->estimate.lever_inner_m[i];
-      const int a = calib::kLox + i, b = calib::kRix + i;
-      r->lever_sum_sigma_m[i] = std::sqrt(std::max(0.0, P(a, a) + P(b, b) + 2 * P(a, b)));
-    }
+    lever_sums(filter_, r);
     r->convergence = std::move(conv_);
   }
 
@@ -498,8 +519,9 @@ class Pipeline {
   // mrad-size attitude errors (600 ppm scale errors leave ~2 mrad per rotation until estimated) that
   // F and H must follow (Table 2 seed 1, one pass: max 8.9 sigma with it, 4.4 without); once the
   // compensation is the previous pass's, what moves the strapdown attitude is noise.
-  // RINS_CALIB_REFC1 (diagnostics): also in the first pass (a start from a calibrated prior).
+  // RINS_CALIB_REFC1 (diagnostics): also in a first pass from nominal parameters.
   bool use_reference_attitude_ = false;  // set in the constructor
+  bool calibrated_start_ = false;        // the pass starts from a calibrated set (constructor)
   bool measured_forces_ = std::getenv("RINS_CALIB_MEASURED_F") != nullptr;
   bool kw_from_encoders_ = std::getenv("RINS_CALIB_KW_GYRO") == nullptr;
   bool kw_encoder_ = std::getenv("RINS_CALIB_KW_ENC") != nullptr;  // Kw rate from the raw encoders
@@ -732,14 +754,19 @@ inline RunResult run_csv(const Scenario& s, const RunOptions& o) {
 inline RunResult run_calibration(const Scenario& s, const RunOptions& o) {
   RunResult r = o.imu_csv.empty() ? run_synthetic(s, o) : run_csv(s, o);
   const int passes = o.passes < 1 ? 1 : (o.passes > 5 ? 5 : o.passes);
+  const bool calibrated_start = r.calibrated_start;
+  int ref_from = r.reference_attitude ? 1 : 0;
   Scenario sk = s;
   for (int k = 1; k < passes; ++k) {
     sk.prior = r.estimate;  // relinearise about the previous pass (same data, same prior sigmas)
     RunOptions ok = o;
     ok.pass_index = k;
     r = o.imu_csv.empty() ? run_synthetic(sk, ok) : run_csv(sk, ok);
+    if (ref_from == 0 && r.reference_attitude) ref_from = k + 1;
   }
   r.passes = passes;
+  r.calibrated_start = calibrated_start;
+  r.reference_attitude_from_pass = ref_from;
   return r;
 }
 
@@ -796,7 +823,9 @@ inline nlohmann::json calibration_json(const RunResult& r, bool truth) {
                    {"late_slices", r.diag.late_slices}, {"bad_inputs", r.diag.bad_inputs},
                    {"divergence_inflations", r.diag.divergence_inflations},
                    {"invalid_cycles", r.invalid_cycles}, {"nav_rejected_cycles", r.nav_rejected}, {"path_s", r.path_s},
-                   {"passes", r.passes}};
+                   {"passes", r.passes},
+                   {"start", r.calibrated_start ? "calibrated" : "nominal"},
+                   {"reference_attitude_from_pass", r.reference_attitude_from_pass}};
   }
   return j;
 }

@@ -67,6 +67,10 @@ void run(const CalibrateArgs& a) {
                 "%u gated, %u recoveries; wrote %s/{calibration.json%s,convergence.csv} (%.2f s wall)\n",
                 r.model.c_str(), r.duration_s, r.path_s, r.diag.epochs, r.diag.gated,
                 r.diag.recoveries, a.out.c_str(), r.has_truth ? ",truth.json" : "", wall);
+  if (!a.quiet && r.passes == 1 && !r.calibrated_start)
+    std::printf("calibrate: note: one pass from nominal parameters: the linearisation about the "
+                "uncalibrated start leaves some estimates several sigma off (docs/calibration-results.md "
+                "section 2f); use --passes 2, or calibrate again from the stored set\n");
   if (!a.flash.empty()) {
     const paramflash::StoreOutcome so =
         paramflash::store_to_flash_file(a.flash, flash, r.estimate, r.duration_s, r.path_s);

@@ -88,4 +88,10 @@ double& imu_param_si(ImuParams& p, int i) {
 
 double imu_param_si(const ImuParams& p, int i) { return imu_param_si(const_cast<ImuParams&>(p), i); }
 
+bool imu_params_nominal(const ImuParams& p) {
+  for (int i = 0; i < kNumImuParams; ++i)
+    if (imu_param_si(p, i) != 0.0) return false;
+  return true;
+}
+
 }  // namespace rins

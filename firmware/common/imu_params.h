@@ -43,5 +43,7 @@ int imu_param_index(const char* name);
 // SI value of parameter `index` (a reference into the struct, so it can be read and written).
 double& imu_param_si(ImuParams& p, int index);
 double imu_param_si(const ImuParams& p, int index);
+// True when every parameter is zero: the nominal sensor model (no compensation, an uncalibrated IMU).
+bool imu_params_nominal(const ImuParams& p);
 
 }  // namespace rins

@@ -3,10 +3,11 @@
 2e) is what makes the gyro x scale factor consistent. Laboratory copy of the stable-bias scenario:
 prior = truth (a calibrated start, the situation of a second pass) and accelerometer white noise
 4 ug/sqrt(Hz) (the systematic grows with the noise); `rins-emu montecarlo --passes 1` over 10 seeds,
-once with the reference attitude (RINS_CALIB_REFC1: also in the first pass, as for any pass that
-starts from a calibration) and once with the Jacobians at the strapdown attitude (RINS_CALIB_REFC=0).
-With it RMS(error/sigma) of gyro.scale.x must be consistent (< 2; measured 1.0 over 10 runs), without
-it the filter is overconfident (> 3; measured 5.9), so the check fails if the reference is lost.
+once as the runner decides by default (a pass that starts from a calibrated set, here the non-zero
+[prior], uses the reference attitude from its start) and once with the Jacobians at the strapdown
+attitude (RINS_CALIB_REFC=0). With the default RMS(error/sigma) of gyro.scale.x must be consistent
+(< 2; measured 1.0 over 10 runs), without the reference the filter is overconfident (> 3; measured
+5.9), so the check fails if the reference, or the rule that turns it on for a calibrated start, is lost.
 Usage: reference_attitude_check.py RINS_EMU STABLE_BIAS_SCENARIO WORKDIR"""
 import json
 import os
@@ -36,7 +37,7 @@ def rms_scale_factors(env_extra, tag):
     return p["gyro.scale.x"]["rms_normalized_error"], p["accel.scale.y"]["rms_normalized_error"]
 
 
-with_ref = rms_scale_factors({"RINS_CALIB_REFC1": "1"}, "ref")
+with_ref = rms_scale_factors({}, "ref")
 without = rms_scale_factors({"RINS_CALIB_REFC": "0"}, "noref")
 print(f"gyro.scale.x / accel.scale.y RMS(e/s): reference attitude {with_ref[0]:.2f} / {with_ref[1]:.2f}, "
       f"strapdown attitude {without[0]:.2f} / {without[1]:.2f}")
