@@ -3,7 +3,10 @@
 // emulated motion controller) or by a recording (the motion controller then only checks the recorded
 // encoders against the commands). Writes DIR/nav.csv (navigation output at --rate-hz), DIR/counters.json
 // (every counter of the loop, reader, front end, scheduler, board) and DIR/log.txt (mode changes,
-// faults). docs/firmware.md.
+// faults). docs/firmware.md. With a rotation path the firmware runs its self-calibration
+// (app::SelfCalibration, the 43-state filter inside the 200 Hz loop; --no-selfcal: the path without
+// it) and, when the path completes, DIR/calibration.json and DIR/truth.json in the format of
+// `rins-emu calibrate` (interfaces.md section 4); the firmware stores the set in its parameter store.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,6 +18,8 @@
 #include <vector>
 
 #include "app/firmware.h"
+#include "app/self_calibration.h"
+#include "calibrate_runner.h"
 #include "commands.h"
 #include "common/units.h"
 #include "emu/frame_generator.h"
@@ -33,9 +38,45 @@ struct RunArgs {
   std::string scenario, recording, out, flash_file;
   double duration_s = 0.0, rate_hz = 1.0;
   std::uint64_t seed = 0;
-  bool have_seed = false, quiet = false;
+  bool have_seed = false, quiet = false, no_selfcal = false;
   int fifo_depth = 64;
 };
+
+// The self-calibration configuration the firmware is built with: the filter's noise model from the
+// sensor specs (the scenario's [noise], as rins-emu calibrate), the site as the rotation centre.
+app::SelfCalConfig selfcal_config(const Scenario& s) {
+  app::SelfCalConfig c;
+  c.filter = calib::default_calib_config(s.noise.gyro_arw_dpsh * units::kDpsh_radps,
+                                         s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2,
+                                         s.noise.gyro_bias_instability_dph * units::kDph_radps,
+                                         s.noise.accel_bias_instability_ug * units::kUg_mps2);
+  c.lat_rad = s.site.lat_deg * units::kDeg_rad;
+  c.lon_rad = s.site.lon_deg * units::kDeg_rad;
+  c.h_m = s.site.height_m;
+  return c;
+}
+
+// calibration.json / truth.json of a completed self-calibration (the firmware's own results).
+calrun::RunResult selfcal_result(const app::SelfCalibration& sc, const app::Firmware& fw) {
+  calrun::RunResult r;
+  const calib::CalibrationFilter& f = sc.filter();
+  r.model = f.config().model == calib::CalibModel::kPaper ? "paper" : "traditional";
+  r.estimate = f.estimate_total();
+  for (int i = 0; i < kNumImuParams; ++i) r.sigma_si[i] = f.param_sigma(i);
+  calrun::lever_sums(f, &r);
+  r.alignment = calrun::detail::attitude_of(fw.aligned_attitude(), fw.fine_alignment().attitude_covariance());
+  r.duration_s = sc.last_time_s();
+  r.path_s = sc.last_time_s() - sc.start_time_s();
+  r.diag = f.diagnostics();
+  r.invalid_cycles = fw.counters().invalid_cycles;
+  r.priming_cycles = fw.counters().priming_cycles;
+  r.nav_rejected = fw.counters().nav_rejected;
+  r.passes = 1;
+  r.calibrated_start = sc.calibrated_start();
+  r.reference_attitude = sc.reference_attitude();
+  r.reference_attitude_from_pass = sc.reference_attitude() ? 1 : 0;
+  return r;
+}
 
 // The firmware's motion commands turn the emulated gimbal (TruthModel in kCommands mode).
 class TruthSink final : public hal_emu::MotionSink {
@@ -173,7 +214,10 @@ void run(const RunArgs& a) {
   std::unique_ptr<TruthSink> sink;
   double fog_lsb = s.board.fog_lsb_rad, piga_lsb = s.board.piga_lsb_mps, fog_delay = s.board.fog_delay_s;
   int bits = s.board.piga_counter_bits;
-  double duration = a.duration_s > 0.0 ? a.duration_s : s.total_duration_s();
+  const bool selfcal = !a.no_selfcal && !s.path.stages.empty();
+  // The firmware closes the self-calibration in the cycle after the path's last period: by default
+  // run 1 s beyond the scenario's timeline.
+  double duration = a.duration_s > 0.0 ? a.duration_s : s.total_duration_s() + (selfcal ? 1.0 : 0.0);
   if (!a.recording.empty()) {
     try {
       rec = std::make_unique<RecordingReader>(a.recording);
@@ -208,7 +252,12 @@ void run(const RunArgs& a) {
                             std::to_string(board.flash().raw().size()) + " bytes");
   }
   const app::FirmwareConfig cfg = firmware_config(s, fog_lsb, piga_lsb, bits, fog_delay, s.board.frame_rate_hz, a.rate_hz);
-  auto fw = std::make_unique<app::Firmware>(board.hal(), cfg, nullptr);
+  std::unique_ptr<app::SelfCalibration> plugin;
+  if (selfcal) {
+    plugin = std::make_unique<app::SelfCalibration>();
+    plugin->configure(selfcal_config(s));
+  }
+  auto fw = std::make_unique<app::Firmware>(board.hal(), cfg, plugin.get());
   board.stop_at(static_cast<std::uint64_t>(std::llround(duration * 1e9)));
   board.start();
 
@@ -235,7 +284,17 @@ void run(const RunArgs& a) {
   std::fprintf(log, "t=%.3f mode %s\n", 0.0, app::mode_name(last_mode));
   app::PathFault last_fault = app::PathFault::kNone;
   const double r2d = 1.0 / units::kDeg_rad;
+  // Truth of the biases (as rins-emu calibrate): the scenario constant plus the mean of the emulated
+  // bias instability over the last kBiasTruthWindow_s of the path.
+  Vec3 fl_g = Vec3::Zero(), fl_a = Vec3::Zero();
+  std::uint64_t fl_n = 0;
+  const double t_truth0 = s.total_duration_s() - calrun::detail::kBiasTruthWindow_s;
   while (fw->step()) {
+    if (gen && fw->time_s() > t_truth0 && fw->time_s() <= s.total_duration_s()) {
+      fl_g += gen->fog().flicker().value();
+      fl_a += gen->piga().flicker().value();
+      ++fl_n;
+    }
     if (fw->mode() != last_mode) {
       last_mode = fw->mode();
       std::fprintf(log, "t=%.3f mode %s\n", fw->time_s(), app::mode_name(last_mode));
@@ -268,6 +327,26 @@ void run(const RunArgs& a) {
   std::fclose(nav);
   std::fclose(log);
   write_counters((fs::path(a.out) / "counters.json").string(), *fw, board, wall);
+  if (plugin && plugin->finished()) {
+    calrun::RunResult r = selfcal_result(*plugin, *fw);
+    if (gen) {
+      const double n = fl_n > 0 ? static_cast<double>(fl_n) : 1.0;
+      calrun::detail::fill_truth(s, &r, gen->truth(), plugin->start_time_s(), fl_g / n, fl_a / n);
+    }
+    calrun::write_text((fs::path(a.out) / "calibration.json").string(), calrun::calibration_json(r, false).dump(2) + "\n");
+    if (r.has_truth)
+      calrun::write_text((fs::path(a.out) / "truth.json").string(), calrun::calibration_json(r, true).dump(2) + "\n");
+    if (!a.quiet)
+      std::printf("%s: self-calibration from %s parameters (%s), %u epochs, %u gated; wrote calibration.json%s; "
+                  "parameter store %s\n",
+                  a.out.c_str(), r.calibrated_start ? "calibrated" : "nominal",
+                  r.reference_attitude ? "F/H at the reference attitude" : "F/H at the strapdown attitude",
+                  r.diag.epochs, r.diag.gated, r.has_truth ? ", truth.json" : "",
+                  fw->counters().param_saves > 0 ? "written" : "NOT written");
+  } else if (plugin && !a.quiet) {
+    std::printf("%s: self-calibration not completed (%s): no calibration.json, stored parameters unchanged\n",
+                a.out.c_str(), plugin->counters().refused_results > 0 ? "result refused" : "path not finished");
+  }
   if (!a.flash_file.empty()) {
     std::ofstream o(a.flash_file, std::ios::binary);
     o.write(reinterpret_cast<const char*>(board.flash().raw().data()), static_cast<std::streamsize>(board.flash().raw().size()));
@@ -283,8 +362,9 @@ void setup(CLI::App& sub) {
   RunArgs* a = &args;
   sub.add_option("--scenario", a->scenario, "scenario TOML file (docs/emulator.md)")->required();
   sub.add_option("--recording", a->recording, "replay this recording instead of synthesizing frames");
-  sub.add_option("--out", a->out, "output directory: nav.csv, counters.json, log.txt")->required();
-  sub.add_option("--duration-s", a->duration_s, "emulated duration, s [scenario total]");
+  sub.add_option("--out", a->out, "output directory: nav.csv, counters.json, log.txt (+ calibration.json, truth.json)")
+      ->required();
+  sub.add_option("--duration-s", a->duration_s, "emulated duration, s [scenario total, + 1 s with self-calibration]");
   sub.add_option("--seed", a->seed, "noise seed, overrides the scenario's seed")->each([a](const std::string&) {
     a->have_seed = true;
   });
@@ -292,6 +372,7 @@ void setup(CLI::App& sub) {
   sub.add_option("--fifo-depth", a->fifo_depth, "FPGA latch FIFO depth, frames (20..64) [64]");
   sub.add_option("--flash", a->flash_file, "flash image file: loaded at boot if it exists, written at the end");
   sub.add_flag("--quiet", a->quiet, "no summary line");
+  sub.add_flag("--no-selfcal", a->no_selfcal, "run the rotation path without the self-calibration filter");
   sub.callback([a] { run(*a); });
 }
 

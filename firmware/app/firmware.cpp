@@ -229,15 +229,20 @@ void Firmware::process_cycle(const io::Slot slots[io::kSamplesPerCycle], std::ui
         s.lat_rad = cfg_.lat_rad;
         s.lon_rad = cfg_.lon_rad;
         s.h_m = cfg_.h_m;
-        nav_.set_height_mode(cfg_.strapdown.height_mode, cfg_.h_m);
+        // The self-calibration filter measures the height every epoch and models its error: the
+        // vertical channel runs free on the path (the configured mode again afterwards).
+        const bool selfcal = cfg_.path.n_stages > 0;
+        nav_.set_height_mode(selfcal && plugin_ != nullptr ? nav::HeightMode::kFree : cfg_.strapdown.height_mode,
+                             cfg_.h_m);
         nav_.init(s, t_s_);
         nav_start_s_ = t_s_;
-        if (cfg_.path.n_stages > 0) {
+        if (selfcal) {
           path_start_t_s_ = t_s_;
           path_start_req_ = true;
           if (plugin_ != nullptr) plugin_->begin(s, t_s_, comp_.params());
           set_mode(Mode::kSelfCal);
         } else {
+          nav_.set_height_mode(cfg_.strapdown.height_mode, cfg_.h_m);
           set_mode(Mode::kNavigation);
         }
       }
@@ -289,6 +294,7 @@ void Firmware::process_cycle(const io::Slot slots[io::kSamplesPerCycle], std::ui
               save_req_ = true;
             }
           }
+          nav_.set_height_mode(cfg_.strapdown.height_mode, cfg_.h_m);
           set_mode(Mode::kNavigation);
         }
       }

@@ -1,6 +1,7 @@
 rins_add_gtest(app_param_store_test SOURCES param_store_test.cpp LIBS rins_app rins_hal_emu)
 rins_add_gtest(app_firmware_test SOURCES firmware_test.cpp LIBS rins_app rins_hal_emu rins_nav)
 rins_add_gtest(app_no_heap_test SOURCES no_heap_test.cpp LIBS rins_app)
+rins_add_gtest(app_self_calibration_test SOURCES self_calibration_test.cpp LIBS rins_app rins_nav)
 # The firmware libraries must not reference the heap: no malloc/calloc/realloc/free, no operator
 # new/delete among their undefined symbols.
 add_test(NAME app_no_heap_symbols
@@ -23,6 +24,14 @@ if(TARGET rins-emu)
   # detect_leaks=0: other subcommands allocate their option structs with new in setup() (one per
   # process, reported as leaks by LSan); the firmware and board code are leak-checked by the gtests.
   set_tests_properties(app_run_cli PROPERTIES LABELS fast TIMEOUT 120
+                       ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+endif()
+# The firmware calibrates itself (app::SelfCalibration in app::Firmware, rins-emu run): consistent
+# over 10 seeds from a stored set; a new board's second run from its first run's stored set.
+if(TARGET rins-emu)
+  add_test(NAME app_selfcal_consistency
+           COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/selfcal_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
+  set_tests_properties(app_selfcal_consistency PROPERTIES LABELS slow TIMEOUT 900
                        ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 endif()
 # One compensation implementation: app::Compensation == calib::SensorCompensation, bit for bit.

@@ -1,0 +1,201 @@
+#include "app/self_calibration.h"
+
+#include <cmath>
+
+#include "io/front_end.h"
+#include "nav/attitude.h"
+#include "nav/earth.h"
+
+namespace rins {
+namespace app {
+
+namespace {
+bool finite3(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
+}  // namespace
+
+void GimbalTracker::update(double outer_rad, double inner_rad, bool encoder_ok, const Vec3& fallback_dtheta_rad,
+                           double T_s) {
+  const bool enc_finite = std::isfinite(outer_rad) && std::isfinite(inner_rad);
+  Mat3 G = enc_finite ? Mat3(nav::rot_x(outer_rad) * nav::rot_z(inner_rad)) : G_end_;
+  if (!have_) {
+    // First reading: no motion known over this cycle (the path starts from rest).
+    G_end_ = G;
+    G_mid_ = G;
+    dth_.setZero();
+    w_.setZero();
+    wdot_.setZero();
+    have_ = enc_finite && encoder_ok;
+    have_w_ = false;
+    if (!have_) ++fallbacks_;
+    return;
+  }
+  Vec3 d = Vec3::Zero();
+  bool use_enc = encoder_ok && enc_finite;
+  if (use_enc) {
+    d = nav::rotvec_from_dcm(G_end_.transpose() * G);
+    if (!finite3(d) || !(T_s > 0.0) || d.norm() > kMaxRate_radps * T_s) use_enc = false;
+  }
+  if (!use_enc) {
+    d = finite3(fallback_dtheta_rad) ? fallback_dtheta_rad : Vec3::Zero();
+    G = G_end_ * nav::dcm_from_rotvec(d);
+    ++fallbacks_;
+  }
+  G_mid_ = G_end_ * nav::dcm_from_rotvec(0.5 * d);
+  G_end_ = G;
+  dth_ = d;
+  const Vec3 w = T_s > 0.0 ? Vec3(d / T_s) : Vec3::Zero();
+  wdot_ = (have_w_ && T_s > 0.0) ? Vec3((w - w_) / T_s) : Vec3::Zero();
+  w_ = w;
+  have_w_ = true;
+}
+
+void SelfCalibration::configure(const SelfCalConfig& cfg) {
+  cfg_ = cfg;
+  site_.lat_rad = cfg.lat_rad;
+  site_.lon_rad = cfg.lon_rad;
+  site_.h_m = cfg.h_m;
+  configured_ = true;
+}
+
+void SelfCalibration::begin(const nav::NavState& state, double t_s, const ImuParams& current) {
+  active_ = false;
+  finished_ = false;
+  nav_pending_ = false;
+  params_pending_ = false;
+  if (!configured_) return;
+  ++c_.runs;
+  calibrated_start_ = !imu_params_nominal(current);
+  use_reference_ = calibrated_start_ && cfg_.filter.reference_attitude_tau_s > 0.0;
+  filter_.init(cfg_.filter, current, site_);
+  reference_.reset();
+  gimbal_.reset();
+  t_begin_s_ = t_s;
+  t_last_s_ = t_s;
+  // The strapdown starts at the rotation centre; the IMU centre is C_b_n l_outer away from it (the
+  // lever arm of the current set), where the filter's measurement expects the navigation point.
+  const Vec3 l_n = nav::dcm_from_quat(state.q_b_n) * current.lever_outer_m;
+  const double RMh = nav::meridian_radius_m(state.lat_rad) + state.h_m;
+  const double RNh = nav::prime_vertical_radius_m(state.lat_rad) + state.h_m;
+  corr_ = NavCorrection();
+  corr_.dlat_rad = -l_n.y() / RMh;
+  corr_.dlon_rad = -l_n.x() / (RNh * std::cos(state.lat_rad));
+  corr_.dh_m = -l_n.z();
+  nav_pending_ = l_n.squaredNorm() > 0.0;
+  active_ = true;
+}
+
+void SelfCalibration::on_cycle(const CalCycle& cyc) {
+  if (!active_) return;
+  if (cyc.nav == nullptr || cyc.state == nullptr || !(cyc.T_s > 0.0)) {
+    ++c_.skipped_cycles;
+    return;
+  }
+  const double T = cyc.T_s;
+  const nav::CycleData& cd = *cyc.nav;
+  const nav::NavState& s = *cyc.state;
+  const Mat3 C_end = nav::dcm_from_quat(s.q_b_n);
+  const double W = nav::wgs84::kOmegaIe_radps;
+  const Vec3 wie_n(0.0, W * std::cos(s.lat_rad), W * std::sin(s.lat_rad));
+  const Vec3 wie_b = cd.C_b_n_mid.transpose() * wie_n;
+
+  const bool enc_ok = (cyc.flags & io::kCycleEncoderStale) == 0u;
+  gimbal_.update(cyc.enc_outer_rad, cyc.enc_inner_rad, enc_ok, cd.dtheta_sum_rad - wie_b * T, T);
+  const Vec3& w_tb = gimbal_.rate_radps();
+  const Vec3& wdot_tb = gimbal_.accel_radps2();
+  // Regressors: the relative rate plus the earth rate in body; d/dt (C_n_b w_ie) = -(w_nb x C_n_b w_ie).
+  const Vec3 w_reg = w_tb + wie_b;
+  const Vec3 wdot_reg = wdot_tb - w_tb.cross(wie_b);
+
+  Mat3 C_mid = cd.C_b_n_mid;
+  Mat3 C_lin_end = C_end;
+  if (use_reference_) {
+    reference_.update(C_end, gimbal_.C_b_t_end(), T, cfg_.filter.reference_attitude_tau_s);
+    C_mid = reference_.at(gimbal_.C_b_t_mid());
+    C_lin_end = reference_.at(gimbal_.C_b_t_end());
+  }
+  calib::ErrorModelPoint pt;
+  pt.C_b_n = C_mid;
+  pt.v_n_mps = s.v_n_mps;
+  pt.lat_rad = s.lat_rad;
+  pt.h_m = s.h_m;
+  pt.w_ib_b_radps = w_reg;
+  pt.wdot_ib_b_radps2 = wdot_reg;
+  pt.kw_rate_independent = false;  // app::Compensation drives Kw with the compensated gyro rate
+  calib::stationary_base_forces(C_mid, s.lat_rad, s.h_m, w_reg, wdot_reg, filter_.matrices(), &pt.f_b_mps2,
+                                &pt.f1_b_mps2);
+  calib::MeasurementPoint mp;
+  mp.C_b_n = C_end;
+  if (use_reference_) {
+    mp.have_C_lin = true;
+    mp.C_b_n_lin = C_lin_end;
+  }
+  mp.v_n_mps = s.v_n_mps;
+  mp.lat_rad = s.lat_rad;
+  mp.lon_rad = s.lon_rad;
+  mp.h_m = s.h_m;
+  mp.w_ib_b_radps = w_tb + 0.5 * T * wdot_tb + C_end.transpose() * wie_n;
+  mp.w_error_free = true;  // encoders + earth rate: no gyro error in the lever-arm rate
+  mp.wdot_ib_b_radps2 = wdot_tb;
+  ++c_.cycles;
+  t_last_s_ = cyc.t_s;
+  if (filter_.on_cycle_isr(pt, mp, T)) {
+    const calib::NavFeedback& fb = filter_.feedback();
+    // Accumulate onto a correction not yet taken (the first one: the lever-arm offset of begin()).
+    corr_.phi_n_rad += fb.phi_rad;
+    corr_.dv_n_mps += fb.dv_mps;
+    corr_.dlat_rad += fb.dlat_rad;
+    corr_.dlon_rad += fb.dlon_rad;
+    corr_.dh_m += fb.dh_m;
+    nav_pending_ = true;
+    ++c_.feedbacks;
+    if (fb.params_changed) {
+      params_ = filter_.estimate();
+      params_pending_ = true;
+    }
+  }
+}
+
+bool SelfCalibration::take_nav_correction(NavCorrection* out) {
+  if (!nav_pending_ || out == nullptr) return false;
+  *out = corr_;
+  corr_ = NavCorrection();
+  nav_pending_ = false;
+  return true;
+}
+
+bool SelfCalibration::take_params(ImuParams* out) {
+  if (!params_pending_ || out == nullptr) return false;
+  *out = params_;
+  params_pending_ = false;
+  ++c_.param_sets;
+  return true;
+}
+
+bool SelfCalibration::background_slice(std::uint32_t budget_us) {
+  (void)budget_us;  // one slice is bounded by construction (calib/filter.h), far inside the budget
+  if (!active_) return false;
+  ++c_.slices;
+  return filter_.background_slice();
+}
+
+bool SelfCalibration::end(bool path_completed, ImuParams* final_params) {
+  const bool was_active = active_;
+  active_ = false;
+  nav_pending_ = false;
+  params_pending_ = false;
+  if (!was_active || !path_completed || final_params == nullptr) return false;
+  const ImuParams est = filter_.estimate_total();
+  bool ok = filter_.diagnostics().covariance_resets == 0u;
+  for (int i = 0; i < kNumImuParams && ok; ++i)
+    ok = std::isfinite(imu_param_si(est, i)) && std::isfinite(filter_.param_sigma(i));
+  if (!ok) {
+    ++c_.refused_results;
+    return false;
+  }
+  *final_params = est;
+  finished_ = true;
+  return true;
+}
+
+}  // namespace app
+}  // namespace rins
