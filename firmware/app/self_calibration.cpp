@@ -65,7 +65,7 @@ void SelfCalibration::begin(const nav::NavState& state, double t_s, const ImuPar
   if (!configured_) return;
   ++c_.runs;
   calibrated_start_ = !imu_params_nominal(current);
-  use_reference_ = calibrated_start_ && cfg_.filter.reference_attitude_tau_s > 0.0;
+  use_reference_ = (calibrated_start_ || cfg_.force_reference_attitude) && cfg_.filter.reference_attitude_tau_s > 0.0;
   filter_.init(cfg_.filter, current, site_);
   reference_.reset();
   gimbal_.reset();

@@ -67,6 +67,9 @@ class GimbalTracker {
 struct SelfCalConfig {
   calib::CalibConfig filter;  // calib::default_calib_config() from the sensor specs
   double lat_rad = 0.0, lon_rad = 0.0, h_m = 0.0;  // the rotation centre (the static base site)
+  // The reference attitude whatever the start (the target timing replay: the heavier path of the
+  // cycle is the one measured). Off: by the calibrated-start rule above.
+  bool force_reference_attitude = false;
 };
 
 struct SelfCalCounters {

@@ -49,7 +49,8 @@ set(_replay_defs "")
 if(RINS_TIMING_SLOWDOWN)
   set(_replay_defs RINS_TIMING_SLOWDOWN=200000)
 endif()
-set(RINS_REPLAY_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/replay/replay.cpp)
+set(RINS_REPLAY_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/replay/replay.cpp
+    ${PROJECT_SOURCE_DIR}/firmware/app/self_calibration.cpp)
 rins_mps2_image(rins-m7-replay SOURCES apps/replay_main.cpp ${RINS_REPLAY_SOURCES}
                 LIBS rins_calib rins_io rins_nav rins_fw_common DEFINES ${_replay_defs})
 # The same image with deliberate busy loops, always built: tests/timing proves with them that the

@@ -18,7 +18,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 # (the Cortex-M7 has no SIMD, so Eigen is scalar there; SSE2 packet code sums in another order).
 # The sources are compiled again here (not linked from rins_nav) so that no Eigen code of different
 # vectorization is mixed in one program.
-set(_ref_src ${PROJECT_SOURCE_DIR}/hal/mps2/replay/replay.cpp)
+set(_ref_src ${PROJECT_SOURCE_DIR}/hal/mps2/replay/replay.cpp ${PROJECT_SOURCE_DIR}/firmware/app/self_calibration.cpp)
 foreach(lib rins_calib rins_io rins_nav rins_fw_common)
   get_target_property(_src ${lib} SOURCES)
   get_target_property(_dir ${lib} SOURCE_DIR)
@@ -102,7 +102,8 @@ set_tests_properties(target_host_replay PROPERTIES LABELS "fast;target" TIMEOUT 
 # (SSE2 Eigen, the project's normal flags). Two host builds whose only difference is legal
 # floating-point rounding (summation order) show how much the closed-loop filter amplifies rounding;
 # the Cortex-M7 run must not differ from the host by more than a bounded multiple of that.
-add_library(rins_replay_host_simd STATIC ${PROJECT_SOURCE_DIR}/hal/mps2/replay/replay.cpp)
+add_library(rins_replay_host_simd STATIC ${PROJECT_SOURCE_DIR}/hal/mps2/replay/replay.cpp
+            ${PROJECT_SOURCE_DIR}/firmware/app/self_calibration.cpp)
 target_include_directories(rins_replay_host_simd PUBLIC ${PROJECT_SOURCE_DIR}/hal/mps2)
 target_link_libraries(rins_replay_host_simd PUBLIC rins_calib rins_io rins_nav rins_fw_common rins_hal)
 rins_firmware_target(rins_replay_host_simd)

@@ -10,6 +10,10 @@
 // arrive 16 samples (4 ms) late; PIGA counters are floor(cumulative dv / LSB) + offset modulo
 // 2^24 (the offset makes them wrap during the run).
 //
+// Gimbal encoders (what app::SelfCalibration takes its kinematics from): the table rotation read as
+// C_b_t = R_x(outer) R_z(inner) (docs/conventions.md), the angles at each frame's time (age 0),
+// 32-bit words (LSB 2^-32 rev).
+//
 // Sensor errors (interfaces.md section 3, forward sense, applied to the exact increments):
 //   gyro bias (0.01, -0.02, 0.015) deg/h, gyro scale x +20 ppm, accel bias (50, -80, 100) ug,
 //   accel scale z +50 ppm. No noise: the recording is deterministic.
@@ -69,6 +73,20 @@ Mat3 table_rotation(double t, Vec3* omega_nb_b) {
     if (tp < s.t1) *omega_nb_b = s.axis == 1 ? Vec3(0, 0, kRate) : Vec3(kRate, 0, 0);
   }
   return R;
+}
+
+// Encoder word of an angle (rad, any value): LSB 2^-32 revolution, modulo one revolution.
+std::uint32_t encoder_word(double a_rad) {
+  const double rev = a_rad / (2.0 * kPi);
+  const double frac = rev - std::floor(rev);
+  return static_cast<std::uint32_t>(static_cast<std::uint64_t>(std::llround(frac * 4294967296.0)) & 0xFFFFFFFFull);
+}
+
+// Gimbal angles of a body-relative rotation R = R_x(outer) R_z(inner).
+void gimbal_angles(const Mat3& R, double* outer_rad, double* inner_rad) {
+  *outer_rad = std::atan2(-R(1, 2), R(2, 2));
+  const Mat3 Rz = rins::nav::rot_x(*outer_rad).transpose() * R;
+  *inner_rad = std::atan2(Rz(1, 0), Rz(0, 0));
 }
 
 struct Truth {
@@ -199,6 +217,11 @@ int main(int argc, char** argv) {
       f.piga_count[i] = piga[3 * k + static_cast<std::size_t>(i)];
     }
     f.time_us = static_cast<std::uint32_t>(std::lround((k + 1) * kDt * 1e6));
+    Vec3 w_unused;
+    double outer = 0.0, inner = 0.0;
+    gimbal_angles(table_rotation((k + 1) * kDt, &w_unused), &outer, &inner);
+    f.enc_outer = encoder_word(outer);
+    f.enc_inner = encoder_word(inner);
     std::uint8_t buf[rins::kFrameBytes];
     rins::encode_frame(f, buf);
     if (static_cast<long>(k) == corrupt) buf[10] ^= 0x40u;  // CRC no longer matches

@@ -2,6 +2,7 @@
 
 #include <cstring>
 
+#include "app/self_calibration.h"
 #include "calib/compensation.h"
 #include "calib/filter.h"
 #include "common/fpga_frame.h"
@@ -34,7 +35,7 @@ struct State {
   Vec3 dtheta_rad[kCycleFrames];
   Vec3 dv_mps[kCycleFrames];
   calib::SensorCompensation comp;
-  calib::CalibrationFilter filter;  // ~50 kB
+  app::SelfCalibration selfcal;  // the firmware's self-calibration (the 43-state filter, ~60 kB)
   nav::Strapdown nav;
   ResultRecord out[kCycleFrames];  // results buffered, written every 20 cycles
   int n_out;
@@ -259,17 +260,20 @@ RunStatus run(const Io& io, SummaryRecord* summary) {
 
   const ImuParams prior;  // no a-priori compensation: the filter estimates everything
   s.comp.set_params(prior);
-  calib::BaseSite site;
-  site.lat_rad = su.lat_rad;
-  site.lon_rad = su.lon_rad;
-  site.h_m = su.h_m;
-  // Paper-grade noise: ARW 1e-4 deg/sqrt(h), VRW 2 ug/sqrt(Hz), no bias instability.
-  calib::CalibConfig ccfg = calib::default_calib_config(2.908882086657216e-8, 1.96133e-5, 0.0, 0.0);
-  // This replay has no commanded profile (its regressors are the measured gyro rates) and checks a
-  // 60 s recording within a few seconds of data: it keeps the velocity rows (six scalar updates per
-  // epoch, the heavier configuration, so the timing budget covers both) and the midpoint Jacobians.
-  ccfg.use_velocity_measurement = true;
-  ccfg.midpoint_linearisation = true;
+  // The firmware's self-calibration (app::SelfCalibration, as app::Firmware runs it: gimbal
+  // kinematics from the encoders). Paper-grade noise: ARW 1e-4 deg/sqrt(h), VRW 2 ug/sqrt(Hz), no
+  // bias instability. The heavier configuration of every option, so the timing budget covers them:
+  // the velocity rows (six scalar updates per epoch), the midpoint Jacobians and the reference
+  // attitude from the start (which app::Firmware uses when it starts from a stored set).
+  app::SelfCalConfig scfg;
+  scfg.filter = calib::default_calib_config(2.908882086657216e-8, 1.96133e-5, 0.0, 0.0);
+  scfg.filter.use_velocity_measurement = true;
+  scfg.filter.midpoint_linearisation = true;
+  scfg.force_reference_attitude = true;
+  scfg.lat_rad = su.lat_rad;
+  scfg.lon_rad = su.lon_rad;
+  scfg.h_m = su.h_m;
+  s.selfcal.configure(scfg);
 
   nav::StrapdownConfig cfg;
   cfg.height_mode = nav::HeightMode::kHeldHeight;
@@ -283,7 +287,7 @@ RunStatus run(const Io& io, SummaryRecord* summary) {
   bool navigating = false;
   if (su.known_attitude) {
     s.nav.init(init, su.t0_s);
-    s.filter.init(ccfg, prior, site);
+    s.selfcal.begin(init, su.t0_s, prior);
     navigating = true;
   }
   s.coarse.reset();
@@ -349,7 +353,7 @@ RunStatus run(const Io& io, SummaryRecord* summary) {
         const double t = su.first_frame_time_s +
                          static_cast<double>(kCycleFrames * c + kCycleFrames - 1 - su.delay_samples) * dt;
         s.nav.init(init, t);
-        s.filter.init(ccfg, prior, site);
+        s.selfcal.begin(init, t, prior);
         navigating = true;
       }
     }
@@ -359,43 +363,34 @@ RunStatus run(const Io& io, SummaryRecord* summary) {
     if (run_nav) st = s.nav.update(s.dtheta_rad, s.dv_mps, kCycleFrames, dt);
     account(&sum.stage[kStageMech], clk.stop(), c);
 
-    // Calibration filter, ISR part: F integration, epoch latch, closed-loop feedback.
+    // Self-calibration, ISR part: gimbal kinematics, F integration, epoch latch, closed-loop feedback.
     clk.start();
     if (run_nav && st == nav::UpdateStatus::kOk) {
-      const nav::CycleData& cd = s.nav.last_cycle();
-      const nav::NavState& ns = s.nav.state();
-      const double T = sums.T_s;
-      const Vec3 w = sums.dtheta_rad / T;
-      const int n1 = (kCycleFrames + 1) / 2, n2 = kCycleFrames - n1;
-      const Vec3 wdot = (sums.dtheta_second_half_rad / (n2 * dt) -
-                         sums.dtheta_first_half_rad / (n1 * dt)) / (0.5 * kCycleFrames * dt);
-      calib::ErrorModelPoint pt;
-      pt.C_b_n = cd.C_b_n_mid;
-      pt.v_n_mps = ns.v_n_mps;
-      pt.lat_rad = ns.lat_rad;
-      pt.h_m = ns.h_m;
-      pt.w_ib_b_radps = w;
-      pt.wdot_ib_b_radps2 = wdot;
-      pt.f1_b_mps2 = sums.dv_point_mps / T;
-      pt.f_b_mps2 = sums.dv_mps / T;
-      calib::MeasurementPoint mp;
-      mp.C_b_n = nav::dcm_from_quat(ns.q_b_n);
-      mp.v_n_mps = ns.v_n_mps;
-      mp.lat_rad = ns.lat_rad;
-      mp.lon_rad = ns.lon_rad;
-      mp.h_m = ns.h_m;
-      mp.w_ib_b_radps = w + 0.5 * T * wdot;
-      if (s.filter.on_cycle_isr(pt, mp, T)) {
-        const calib::NavFeedback& fb = s.filter.feedback();
-        s.nav.correct(fb.phi_rad, fb.dv_mps, fb.dlat_rad, fb.dlon_rad, fb.dh_m);
-        if (fb.params_changed) s.comp.set_params(s.filter.estimate());
-      }
+      const io::AlignedSample& last = s.aligned.s[kCycleFrames - 1];
+      app::CalCycle cc;
+      cc.t_s = s.nav.time_s();
+      cc.T_s = sums.T_s;
+      cc.valid = s.aligned.valid();
+      cc.flags = s.aligned.flags;
+      cc.n_samples = kCycleFrames;
+      cc.dtheta_rad = s.dtheta_rad;
+      cc.dv_mps = s.dv_mps;
+      cc.nav = &s.nav.last_cycle();
+      cc.state = &s.nav.state();
+      cc.enc_outer_rad = io::encoder_to_rad(last.enc_outer);
+      cc.enc_inner_rad = io::encoder_to_rad(last.enc_inner);
+      s.selfcal.on_cycle(cc);
+      app::NavCorrection corr;
+      if (s.selfcal.take_nav_correction(&corr))
+        s.nav.correct(corr.phi_n_rad, corr.dv_n_mps, corr.dlat_rad, corr.dlon_rad, corr.dh_m);
+      ImuParams p;
+      if (s.selfcal.take_params(&p)) s.comp.set_params(p);
     }
     account(&sum.stage[kStageFilterIsr], clk.stop(), c);
 
-    // Calibration filter, background: one bounded slice per cycle.
+    // Self-calibration, background: one bounded slice per cycle.
     clk.start();
-    if (run_nav) s.filter.background_slice();
+    if (run_nav) s.selfcal.background_slice(0);
     account(&sum.stage[kStageFilterSlice], clk.stop(), c);
 
 #ifdef RINS_TIMING_SLOWDOWN
@@ -441,14 +436,15 @@ RunStatus run(const Io& io, SummaryRecord* summary) {
     CalibRecord cr;
     std::memset(&cr, 0, sizeof cr);
     std::memcpy(cr.magic, "RINSCAL1", 8);
-    const calib::CalibDiagnostics& d = s.filter.diagnostics();
+    const calib::CalibrationFilter& filter = s.selfcal.filter();
+    const calib::CalibDiagnostics& d = filter.diagnostics();
     cr.epochs = d.epochs;
     cr.updates = d.updates;
     cr.gated = d.gated;
     cr.recoveries = d.recoveries;
     for (int i = 0; i < kNumImuParams; ++i) {
-      cr.value_si[i] = imu_param_si(s.filter.estimate_total(), i);
-      cr.sigma_si[i] = s.filter.param_sigma(i);
+      cr.value_si[i] = imu_param_si(filter.estimate_total(), i);
+      cr.sigma_si[i] = filter.param_sigma(i);
     }
     if (!io.write(io.ctx, &cr, sizeof cr)) status = RunStatus::kWriteError;
   }
