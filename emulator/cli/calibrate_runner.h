@@ -416,7 +416,7 @@ class Pipeline {
     const bool true_c = cmd_ && true_c_;
     // F and H at the reference attitude (calib::ReferenceAttitude): the gimbal attitude of the
     // commanded profile (body -> turntable base, what the encoders give) carried by the low-passed
-    // base attitude of the strapdown, from the second pass on (use_reference_attitude_). Without a
+    // base attitude of the strapdown, in a pass from a calibrated set (use_reference_attitude_). Without a
     // commanded profile (IMU CSV input): the strapdown's.
     bool ref_c = false;
     Mat3 C_ref_mid, C_ref_end;
@@ -515,10 +515,10 @@ class Pipeline {
   calib::ReferenceAttitude ref_att_;
   // RINS_CALIB_REFC_NOF (diagnostics): the F regressors' specific force at the strapdown attitude.
   bool refc_forces_ = std::getenv("RINS_CALIB_REFC_NOF") == nullptr;
-  // The reference attitude from the second pass on: a pass from the uncalibrated prior has real,
-  // mrad-size attitude errors (600 ppm scale errors leave ~2 mrad per rotation until estimated) that
-  // F and H must follow (Table 2 seed 1, one pass: max 8.9 sigma with it, 4.4 without); once the
-  // compensation is the previous pass's, what moves the strapdown attitude is noise.
+  // The reference attitude in a pass from a calibrated set (constructor): a pass from nominal
+  // parameters has real, mrad-size attitude errors (600 ppm scale errors leave ~2 mrad per rotation
+  // until estimated) that F and H must follow (Table 2 seed 1, one pass: max 8.9 sigma with it, 4.4
+  // without); once the compensation is calibrated, what moves the strapdown attitude is noise.
   // RINS_CALIB_REFC1 (diagnostics): also in a first pass from nominal parameters.
   bool use_reference_attitude_ = false;  // set in the constructor
   bool calibrated_start_ = false;        // the pass starts from a calibrated set (constructor)

@@ -100,8 +100,9 @@ struct CalibConfig {
   // built by the caller from the gimbal attitude; the filter takes the attitude of ErrorModelPoint and
   // MeasurementPoint::C_b_n_lin as given). 300 s: long against the epoch-to-epoch corrections, short
   // against the path (30 s: gyro.scale.x RMS(e/s) 1.87, 300 s: 1.01, strapdown attitude: 5.87;
-  // calibration-results.md section 2e). <= 0: the strapdown attitude. The emulator pipeline uses it
-  // from the second pass on (a first pass from the uncalibrated prior has real mrad attitude errors).
+  // calibration-results.md section 2e). <= 0: the strapdown attitude. The emulator pipeline and
+  // app::SelfCalibration use it in a pass that starts from a calibrated set (a pass from nominal
+  // parameters has real mrad attitude errors; calibration-results.md section 2f).
   double reference_attitude_tau_s = 300.0;
 };
 
