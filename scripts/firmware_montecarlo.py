@@ -19,6 +19,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 
 def normalized_errors(out_dir):
+    """error/sigma per parameter (the six individual lever arms replaced by the three sums) of one
+    run's DIR/calibration.json against DIR/truth.json, and calibration.json's "filter" block."""
     c = json.load(open(os.path.join(out_dir, "calibration.json")))
     t = json.load(open(os.path.join(out_dir, "truth.json")))["parameters"]
     z = {k: (v["value"] - t[k]["value"]) / v["sigma"] for k, v in c["parameters"].items()
@@ -26,7 +28,7 @@ def normalized_errors(out_dir):
     for k, v in c["derived"].items():
         ax = k.rsplit(".", 1)[1]
         z[k] = (v["value"] - t["lever.outer." + ax]["value"] - t["lever.inner." + ax]["value"]) / v["sigma"]
-    return z, c["filter"]["start"]
+    return z, c["filter"]
 
 
 def report(title, zs):
@@ -35,7 +37,7 @@ def report(title, zs):
     rms = {k: math.sqrt(sum(z[0][k] ** 2 for z in zs) / len(zs)) for k in keys}
     mean = {k: sum(z[0][k] for z in zs) / len(zs) for k in keys}
     n_in = sum(1 for k in stat if 0.6 <= rms[k] <= 1.6)
-    print(f"{title} (start {zs[0][1]}), {len(zs)} runs: {n_in} of {len(stat)} RMS(e/s) in [0.6, 1.6], "
+    print(f"{title} (start {zs[0][1]['start']}), {len(zs)} runs: {n_in} of {len(stat)} RMS(e/s) in [0.6, 1.6], "
           f"range {min(rms[k] for k in stat):.2f}-{max(rms[k] for k in stat):.2f}")
     print(f"  {'parameter':<20} {'rms(e/s)':>9} {'mean(e/s)':>10}")
     for k in keys:

@@ -21,6 +21,9 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
+from firmware_montecarlo import normalized_errors  # noqa: E402
+
 emu, scenario, work = sys.argv[1:4]
 text = open(scenario).read()
 m = re.search(r"^\[truth\]\n(.*?)^\[prior\][^\n]*\n", text, re.S | re.M)
@@ -48,16 +51,10 @@ def run(scn, out, seed, flash=None):
     if flash:
         cmd += ["--flash", flash]
     subprocess.run(cmd, check=True)
-    c = json.load(open(os.path.join(out, "calibration.json")))
-    t = json.load(open(os.path.join(out, "truth.json")))["parameters"]
-    z = {k: (v["value"] - t[k]["value"]) / v["sigma"] for k, v in c["parameters"].items()
-         if not k.startswith("lever.")}
-    for k, v in c["derived"].items():
-        ax = k.rsplit(".", 1)[1]
-        z[k] = (v["value"] - t["lever.outer." + ax]["value"] - t["lever.inner." + ax]["value"]) / v["sigma"]
+    z, filt = normalized_errors(out)
     counters = json.load(open(os.path.join(out, "counters.json")))
     log = open(os.path.join(out, "log.txt")).read()
-    return z, c["filter"], counters["loop"]["param_saves"], log
+    return z, filt, counters["loop"]["param_saves"], log
 
 
 fail = []
