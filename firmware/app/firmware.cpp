@@ -239,10 +239,10 @@ void Firmware::process_cycle(const io::Slot slots[io::kSamplesPerCycle], std::ui
         if (selfcal) {
           path_start_t_s_ = t_s_;
           path_start_req_ = true;
+          params_before_selfcal_ = comp_.params();
           if (plugin_ != nullptr) plugin_->begin(s, t_s_, comp_.params());
           set_mode(Mode::kSelfCal);
         } else {
-          nav_.set_height_mode(cfg_.strapdown.height_mode, cfg_.h_m);
           set_mode(Mode::kNavigation);
         }
       }
@@ -283,6 +283,9 @@ void Firmware::process_cycle(const io::Slot slots[io::kSamplesPerCycle], std::ui
         if (!path_start_req_ && (done || aborted)) {
           ImuParams fin = comp_.params();
           const bool have = plugin_ != nullptr && plugin_->end(done, &fin);
+          // No result (aborted path, refused estimates): back to the set the run started from, not
+          // the intermediate estimates the plug-in fed to the compensation on the way.
+          if (!have && plugin_ != nullptr) comp_.set(params_before_selfcal_);
           if (have) {
             comp_.set(fin);
             if (cfg_.save_after_selfcal && done) {
@@ -294,7 +297,7 @@ void Firmware::process_cycle(const io::Slot slots[io::kSamplesPerCycle], std::ui
               save_req_ = true;
             }
           }
-          nav_.set_height_mode(cfg_.strapdown.height_mode, cfg_.h_m);
+          nav_.set_height_mode(cfg_.strapdown.height_mode, cfg_.h_m);  // a held height: the site's again
           set_mode(Mode::kNavigation);
         }
       }

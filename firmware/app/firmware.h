@@ -185,6 +185,7 @@ class Firmware {
   volatile bool save_req_ = false;
   double path_start_t_s_ = 0.0;
   ImuParams params_to_save_;
+  ImuParams params_before_selfcal_;  // the compensation when the self-calibration began
   ParamMeta meta_to_save_;
   bool loaded_params_ = false;
   std::uint32_t run_count_ = 0;

@@ -231,6 +231,9 @@ struct FakeCal final : app::CalibrationPlugin {
   int begins = 0, cycles = 0, slices = 0, ends = 0, invalid = 0;
   bool completed = false;
   double t_begin = 0.0;
+  // A run that hands an intermediate set to the compensation and refuses its result at the end.
+  bool push_intermediate = false, refuse = false;
+  bool pushed = false;
   void begin(const nav::NavState&, double t_s, const ImuParams&) override {
     ++begins;
     t_begin = t_s;
@@ -240,7 +243,12 @@ struct FakeCal final : app::CalibrationPlugin {
     invalid += c.valid ? 0 : 1;
   }
   bool take_nav_correction(app::NavCorrection*) override { return false; }
-  bool take_params(ImuParams*) override { return false; }
+  bool take_params(ImuParams* p) override {
+    if (!push_intermediate || pushed || cycles < 10) return false;
+    pushed = true;
+    p->b_g_radps = Vec3(1.0, 2.0, 3.0) * units::kDph_radps;
+    return true;
+  }
   bool background_slice(std::uint32_t) override {
     ++slices;
     return false;
@@ -248,6 +256,7 @@ struct FakeCal final : app::CalibrationPlugin {
   bool end(bool path_completed, ImuParams* p) override {
     ++ends;
     completed = path_completed;
+    if (refuse) return false;
     p->b_g_radps = Vec3(0.01, 0.02, 0.03) * units::kDph_radps;
     return true;
   }
@@ -285,28 +294,39 @@ struct Gimbal final : hal_emu::MotionSink {
 
 }  // namespace
 
-TEST(Firmware, ModeMachineRunsAlignmentSelfCalibrationAndStoresTheResult) {
+// Coarse 3 s, fine 3 s, a two-stage path of 15 s with the plug-in, then navigation (23 s in all).
+struct SelfCalRig {
   SynthConfig sc;
-  FakeCal cal;
   Gimbal gimbal;
-  app::FirmwareConfig cfg = nav_config(sc);
-  cfg.start_in_navigation = false;
-  cfg.use_store = true;
-  cfg.coarse_s = 3.0;
-  cfg.fine_s = 3.0;
-  cfg.output_decimation = 200;
-  cfg.path.n_stages = 2;
-  cfg.path.stages[0] = {hal::motion::AxisId::kOuter, 90.0 * units::kDeg_rad, 1.0};
-  cfg.path.stages[1] = {hal::motion::AxisId::kInner, -45.0 * units::kDeg_rad, 8.0};
-  cfg.path.duration_s = 15.0;
-  auto enc = [&gimbal](std::int64_t n, double* o, double* i) {
-    const double t = static_cast<double>(n + 1) * kTs;
-    *o = gimbal.angle(0, t);
-    *i = gimbal.angle(1, t);
-  };
-  Rig r(test::static_level_imu(kLat, nav::normal_gravity_mps2(kLat, kH)), &cfg, enc, &cal);
-  r.board.set_motion_sink(&gimbal);
-  r.run_s(23.0);
+  app::FirmwareConfig cfg;
+  std::unique_ptr<Rig> r;
+  explicit SelfCalRig(app::CalibrationPlugin* cal) : cfg(nav_config(sc)) {
+    cfg.start_in_navigation = false;
+    cfg.use_store = true;
+    cfg.coarse_s = 3.0;
+    cfg.fine_s = 3.0;
+    cfg.output_decimation = 200;
+    cfg.path.n_stages = 2;
+    cfg.path.stages[0] = {hal::motion::AxisId::kOuter, 90.0 * units::kDeg_rad, 1.0};
+    cfg.path.stages[1] = {hal::motion::AxisId::kInner, -45.0 * units::kDeg_rad, 8.0};
+    cfg.path.duration_s = 15.0;
+    Gimbal* g = &gimbal;
+    auto enc = [g](std::int64_t n, double* o, double* i) {
+      const double t = static_cast<double>(n + 1) * kTs;
+      *o = g->angle(0, t);
+      *i = g->angle(1, t);
+    };
+    r = std::make_unique<Rig>(test::static_level_imu(kLat, nav::normal_gravity_mps2(kLat, kH)), &cfg, enc, cal);
+    r->board.set_motion_sink(&gimbal);
+    r->run_s(23.0);
+  }
+};
+
+TEST(Firmware, ModeMachineRunsAlignmentSelfCalibrationAndStoresTheResult) {
+  FakeCal cal;
+  SelfCalRig rig(&cal);
+  Rig& r = *rig.r;
+  const Gimbal& gimbal = rig.gimbal;
   // Modes in order, from the 1 Hz records.
   std::vector<app::Mode> seq;
   app::NavRecord rec;
@@ -339,6 +359,26 @@ TEST(Firmware, ModeMachineRunsAlignmentSelfCalibrationAndStoresTheResult) {
   EXPECT_EQ(sp.params.b_g_radps, r.fw->compensation().params().b_g_radps);
   EXPECT_EQ(sp.meta.source, 1u);
   EXPECT_EQ(sp.meta.run_count, 1u);
+}
+
+// A refused result (app::SelfCalibration: non-finite, or the covariance was re-initialised) leaves
+// neither the flash nor the compensation with the run's intermediate estimates: navigation goes on
+// with the set the self-calibration started from.
+TEST(Firmware, RefusedSelfCalibrationRestoresTheStartingParameters) {
+  FakeCal cal;
+  cal.push_intermediate = true;
+  cal.refuse = true;
+  SelfCalRig rig(&cal);
+  Rig& r = *rig.r;
+  EXPECT_TRUE(cal.pushed);
+  EXPECT_EQ(cal.ends, 1);
+  EXPECT_TRUE(cal.completed);
+  EXPECT_EQ(r.fw->mode(), app::Mode::kNavigation);
+  EXPECT_EQ(r.fw->compensation().params().b_g_radps, Vec3::Zero());  // the intermediate 1-3 deg/h are gone
+  EXPECT_EQ(r.fw->counters().param_saves, 0u);
+  app::ParamStore store(r.board.flash());
+  app::StoredParams sp;
+  EXPECT_EQ(store.load(&sp), app::StoreStatus::kEmpty);
 }
 
 // --- rotation path faults ---------------------------------------------------------------------
