@@ -14,6 +14,8 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -35,12 +37,66 @@ using namespace rins::emu;
 namespace fs = std::filesystem;
 
 struct RunArgs {
-  std::string scenario, recording, out, flash_file;
+  std::string scenario, recording, out, flash_file, inject;
   double duration_s = 0.0, rate_hz = 1.0;
   std::uint64_t seed = 0;
   bool have_seed = false, quiet = false, no_selfcal = false;
   int fifo_depth = 64;
 };
+
+// --inject SPEC: board faults keyed by time, comma-separated KIND@T_S[+N] (N consecutive frames from
+// the frame at T_S seconds, default 1): drop (the frame never reaches the FIFO), corrupt (check word
+// wrong), torn (first EMIF read torn), repeat, fog-invalid (FOG status bit cleared), stale-encoder
+// (encoders frozen, ages growing, the FPGA's stale flag). E.g. "drop@1000+3,stale-encoder@1500+800".
+void apply_injection(const std::string& spec, double frame_rate_hz, hal_emu::FrameFaults* f) {
+  std::size_t pos = 0;
+  while (pos < spec.size()) {
+    std::size_t end = spec.find(',', pos);
+    if (end == std::string::npos) end = spec.size();
+    const std::string item = spec.substr(pos, end - pos);
+    pos = end + 1;
+    if (item.empty()) continue;
+    const std::size_t at = item.find('@');
+    const auto bad = [&](const std::string& why) {
+      throw cli::InputError("--inject '" + item + "': " + why +
+                            " (KIND@T_S[+N], KIND one of drop, corrupt, torn, repeat, fog-invalid, stale-encoder)");
+    };
+    if (at == std::string::npos) bad("no @");
+    const std::string kind = item.substr(0, at);
+    const std::string rest = item.substr(at + 1);
+    const std::size_t plus = rest.find('+');
+    double t = 0.0;
+    long n = 1;
+    try {
+      std::size_t used = 0;
+      const std::string ts = rest.substr(0, plus);
+      t = std::stod(ts, &used);
+      if (used != ts.size()) bad("bad time");
+      if (plus != std::string::npos) {
+        const std::string ns = rest.substr(plus + 1);
+        n = std::stol(ns, &used);
+        if (used != ns.size()) bad("bad count");
+      }
+    } catch (const std::logic_error&) {
+      bad("bad number");
+    }
+    if (!(t >= 0.0) || !std::isfinite(t) || n < 1 || n > 4000000) bad("time must be >= 0 s, count 1..4e6");
+    const std::uint64_t first = static_cast<std::uint64_t>(std::llround(t * frame_rate_hz));
+    if (kind == "stale-encoder") {
+      f->stale_encoder_from = first;
+      f->stale_encoder_to = first + static_cast<std::uint64_t>(n);
+      continue;
+    }
+    std::set<std::uint64_t>* set = kind == "drop"          ? &f->drop
+                                   : kind == "corrupt"     ? &f->corrupt_check
+                                   : kind == "torn"        ? &f->torn_once
+                                   : kind == "repeat"      ? &f->repeat
+                                   : kind == "fog-invalid" ? &f->fog_invalid
+                                                           : nullptr;
+    if (set == nullptr) bad("unknown kind '" + kind + "'");
+    for (long k = 0; k < n; ++k) set->insert(first + static_cast<std::uint64_t>(k));
+  }
+}
 
 // The self-calibration configuration the firmware is built with: the filter's noise model from the
 // sensor specs (the scenario's [noise], as rins-emu calibrate), the site as the rotation centre.
@@ -132,7 +188,8 @@ app::FirmwareConfig firmware_config(const Scenario& s, double fog_lsb, double pi
   return c;
 }
 
-void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::EmuBoard& b, double wall_s) {
+void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::EmuBoard& b, double wall_s,
+                    const app::SelfCalibration* sc) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) throw std::runtime_error(path + ": cannot write");
   const app::LoopCounters& l = fw.counters();
@@ -174,6 +231,16 @@ void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::E
                   "\"parser_bad_checksum\": %u, \"parser_bad_syntax\": %u, \"parser_overlong\": %u, \"parser_stray_bytes\": %u},\n",
                s.commands_sent, s.resends, s.acks, s.nacks, s.stages_done, s.status_replies, s.stale_cycles,
                s.serial_errors, p.bad_checksum, p.bad_syntax, p.overlong, p.stray_bytes);
+  if (sc != nullptr) {
+    const app::SelfCalCounters& k = sc->counters();
+    const calib::CalibDiagnostics& d = sc->filter().diagnostics();
+    std::fprintf(f, "  \"selfcal\": {\"runs\": %u, \"cycles\": %u, \"skipped_cycles\": %u, \"encoder_fallbacks\": %u, "
+                    "\"feedbacks\": %u, \"param_sets\": %u, \"slices\": %u, \"late_slices\": %u, \"gated\": %u, "
+                    "\"recoveries\": %u, \"covariance_resets\": %u, \"refused_results\": %u, \"finished\": %s},\n",
+                 k.runs, k.cycles, k.skipped_cycles, sc->gimbal().fallbacks(), k.feedbacks, k.param_sets, k.slices,
+                 d.late_slices, d.gated, d.recoveries, d.covariance_resets, k.refused_results,
+                 sc->finished() ? "true" : "false");
+  }
   const hal_emu::MotionControllerCounters& mc = b.motion_controller().counters();
   std::fprintf(f, "  \"board\": {\"edges\": %llu, \"isr_runs\": %llu, \"edges_lost_pending\": %llu, "
                   "\"uart_rx_bytes\": %llu, \"uart_tx_bytes\": %llu, \"frames_latched\": %llu, \"fifo_overflow_drops\": %llu, "
@@ -208,6 +275,7 @@ void run(const RunArgs& a) {
   bc.fifo_depth = a.fifo_depth;
   bc.motion.accel_radps2 = s.path.accel_dps2 * units::kDeg_rad;
   hal_emu::EmuBoard board(bc);
+  if (!a.inject.empty()) apply_injection(a.inject, s.board.frame_rate_hz, &board.fpga().faults());
   std::unique_ptr<FrameGenerator> gen;
   std::unique_ptr<RecordingReader> rec;
   std::unique_ptr<hal_emu::FrameSource> src;
@@ -326,7 +394,7 @@ void run(const RunArgs& a) {
   if (sink && sink->refused > 0) std::fprintf(log, "truth model refused %d motion commands\n", sink->refused);
   std::fclose(nav);
   std::fclose(log);
-  write_counters((fs::path(a.out) / "counters.json").string(), *fw, board, wall);
+  write_counters((fs::path(a.out) / "counters.json").string(), *fw, board, wall, plugin.get());
   if (plugin && plugin->finished()) {
     calrun::RunResult r = selfcal_result(*plugin, *fw);
     if (gen) {
@@ -373,6 +441,9 @@ void setup(CLI::App& sub) {
   sub.add_option("--flash", a->flash_file, "flash image file: loaded at boot if it exists, written at the end");
   sub.add_flag("--quiet", a->quiet, "no summary line");
   sub.add_flag("--no-selfcal", a->no_selfcal, "run the rotation path without the self-calibration filter");
+  sub.add_option("--inject", a->inject,
+                 "board faults: comma-separated KIND@T_S[+N], KIND = drop|corrupt|torn|repeat|fog-invalid|"
+                 "stale-encoder (N frames from the one at T_S seconds)");
   sub.callback([a] { run(*a); });
 }
 

@@ -27,7 +27,8 @@ if(TARGET rins-emu)
                        ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 endif()
 # The firmware calibrates itself (app::SelfCalibration in app::Firmware, rins-emu run): consistent
-# over 10 seeds from a stored set; a new board's second run from its first run's stored set.
+# over 10 seeds from a stored set; a new board's second run from its first run's stored set; board
+# faults during the path (--inject) counted, the result stored and within 0.3 sigma of the clean run.
 if(TARGET rins-emu)
   add_test(NAME app_selfcal_consistency
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/selfcal_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")

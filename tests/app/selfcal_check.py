@@ -12,6 +12,11 @@ A. Consistency from a stored set. The Table 2 scenario with a [prior] = truth + 
 B. The procedure on a new board: run 1 from nominal parameters and an empty flash image stores its
    set; run 2 (other noise seed) boots with it ("stored parameters loaded"), starts "calibrated",
    and every parameter is within 4 sigma of truth, the lever sums too.
+C. Faults on the board during the path (A's seed 1 again with --inject: dropped frames, corrupt
+   and torn frames, a repeated frame, invalid FOG samples, encoders stale for 0.2 s in a rotation):
+   each is counted where it is handled (reader, front end, the plug-in's encoder fallbacks), the
+   calibration completes and is stored, and no estimate moves by more than 0.3 sigma from the
+   clean run (measured 0.07). A malformed --inject exits 2.
 Usage: selfcal_check.py RINS_EMU PAPER_TABLE2_SCENARIO WORKDIR"""
 import json
 import math
@@ -46,10 +51,12 @@ stored_path = os.path.join(work, "stored.toml")
 open(stored_path, "w").write(stored)
 
 
-def run(scn, out, seed, flash=None):
+def run(scn, out, seed, flash=None, inject=None):
     cmd = [emu, "run", "--scenario", scn, "--out", out, "--seed", str(seed), "--quiet"]
     if flash:
         cmd += ["--flash", flash]
+    if inject:
+        cmd += ["--inject", inject]
     subprocess.run(cmd, check=True)
     z, filt = normalized_errors(out)
     counters = json.load(open(os.path.join(out, "counters.json")))
@@ -95,6 +102,33 @@ if f2["start"] != "calibrated" or "stored parameters loaded" not in log2:
     fail.append("B: run 2 did not boot with the stored set")
 if w2 >= 4.0:
     fail.append(f"B: run 2 has a parameter {w2:.2f} sigma off")
+INJECT = ("drop@481+1,drop@483.2+3,corrupt@700.5+2,torn@900.3,repeat@1000.1,fog-invalid@1200.7+2,"
+          "stale-encoder@752+800")
+c_dir = os.path.join(work, "c1")
+run(stored_path, c_dir, 1, inject=INJECT)
+clean = json.load(open(os.path.join(work, "a1", "calibration.json")))["parameters"]
+faulty = json.load(open(os.path.join(c_dir, "calibration.json")))["parameters"]
+shift = max(abs(faulty[k]["value"] - clean[k]["value"]) / clean[k]["sigma"] for k in clean if not k.startswith("lever."))
+cnt = json.load(open(os.path.join(c_dir, "counters.json")))
+rd, fe, sc = cnt["reader"], cnt["front_end"], cnt["selfcal"]
+print(f"C: faults counted: missing {rd['missing']}, bad_check {rd['bad_check']}, torn_recovered "
+      f"{rd['torn_recovered']}, repeats {rd['repeats']}, bridged cycles {fe['bridged_cycles']}, FOG invalid "
+      f"{fe['fog_invalid_samples']}, encoder stale samples {fe['encoder_stale_samples']}, plug-in encoder fallbacks "
+      f"{sc['encoder_fallbacks']}; largest shift from the clean run {shift:.3f} sigma")
+counted = (rd["missing"] >= 4 and rd["bad_check"] >= 2 and rd["torn_recovered"] >= 1 and rd["repeats"] >= 1 and
+           fe["bridged_cycles"] >= 1 and fe["fog_invalid_samples"] >= 2 and fe["encoder_stale_samples"] >= 700 and
+           sc["encoder_fallbacks"] >= 30)
+if not counted:
+    fail.append("C: a fault was not counted")
+if not sc["finished"] or cnt["loop"]["param_saves"] != 1:
+    fail.append("C: the self-calibration did not complete and store under faults")
+if shift >= 0.3:
+    fail.append(f"C: an estimate moved {shift:.2f} sigma under the faults")
+bad = subprocess.run([emu, "run", "--scenario", stored_path, "--out", os.path.join(work, "c2"), "--inject", "drop@x",
+                      "--quiet"], stderr=subprocess.PIPE, text=True)
+if bad.returncode != 2 or "--inject" not in bad.stderr:
+    fail.append(f"C: a malformed --inject gave exit {bad.returncode}: {bad.stderr.strip()}")
+
 for f in fail:
     print("FAIL " + f)
 sys.exit(1 if fail else 0)
