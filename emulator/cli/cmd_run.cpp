@@ -320,6 +320,8 @@ void run(const RunArgs& a) {
                             std::to_string(board.flash().raw().size()) + " bytes");
   }
   const app::FirmwareConfig cfg = firmware_config(s, fog_lsb, piga_lsb, bits, fog_delay, s.board.frame_rate_hz, a.rate_hz);
+  // A run that does not complete its self-calibration must not leave an earlier run's results here.
+  for (const char* f : {"calibration.json", "truth.json"}) fs::remove(fs::path(a.out) / f, ec);
   std::unique_ptr<app::SelfCalibration> plugin;
   if (selfcal) {
     plugin = std::make_unique<app::SelfCalibration>();
