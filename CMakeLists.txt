@@ -20,8 +20,12 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 
 if(RINS_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
-  add_link_options(-fsanitize=address,undefined)
+  # -fno-sanitize=vptr: the firmware is built without RTTI (cmake/RinsFirmware.cmake), so a firmware
+  # class whose vtable is emitted in firmware code (app::SelfCalibration) has no typeinfo for UBSan's
+  # dynamic-type check in the host code that calls it; every other UBSan check stays on.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize=vptr)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
