@@ -1,6 +1,9 @@
 // The seam between the 200 Hz loop and the online self-calibration filter (firmware/calib
 // implements it). The app calls, in this order:
-//   begin()              once, when self-calibration starts (end of fine alignment), ISR context
+//   begin()              once, when self-calibration starts (end of fine alignment), ISR context;
+//                        returns true when the plug-in calibrates this path (it then measures the
+//                        height: the firmware lets the vertical channel run free), false when it
+//                        stays inactive (the firmware keeps its configured height mode)
 //   on_cycle()           every navigation cycle of the self-calibration mode, ISR context: must be
 //                        bounded and cheap (store the cycle, cheap propagation bookkeeping)
 //   take_nav_correction()/take_params()  right after on_cycle(), ISR context: closed-loop feedback
@@ -42,7 +45,7 @@ struct NavCorrection {
 
 class CalibrationPlugin {
  public:
-  virtual void begin(const nav::NavState& state, double t_s, const ImuParams& current) = 0;
+  virtual bool begin(const nav::NavState& state, double t_s, const ImuParams& current) = 0;
   virtual void on_cycle(const CalCycle& cycle) = 0;
   virtual bool take_nav_correction(NavCorrection* out) = 0;
   virtual bool take_params(ImuParams* out) = 0;

@@ -229,22 +229,21 @@ void Firmware::process_cycle(const io::Slot slots[io::kSamplesPerCycle], std::ui
         s.lat_rad = cfg_.lat_rad;
         s.lon_rad = cfg_.lon_rad;
         s.h_m = cfg_.h_m;
-        // The self-calibration filter measures the height every epoch and models its error: the
-        // vertical channel runs free on the path (the configured mode again afterwards).
         const bool selfcal = cfg_.path.n_stages > 0;
-        nav_.set_height_mode(selfcal && plugin_ != nullptr ? nav::HeightMode::kFree : cfg_.strapdown.height_mode,
-                             cfg_.h_m);
-        nav_.init(s, t_s_);
-        nav_start_s_ = t_s_;
+        bool plugin_active = false;
         if (selfcal) {
           path_start_t_s_ = t_s_;
           path_start_req_ = true;
           params_before_selfcal_ = comp_.params();
-          if (plugin_ != nullptr) plugin_->begin(s, t_s_, comp_.params());
-          set_mode(Mode::kSelfCal);
-        } else {
-          set_mode(Mode::kNavigation);
+          if (plugin_ != nullptr) plugin_active = plugin_->begin(s, t_s_, comp_.params());
         }
+        // An active self-calibration filter measures the height every epoch and models its error: the
+        // vertical channel runs free on the path (the configured mode again afterwards). Without one
+        // (no plug-in, or it stays inactive) the configured mode holds it.
+        nav_.set_height_mode(plugin_active ? nav::HeightMode::kFree : cfg_.strapdown.height_mode, cfg_.h_m);
+        nav_.init(s, t_s_);
+        nav_start_s_ = t_s_;
+        set_mode(selfcal ? Mode::kSelfCal : Mode::kNavigation);
       }
       break;
     }

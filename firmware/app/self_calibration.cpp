@@ -57,12 +57,12 @@ void SelfCalibration::configure(const SelfCalConfig& cfg) {
   configured_ = true;
 }
 
-void SelfCalibration::begin(const nav::NavState& state, double t_s, const ImuParams& current) {
+bool SelfCalibration::begin(const nav::NavState& state, double t_s, const ImuParams& current) {
   active_ = false;
   finished_ = false;
   nav_pending_ = false;
   params_pending_ = false;
-  if (!configured_) return;
+  if (!configured_) return false;
   ++c_.runs;
   calibrated_start_ = !imu_params_nominal(current);
   use_reference_ = (calibrated_start_ || cfg_.force_reference_attitude) && cfg_.filter.reference_attitude_tau_s > 0.0;
@@ -82,6 +82,7 @@ void SelfCalibration::begin(const nav::NavState& state, double t_s, const ImuPar
   corr_.dh_m = -l_n.z();
   nav_pending_ = l_n.squaredNorm() > 0.0;
   active_ = true;
+  return true;
 }
 
 void SelfCalibration::on_cycle(const CalCycle& cyc) {

@@ -87,7 +87,8 @@ class SelfCalibration final : public CalibrationPlugin {
   // Must be called before the firmware reaches the rotation path; without it begin() stays inactive.
   void configure(const SelfCalConfig& cfg);
 
-  void begin(const nav::NavState& state, double t_s, const ImuParams& current) override;
+  // Inactive (returns false) unless configure() ran.
+  bool begin(const nav::NavState& state, double t_s, const ImuParams& current) override;
   void on_cycle(const CalCycle& cycle) override;
   bool take_nav_correction(NavCorrection* out) override;
   bool take_params(ImuParams* out) override;

@@ -234,13 +234,20 @@ struct FakeCal final : app::CalibrationPlugin {
   // A run that hands an intermediate set to the compensation and refuses its result at the end.
   bool push_intermediate = false, refuse = false;
   bool pushed = false;
-  void begin(const nav::NavState&, double t_s, const ImuParams&) override {
+  // begin()'s answer (false: the plug-in stays inactive on this path), and the firmware whose
+  // strapdown height mode on_cycle() records (cycles with the vertical channel free).
+  bool active = true;
+  const app::Firmware* fw = nullptr;
+  int free_height_cycles = 0;
+  bool begin(const nav::NavState&, double t_s, const ImuParams&) override {
     ++begins;
     t_begin = t_s;
+    return active;
   }
   void on_cycle(const app::CalCycle& c) override {
     ++cycles;
     invalid += c.valid ? 0 : 1;
+    if (fw != nullptr && fw->strapdown().config().height_mode == nav::HeightMode::kFree) ++free_height_cycles;
   }
   bool take_nav_correction(app::NavCorrection*) override { return false; }
   bool take_params(ImuParams* p) override {
@@ -295,12 +302,13 @@ struct Gimbal final : hal_emu::MotionSink {
 }  // namespace
 
 // Coarse 3 s, fine 3 s, a two-stage path of 15 s with the plug-in, then navigation (23 s in all).
+// The plug-in sees the firmware (FakeCal::fw) before the run.
 struct SelfCalRig {
   SynthConfig sc;
   Gimbal gimbal;
   app::FirmwareConfig cfg;
   std::unique_ptr<Rig> r;
-  explicit SelfCalRig(app::CalibrationPlugin* cal) : cfg(nav_config(sc)) {
+  explicit SelfCalRig(FakeCal* cal) : cfg(nav_config(sc)) {
     cfg.start_in_navigation = false;
     cfg.use_store = true;
     cfg.coarse_s = 3.0;
@@ -318,6 +326,7 @@ struct SelfCalRig {
     };
     r = std::make_unique<Rig>(test::static_level_imu(kLat, nav::normal_gravity_mps2(kLat, kH)), &cfg, enc, cal);
     r->board.set_motion_sink(&gimbal);
+    cal->fw = r->fw.get();
     r->run_s(23.0);
   }
 };
@@ -379,6 +388,23 @@ TEST(Firmware, RefusedSelfCalibrationRestoresTheStartingParameters) {
   app::ParamStore store(r.board.flash());
   app::StoredParams sp;
   EXPECT_EQ(store.load(&sp), app::StoreStatus::kEmpty);
+}
+
+// The vertical channel runs free on the path only while an active plug-in measures the height; an
+// inactive one (begin() false: e.g. app::SelfCalibration never configured) leaves the configured
+// held height, and navigation after the path has the configured mode again.
+TEST(Firmware, TheVerticalChannelRunsFreeOnlyUnderAnActiveSelfCalibration) {
+  for (const bool active : {true, false}) {
+    SCOPED_TRACE(active ? "active plug-in" : "inactive plug-in");
+    FakeCal cal;
+    cal.active = active;
+    SelfCalRig rig(&cal);
+    ASSERT_NE(rig.cfg.strapdown.height_mode, nav::HeightMode::kFree);
+    EXPECT_NEAR(cal.cycles, 15 * 200, 5);
+    EXPECT_EQ(cal.free_height_cycles, active ? cal.cycles : 0);
+    EXPECT_EQ(rig.r->fw->mode(), app::Mode::kNavigation);
+    EXPECT_EQ(rig.r->fw->strapdown().config().height_mode, rig.cfg.strapdown.height_mode);
+  }
 }
 
 // --- rotation path faults ---------------------------------------------------------------------

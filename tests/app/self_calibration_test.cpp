@@ -142,7 +142,7 @@ nav::NavState base_state(const app::SelfCalConfig& c) {
 
 TEST(SelfCalibration, InactiveUntilConfigured) {
   static app::SelfCalibration sc;  // ~60 kB: not on the stack
-  sc.begin(nav::NavState(), 0.0, ImuParams());
+  EXPECT_FALSE(sc.begin(nav::NavState(), 0.0, ImuParams()));
   EXPECT_FALSE(sc.active());
   app::NavCorrection corr;
   ImuParams p;
@@ -158,7 +158,7 @@ TEST(SelfCalibration, CalibratedStartRuleAndTheLeverArmOffsetOfTheNavigationPoin
   const app::SelfCalConfig cfg = test_config();
   sc.configure(cfg);
   const nav::NavState s = base_state(cfg);
-  sc.begin(s, 300.0, ImuParams());
+  EXPECT_TRUE(sc.begin(s, 300.0, ImuParams()));
   EXPECT_TRUE(sc.active());
   EXPECT_FALSE(sc.calibrated_start());
   EXPECT_FALSE(sc.reference_attitude());
