@@ -14,4 +14,9 @@ if(TARGET rins-emu)
   add_test(NAME calib_reference_attitude_consistency
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/reference_attitude_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2-stable-bias.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_reference_attitude_consistency PROPERTIES LABELS slow TIMEOUT 600)
+  # Priors far off (issue 5 must-show 5): +-1000 ppm scale factors and Kw 3.3 from a zero prior,
+  # 2 passes, consistent and within the targets. ~15 s.
+  add_test(NAME calib_far_prior_converges
+           COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/far_prior_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
+  set_tests_properties(calib_far_prior_converges PROPERTIES LABELS slow TIMEOUT 300)
 endif()
