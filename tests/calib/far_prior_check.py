@@ -34,6 +34,7 @@ def main():
     z, filt = normalized_errors(out)
     cal = json.load(open(os.path.join(out, "calibration.json")))["parameters"]
     tru = json.load(open(os.path.join(out, "truth.json")))["parameters"]
+    err = {k: cal[k]["value"] - tru[k]["value"] for k in list(FAR_PPM) + ["accel.kw." + ax for ax in "xyz"]}
     failures = []
     if filt["gated"] != 0 or filt["recoveries"] != 0:
         failures.append(f"gated {filt['gated']}, recoveries {filt['recoveries']} (expected none)")
@@ -41,15 +42,11 @@ def main():
     if abs(z[worst]) > 3.0:
         failures.append(f"{worst} {z[worst]:+.2f} sigma (limit 3)")
     # The issue-5 targets of the groups the far-off errors are in.
-    for key in FAR_PPM:
-        e = cal[key]["value"] - tru[key]["value"]
-        if abs(e) > 3.0:
-            failures.append(f"{key} error {e:+.3f} ppm from a {FAR_PPM[key]:+.0f} ppm start (target 3)")
-    for ax in "xyz":
-        e = cal["accel.kw." + ax]["value"] - tru["accel.kw." + ax]["value"]
-        if abs(e) > 0.006:
-            failures.append(f"accel.kw.{ax} error {e:+.2e} (target 0.006)")
-    scale_err = max(abs(cal[k]["value"] - tru[k]["value"]) for k in FAR_PPM)
+    for key, e in err.items():
+        limit, unit = (3.0, "ppm") if key in FAR_PPM else (0.006, "(m/s^2)/(rad/s)")
+        if abs(e) > limit:
+            failures.append(f"{key} error {e:+.3g} {unit} (target {limit})")
+    scale_err = max(abs(err[k]) for k in FAR_PPM)
     print(f"far prior (+-1000 ppm scale factors, Kw prior 0): worst {worst} {z[worst]:+.2f} sigma, "
           f"largest scale error {scale_err:.3f} ppm, gated {filt['gated']}")
     if failures:
