@@ -2,7 +2,7 @@ file(GLOB RINS_EMU_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.
 add_executable(rins-emu main.cpp ${RINS_EMU_COMMANDS})
 rins_project_warnings(rins-emu)
 # Libraries the subcommands use; a module's library appears here once it exists.
-foreach(lib rins_emulator rins_hal_emu rins_app rins_calib rins_nav rins_io rins_link rins_fw_common)
+foreach(lib rins_harness rins_emulator rins_hal_emu rins_app rins_calib rins_nav rins_io rins_link rins_fw_common)
   if(TARGET ${lib})
     target_link_libraries(rins-emu PRIVATE ${lib})
   endif()

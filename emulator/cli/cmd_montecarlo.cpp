@@ -1,6 +1,7 @@
-// rins-emu montecarlo: N independent noise seeds of the emulated self-calibration; per parameter the
-// RMS error, mean sigma and the RMS / mean of the normalised error (error / sigma), as a table on
-// stdout and JSON (--json FILE, default DIR-less: montecarlo.json in the working directory).
+// rins-emu montecarlo: N independent noise seeds of the emulated self-calibration (N harnesses, each
+// the firmware on its own emulated board, --passes boots each); per parameter the RMS error, mean
+// sigma and the RMS / mean of the normalised error (error / sigma), as a table on stdout and JSON
+// (--json FILE, default montecarlo.json in the working directory).
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -9,8 +10,10 @@
 #include <thread>
 #include <vector>
 
-#include "calibrate_runner.h"
 #include "commands.h"
+#include "common/units.h"
+#include "emu/harness.h"
+#include "emu/results.h"
 
 namespace {
 
@@ -18,7 +21,7 @@ using namespace rins;
 using namespace rins::emu;
 
 struct McArgs {
-  std::string scenario, model = "paper", json = "montecarlo.json";
+  std::string scenario, model, json = "montecarlo.json";
   int runs = 30, jobs = 1;
   std::uint64_t seed = 0;
   bool have_seed = false;
@@ -34,15 +37,17 @@ void run(const McArgs& a) {
   }
   if (a.runs < 2 || a.runs > 10000) throw cli::InputError("--runs: must be 2..10000");
   if (a.jobs < 1 || a.jobs > 256) throw cli::InputError("--jobs: must be 1..256");
-  calrun::RunOptions o;
+  HarnessOptions o;
   if (a.passes < 1 || a.passes > 5) throw cli::InputError("--passes: must be 1..5");
   o.passes = a.passes;
-  if (a.model == "paper") o.model = calib::CalibModel::kPaper;
-  else if (a.model == "traditional") o.model = calib::CalibModel::kTraditional;
-  else throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
+  if (!a.model.empty()) {
+    if (a.model != "paper" && a.model != "traditional")
+      throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
+    s.filter.model = a.model;
+  }
   o.convergence = false;
   const std::uint64_t seed0 = a.have_seed ? a.seed : s.seed;
-  std::vector<calrun::RunResult> res(static_cast<std::size_t>(a.runs));
+  std::vector<RunResult> res(static_cast<std::size_t>(a.runs));
   std::atomic<int> next{0};
   std::mutex err_m;
   std::string err;
@@ -50,10 +55,14 @@ void run(const McArgs& a) {
     for (;;) {
       const int i = next++;
       if (i >= a.runs) return;
-      calrun::RunOptions oi = o;
+      HarnessOptions oi = o;
       oi.seed = seed0 + static_cast<std::uint64_t>(i);
       try {
-        res[static_cast<std::size_t>(i)] = calrun::run_calibration(s, oi);
+        Harness h(s, oi);
+        h.run();
+        if (!h.have_result() || h.completed_selfcals() < oi.passes)
+          throw std::runtime_error("seed " + std::to_string(oi.seed) + ": the self-calibration did not complete");
+        res[static_cast<std::size_t>(i)] = h.result();
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> g(err_m);
         if (err.empty()) err = e.what();
@@ -66,7 +75,8 @@ void run(const McArgs& a) {
   if (!err.empty()) throw std::runtime_error("a run failed: " + err);
   nlohmann::json j;
   j["schema"] = "rins-montecarlo/1";
-  j["model"] = a.model;
+  j["model"] = s.filter.model;
+  j["passes"] = a.passes;
   j["runs"] = a.runs;
   j["first_seed"] = seed0;
   std::printf("%-20s %-16s %12s %12s %12s %10s %10s\n", "parameter", "unit", "truth", "rms_error",
@@ -102,7 +112,7 @@ void run(const McArgs& a) {
     const ImuParamInfo& info = imu_param_info(p);
     // The run's truth (truth.json): for the biases the scenario constant plus the mean emulated
     // bias instability of the run's last 100 s, the bias the sensors had when the calibration ended.
-    const Stats st = stats([&](const calrun::RunResult& r, double* e, double* sg) {
+    const Stats st = stats([&](const RunResult& r, double* e, double* sg) {
       *e = (imu_param_si(r.estimate, p) - imu_param_si(r.truth, p)) / info.si_per_unit;
       *sg = r.sigma_si[p] / info.si_per_unit;
     });
@@ -114,25 +124,25 @@ void run(const McArgs& a) {
   // the same number in every run, not a statistic. The sum (calibration.json "derived") is.
   const char* ax[3] = {"x", "y", "z"};
   for (int i = 0; i < 3; ++i) {
-    const Stats st = stats([&](const calrun::RunResult& r, double* e, double* sg) {
+    const Stats st = stats([&](const RunResult& r, double* e, double* sg) {
       *e = (r.lever_sum_m[i] - r.truth.lever_outer_m[i] - r.truth.lever_inner_m[i]) / units::kMm_m;
       *sg = r.lever_sum_sigma_m[i] / units::kMm_m;
     });
     row(&j["derived"], std::string("lever.total.") + ax[i], "mm",
         (s.truth.lever_outer_m[i] + s.truth.lever_inner_m[i]) / units::kMm_m, st);
   }
-  calrun::write_text(a.json, j.dump(2) + "\n");
+  write_text(a.json, j.dump(2) + "\n");
   std::printf("wrote %s\n", a.json.c_str());
 }
 
 void setup(CLI::App& sub) {
   auto* a = new McArgs();  // lives as long as the app
   sub.add_option("--passes", a->passes,
-                 "passes over the data, each relinearised about the previous estimates; 2 from an uncalibrated prior [1]");
+                 "boots per run, the flash kept (boot k+1 starts from the set boot k stored); 2 from an uncalibrated prior [1]");
   sub.add_option("--scenario", a->scenario, "scenario TOML file")->required();
   sub.add_option("--runs", a->runs, "number of runs (seeds seed, seed+1, ...) [30]");
   sub.add_option("--jobs", a->jobs, "parallel runs [1]");
-  sub.add_option("--model", a->model, "paper | traditional [paper]");
+  sub.add_option("--model", a->model, "paper | traditional [scenario [filter] model, paper]");
   sub.add_option("--json", a->json, "JSON output file [montecarlo.json]");
   sub.add_option("--seed", a->seed, "first noise seed, overrides the scenario's seed")
       ->each([a](const std::string&) { a->have_seed = true; });

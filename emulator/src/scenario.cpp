@@ -62,6 +62,11 @@ std::string get_str(const Ctx& c, const std::string& key, const toml::node& v) {
   return v.as_string()->get();
 }
 
+bool get_bool(const Ctx& c, const std::string& key, const toml::node& v) {
+  if (!v.is_boolean()) fail(c.file, v.source(), "'" + key + "' must be true or false");
+  return v.as_boolean()->get();
+}
+
 const toml::table& get_table(const Ctx& c, const std::string& key, const toml::node& v) {
   if (!v.is_table()) fail(c.file, v.source(), "'" + key + "' must be a table");
   return *v.as_table();
@@ -212,7 +217,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   Scenario s = default_scenario();
   s.source = file;
   check_unknown(c, root, "the top level",
-                {"schema", "seed", "site", "timeline", "path", "truth", "prior", "noise", "board"});
+                {"schema", "seed", "site", "timeline", "path", "truth", "prior", "noise", "board", "filter"});
   const toml::source_region root_src = root.source();
   if (auto* v = root.get("schema")) {
     s.schema = get_str(c, "schema", *v);
@@ -328,6 +333,36 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
       else if (a == "y") b.outer_axis = 1;
       else fail(file, x->source(), "board.outer_axis must be \"x\" (base x, East) or \"y\" (base y, North), not \"" + a + "\"");
     }
+  }
+  if (auto* v = root.get("filter")) {
+    const auto& t = get_table(c, "filter", *v);
+    check_unknown(c, t, "[filter]",
+                  {"model", "gyro_arw_dpsh", "accel_vrw_ugpsHz", "reference_attitude", "reference_attitude_tau_s",
+                   "feedback_sigma_ratio", "velocity_rows", "lever_split_unobservable", "midpoint_linearisation",
+                   "cycles_per_step"});
+    FilterOptions& f = s.filter;
+    if (auto* x = t.get("model")) {
+      f.model = get_str(c, "filter.model", *x);
+      if (f.model != "paper" && f.model != "traditional")
+        fail(file, x->source(), "filter.model must be \"paper\" or \"traditional\", not \"" + f.model + "\"");
+    }
+    if (auto* x = t.get("gyro_arw_dpsh")) f.gyro_arw_dpsh = get_num(c, "filter.gyro_arw_dpsh", *x, 1e-8, 10);
+    if (auto* x = t.get("accel_vrw_ugpsHz")) f.accel_vrw_ugpsHz = get_num(c, "filter.accel_vrw_ugpsHz", *x, 1e-6, 1e5);
+    if (auto* x = t.get("reference_attitude")) {
+      f.reference_attitude = get_str(c, "filter.reference_attitude", *x);
+      if (f.reference_attitude != "auto" && f.reference_attitude != "always")
+        fail(file, x->source(), "filter.reference_attitude must be \"auto\" or \"always\", not \"" +
+                                    f.reference_attitude + "\"");
+    }
+    if (auto* x = t.get("reference_attitude_tau_s"))
+      f.reference_attitude_tau_s = get_num(c, "filter.reference_attitude_tau_s", *x, 0, 1e5);
+    if (auto* x = t.get("feedback_sigma_ratio")) f.feedback_sigma_ratio = get_num(c, "filter.feedback_sigma_ratio", *x, 0, 1e6);
+    if (auto* x = t.get("velocity_rows")) f.velocity_rows = get_bool(c, "filter.velocity_rows", *x);
+    if (auto* x = t.get("lever_split_unobservable"))
+      f.lever_split_unobservable = get_bool(c, "filter.lever_split_unobservable", *x);
+    if (auto* x = t.get("midpoint_linearisation"))
+      f.midpoint_linearisation = get_bool(c, "filter.midpoint_linearisation", *x);
+    if (auto* x = t.get("cycles_per_step")) f.cycles_per_step = static_cast<int>(get_int(c, "filter.cycles_per_step", *x, 1, 200));
   }
   validate_scenario(s);
   return s;

@@ -1,6 +1,6 @@
 # firmware/app: the 200 Hz loop, mode machine, rotation-path scheduler, compensation, parameter
 # store (docs/firmware.md). Firmware rules apply.
-add_library(rins_app STATIC compensation.cpp param_store.cpp rotation_scheduler.cpp firmware.cpp
+add_library(rins_app STATIC compensation.cpp param_store.cpp rotation_scheduler.cpp cycle_processor.cpp firmware.cpp
             self_calibration.cpp)
 target_include_directories(rins_app PUBLIC ${PROJECT_SOURCE_DIR}/firmware)
 # rins_calib: app::Compensation delegates to calib::SensorCompensation (one implementation of the

@@ -17,6 +17,7 @@
 
 #include "app/calibration_plugin.h"
 #include "app/compensation.h"
+#include "app/cycle_processor.h"
 #include "app/param_store.h"
 #include "app/rotation_scheduler.h"
 #include "hal/hal.h"
@@ -27,9 +28,6 @@
 
 namespace rins {
 namespace app {
-
-enum class Mode : std::uint8_t { kBoot = 0, kCoarseAlign = 1, kFineAlign = 2, kSelfCal = 3, kNavigation = 4, kFault = 5 };
-const char* mode_name(Mode m);
 
 struct FirmwareConfig {
   io::FrontEndConfig front_end;
@@ -60,32 +58,8 @@ struct FirmwareConfig {
   std::uint32_t background_budget_us = 2000;
 };
 
-enum OutputFlag : std::uint32_t {
-  kOutCycleInvalid = 1u << 0,    // some cycle since the last record was invalid (rule in front_end.h)
-  kOutBridged = 1u << 1,
-  kOutOverflow = 1u << 2,
-  kOutResync = 1u << 3,
-  kOutFogInvalid = 1u << 4,
-  kOutEncoderStale = 1u << 5,
-  kOutPigaOverrange = 1u << 6,
-  kOutOverrun = 1u << 7,         // late or long ISR since the last record
-  kOutPathFault = 1u << 8,       // the rotation path was aborted
-  kOutSerialErrors = 1u << 9,    // motion-controller serial errors since the last record
-  kOutReadErrors = 1u << 10,     // torn/bad-check/repeat/late frames since the last record
-  kOutNoStoredParams = 1u << 11, // booted without a valid stored parameter set
-};
-
-struct NavRecord {
-  double t_s;
-  Mode mode;
-  std::uint32_t flags;           // OutputFlag, accumulated since the previous record
-  double lat_rad, lon_rad, h_m;
-  Vec3 v_n_mps;
-  double roll_rad, pitch_rad, heading_rad;            // IMU (body) attitude
-  double base_roll_rad, base_pitch_rad, base_heading_rad;  // turntable base from IMU + encoders
-  double enc_outer_rad, enc_inner_rad;
-  std::uint32_t cycle;
-};
+// The cycle processor's configuration for a firmware configuration (site, timeline, path, nav).
+ProcessorConfig processor_config(const FirmwareConfig& cfg);
 
 struct LoopCounters {
   std::uint32_t isr_runs = 0;
@@ -96,7 +70,7 @@ struct LoopCounters {
   std::uint32_t isr_cycles_max = 0;    // CPU cycles, worst ISR
   std::uint32_t isr_cycles_last = 0;
   std::uint64_t isr_cycles_sum = 0;
-  std::uint32_t priming_cycles = 0;
+  std::uint32_t priming_cycles = 0;    // the cycle processor's counters, copied after each cycle
   std::uint32_t invalid_cycles = 0;
   std::uint32_t coarse_failures = 0;
   std::uint32_t nav_rejected = 0;
@@ -105,8 +79,6 @@ struct LoopCounters {
   std::uint32_t param_saves = 0, param_save_failures = 0;
   std::uint32_t mode_changes = 0;
 };
-
-constexpr int kOutputRing = 256;
 
 class Firmware {
  public:
@@ -124,42 +96,40 @@ class Firmware {
   void on_cycle_irq();
 
   bool pop_output(NavRecord* out);
-  Mode mode() const { return mode_; }
-  double time_s() const { return t_s_; }
-  double nav_start_time_s() const { return nav_start_s_; }
-  const nav::Strapdown& strapdown() const { return nav_; }
+  Mode mode() const { return proc_.mode(); }
+  double time_s() const { return proc_.time_s(); }
+  double nav_start_time_s() const { return proc_.nav_start_time_s(); }
+  const nav::Strapdown& strapdown() const { return proc_.strapdown(); }
   const LoopCounters& counters() const { return c_; }
   const io::EmifLatchReader& reader() const { return reader_; }
   const io::FrontEnd& front_end() const { return front_; }
   const RotationScheduler& scheduler() const { return sched_; }
   const ParamStore& store() const { return store_; }
-  const Compensation& compensation() const { return comp_; }
-  const nav::FineAlignment& fine_alignment() const { return fine_; }
-  const Quat& aligned_attitude() const { return q_aligned_; }
+  const Compensation& compensation() const { return proc_.compensation(); }
+  const nav::FineAlignment& fine_alignment() const { return proc_.fine_alignment(); }
+  const Quat& aligned_attitude() const { return proc_.aligned_attitude(); }
+  const CycleProcessor& processor() const { return proc_; }
+  void set_stage_probe(StageProbe* p) { proc_.set_probe(p); }
   bool stored_params_loaded() const { return loaded_params_; }
   PathFault path_fault() const { return sched_.fault(); }
   // Base attitude C_t_n from the IMU attitude and the gimbal angles (docs/conventions.md):
   // C_b_t = R_x(outer) * R_z(inner), C_t_n = C_b_n * C_b_t^T.
-  static Mat3 base_attitude(const Mat3& C_b_n, double outer_rad, double inner_rad);
+  static Mat3 base_attitude(const Mat3& C_b_n, double outer_rad, double inner_rad) {
+    return CycleProcessor::base_attitude(C_b_n, outer_rad, inner_rad);
+  }
 
  private:
   static void isr_trampoline(void* ctx);
   void process_cycle(const io::Slot slots[io::kSamplesPerCycle], std::uint16_t take_flags);
-  void set_mode(Mode m);
-  void emit_record();
 
   hal::Board& b_;
   FirmwareConfig cfg_;
   CalibrationPlugin* plugin_;
   io::EmifLatchReader reader_;
   io::FrontEnd front_;
-  Compensation comp_;
   ParamStore store_;
   RotationScheduler sched_;
-  nav::Strapdown nav_;
-  nav::CoarseAlignment coarse_;
-  nav::FineAlignment fine_;
-  Mode mode_ = Mode::kBoot;
+  CycleProcessor proc_;
   io::Slot slots_[io::kSamplesPerCycle];
   io::AlignedCycle cyc_;
   Vec3 dth_[io::kSamplesPerCycle];
@@ -168,34 +138,14 @@ class Firmware {
   bool have_time_ = false;
   std::uint32_t last_time_us32_ = 0;
   std::uint64_t time_us64_ = 0;
-  double t_s_ = 0.0;
-  double nav_start_s_ = 0.0;
-  double coarse_end_s_ = 0.0, fine_end_s_ = 0.0;
-  Quat q_aligned_ = Quat::Identity();
-  // encoders of the latest cycle
-  double enc_outer_rad_ = 0.0, enc_inner_rad_ = 0.0;
-  bool enc_stale_ = false;
   // loop accounting
   bool have_entry_ = false;
   int cycles_owed_ = 0;  // GPIO edges (cycles) seen but not yet processed
   std::uint32_t last_entry_cycles_ = 0;
   std::uint32_t period_cycles_ = 0, budget_cycles_ = 0;
-  // background requests (set in ISR, served in background)
-  volatile bool path_start_req_ = false;
-  volatile bool save_req_ = false;
-  double path_start_t_s_ = 0.0;
-  ImuParams params_to_save_;
-  ImuParams params_before_selfcal_;  // the compensation when the self-calibration began
-  ParamMeta meta_to_save_;
   bool loaded_params_ = false;
-  std::uint32_t run_count_ = 0;
-  // output
-  std::uint32_t out_flags_ = 0;
-  std::uint32_t cycles_since_out_ = 0;
   std::uint32_t last_read_errors_ = 0;
   std::uint32_t last_serial_errors_ = 0;
-  NavRecord ring_[kOutputRing];
-  int ring_head_ = 0, ring_len_ = 0;
   LoopCounters c_;
 };
 

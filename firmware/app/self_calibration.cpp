@@ -15,6 +15,21 @@ bool finite3(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()
 
 void GimbalTracker::update(double outer_rad, double inner_rad, bool encoder_ok, const Vec3& fallback_dtheta_rad,
                            double T_s) {
+  if (gyro_only_) {
+    if (!have_) {
+      G_end_ = Mat3::Identity();
+      have_ = true;
+    }
+    const Vec3 d = finite3(fallback_dtheta_rad) ? fallback_dtheta_rad : Vec3::Zero();
+    G_mid_ = G_end_ * nav::dcm_from_rotvec(0.5 * d);
+    G_end_ = G_end_ * nav::dcm_from_rotvec(d);
+    dth_ = d;
+    const Vec3 w = T_s > 0.0 ? Vec3(d / T_s) : Vec3::Zero();
+    wdot_ = (have_w_ && T_s > 0.0) ? Vec3((w - w_) / T_s) : Vec3::Zero();
+    w_ = w;
+    have_w_ = true;
+    return;
+  }
   const bool enc_finite = std::isfinite(outer_rad) && std::isfinite(inner_rad);
   Mat3 G = enc_finite ? Mat3(nav::rot_x(outer_rad) * nav::rot_z(inner_rad)) : G_end_;
   if (!have_) {
@@ -65,10 +80,12 @@ bool SelfCalibration::begin(const nav::NavState& state, double t_s, const ImuPar
   if (!configured_) return false;
   ++c_.runs;
   calibrated_start_ = !imu_params_nominal(current);
-  use_reference_ = (calibrated_start_ || cfg_.force_reference_attitude) && cfg_.filter.reference_attitude_tau_s > 0.0;
+  use_reference_ = cfg_.encoders && (calibrated_start_ || cfg_.force_reference_attitude) &&
+                   cfg_.filter.reference_attitude_tau_s > 0.0;
   filter_.init(cfg_.filter, current, site_);
   reference_.reset();
   gimbal_.reset();
+  gimbal_.set_gyro_only(!cfg_.encoders);
   t_begin_s_ = t_s;
   t_last_s_ = t_s;
   // The strapdown starts at the rotation centre; the IMU centre is C_b_n l_outer away from it (the

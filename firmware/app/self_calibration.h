@@ -44,6 +44,9 @@ class GimbalTracker {
   static constexpr double kMaxRate_radps = 2.0;  // ~115 deg/s: far above any path rate
 
   void reset() { have_ = false; have_w_ = false; }
+  // No encoders at all (an increment log): the relative rotation comes from the gyros from the first
+  // cycle on, anchored at the identity; not counted as fallbacks.
+  void set_gyro_only(bool g) { gyro_only_ = g; }
   // One cycle of length T_s ending at the encoder reading (outer_rad, inner_rad). fallback_dtheta_rad:
   // the body rotation relative to the base from the gyros over the cycle (compensated increments minus
   // the earth rate), used when encoder_ok is false or the reading is implausible.
@@ -60,7 +63,7 @@ class GimbalTracker {
  private:
   Mat3 G_end_ = Mat3::Identity(), G_mid_ = Mat3::Identity();
   Vec3 dth_ = Vec3::Zero(), w_ = Vec3::Zero(), wdot_ = Vec3::Zero();
-  bool have_ = false, have_w_ = false;
+  bool have_ = false, have_w_ = false, gyro_only_ = false;
   std::uint32_t fallbacks_ = 0;
 };
 
@@ -70,6 +73,9 @@ struct SelfCalConfig {
   // The reference attitude whatever the start (the target timing replay: the heavier path of the
   // cycle is the one measured). Off: by the calibrated-start rule above.
   bool force_reference_attitude = false;
+  // The gimbal angles come with the cycles (encoders). False (an increment log): the gimbal motion
+  // from the gyros, and F/H at the strapdown attitude (the reference attitude needs the encoders).
+  bool encoders = true;
 };
 
 struct SelfCalCounters {

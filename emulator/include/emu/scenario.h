@@ -78,6 +78,24 @@ struct Board {
   double base_roll_deg = 0.0;       // base x axis down about base y
 };
 
+// [filter]: options of the firmware's self-calibration filter (docs/emulator.md "[filter]"). The
+// defaults are the documented model; every value a run used is echoed in calibration.json "filter".
+struct FilterOptions {
+  std::string model = "paper";             // "paper" (43 states) | "traditional" (no Kw states)
+  // The filter's white-noise model; < 0: the scenario's [noise] (the emulated sensors' own values).
+  double gyro_arw_dpsh = -1.0;             // deg/sqrt(h)
+  double accel_vrw_ugpsHz = -1.0;          // ug/sqrt(Hz)
+  double reference_attitude_tau_s = 300.0; // F/H at the reference attitude (0: the strapdown's)
+  // "auto": the reference attitude in a pass that starts from a calibrated set; "always": in every
+  // pass (also from nominal parameters).
+  std::string reference_attitude = "auto";
+  double feedback_sigma_ratio = 0.2;       // feed a calibration state back once sigma < ratio * prior
+  bool velocity_rows = false;              // the velocity rows of the measurement (eq. 23)
+  bool lever_split_unobservable = true;    // reset the lever-arm split to its prior after each epoch
+  bool midpoint_linearisation = false;     // F/H between the applied and the best estimates
+  int cycles_per_step = 20;                // navigation cycles per Kalman epoch (1..200)
+};
+
 struct Scenario {
   std::string schema = "rins-scenario/1";
   std::uint64_t seed = 1;
@@ -88,6 +106,7 @@ struct Scenario {
   ImuParams prior;  // SI, the compensation the firmware starts from (not used by the emulator)
   Noise noise;
   Board board;
+  FilterOptions filter;
   std::string source;  // file it was loaded from ("<default>" for default_scenario())
 
   double path_start_s() const { return timeline.coarse_alignment_s + timeline.fine_alignment_s; }

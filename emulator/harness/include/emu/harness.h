@@ -1,0 +1,125 @@
+// The emulation harness (docs/architecture.md): the one way every host tool runs the navigation
+// firmware. It builds the emulated board (hal/emu), the frame source (the emulator's generator with
+// the gimbal driven by the firmware's motion commands, or a recording), the truth, and app::Firmware
+// with its self-calibration (app::SelfCalibration), and steps them on the board's virtual clock. An
+// increment log (--imu-csv) enters the same firmware cycle processor (app::CycleProcessor) after the
+// front end, in place of the board's EMIF + front end.
+//
+// Passes are boots: pass k+1 is a new boot of the same board with its flash kept, so it
+// self-calibrates from the set that boot k stored (the input is replayed from its start: the same
+// seed, recording or log). rins-emu run, calibrate, montecarlo and hil are thin wrappers.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "app/firmware.h"
+#include "app/self_calibration.h"
+#include "emu/results.h"
+#include "emu/scenario.h"
+#include "emu/truth.h"
+#include "hal_emu/emu_board.h"
+
+namespace rins::emu {
+
+// Bad input (file, field or option named in the message): the CLI maps it to exit status 2.
+struct HarnessInputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct HarnessOptions {
+  std::uint64_t seed = 1;
+  std::string recording;     // frames from this recording instead of the generator
+  std::string imu_csv;       // an increment log through the firmware's cycle processor (no board)
+  int passes = 1;            // boots (1..5), the flash kept between them
+  double duration_s = 0.0;   // per boot; 0: the timeline (+ 1 s with a rotation path, so it closes)
+  bool selfcal = true;       // the self-calibration plug-in on the rotation path
+  bool convergence = true;   // keep the 1 Hz estimate history of the last boot
+  int fifo_depth = 64;       // FPGA latch FIFO, frames
+  double rate_hz = 1.0;      // navigation records per second (nav.csv)
+  hal_emu::FrameFaults faults;          // injected into every boot's FPGA
+  std::vector<std::uint8_t> flash;      // initial flash image (empty: erased)
+};
+
+// Flash geometry of the emulated board (hal_emu::BoardConfig defaults).
+hal_emu::EmuFlash make_board_flash();
+
+// What a tool watches while the harness runs (all optional).
+class HarnessObserver {
+ public:
+  virtual ~HarnessObserver() = default;
+  virtual void on_boot(int boot) { (void)boot; }
+  virtual void on_step() {}                                 // after every main-loop pass
+  virtual void on_record(const app::NavRecord& r) { (void)r; }
+  virtual void on_boot_end(int boot) { (void)boot; }
+};
+
+class Harness {
+ public:
+  Harness(const Scenario& s, const HarnessOptions& o);
+  ~Harness();
+  Harness(const Harness&) = delete;
+  Harness& operator=(const Harness&) = delete;
+
+  // Every boot from start to end. Throws HarnessInputError on bad input, std::runtime_error when the
+  // firmware cannot boot.
+  void run(HarnessObserver* obs = nullptr);
+
+  // Step interface (rins-emu hil): boot() starts the next boot, step() runs one main-loop pass
+  // (false once this boot's board has shut down), end_boot() collects its result and keeps its flash.
+  void boot();
+  bool step();
+  void end_boot();
+
+  int boots_started() const { return boots_; }
+  bool board_mode() const { return opt_.imu_csv.empty(); }
+  // The current boot's firmware (board input only) and board.
+  app::Firmware* firmware();
+  hal_emu::EmuBoard* board();
+  // The current boot's cycle processor and self-calibration (every input).
+  const app::CycleProcessor& processor() const;
+  const app::SelfCalibration* selfcal() const;
+  const TruthModel* truth() const;   // generator input only
+  double boot_duration_s() const { return duration_s_; }
+  const std::vector<std::uint8_t>& flash() const { return flash_; }
+
+  // The last completed self-calibration (result() valid when have_result()); all boots' counts.
+  bool have_result() const { return have_result_; }
+  const RunResult& result() const { return result_; }
+  int completed_selfcals() const { return completed_; }
+
+  const Scenario& scenario() const { return s_; }
+  const app::FirmwareConfig& firmware_config() const { return fw_cfg_; }
+  const app::SelfCalConfig& selfcal_config() const { return sc_cfg_; }
+
+ private:
+  struct BoardBoot;
+  struct LogBoot;
+  void sample(double t_s);
+  void finish_boot_result();
+
+  Scenario s_;
+  HarnessOptions opt_;
+  app::FirmwareConfig fw_cfg_;
+  app::SelfCalConfig sc_cfg_;
+  double duration_s_ = 0.0;
+  std::vector<std::uint8_t> flash_;
+  std::unique_ptr<BoardBoot> bb_;
+  std::unique_ptr<LogBoot> lb_;
+  int boots_ = 0;
+  int completed_ = 0;
+  bool first_calibrated_start_ = false;
+  int reference_from_ = 0;
+  bool have_result_ = false;
+  RunResult result_;
+  // truth window of the bias instability, convergence history of the current boot
+  Vec3 fl_g_ = Vec3::Zero(), fl_a_ = Vec3::Zero();
+  std::uint64_t fl_n_ = 0;
+  double next_conv_t_ = -1.0;
+  std::vector<std::vector<double>> conv_;
+};
+
+}  // namespace rins::emu

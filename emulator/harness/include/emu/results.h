@@ -1,0 +1,72 @@
+// The results of one emulated self-calibration as rins-emu writes them (docs/interfaces.md section 4):
+// calibration.json, truth.json and convergence.csv, built from the firmware's own filter
+// (app::SelfCalibration) after a completed rotation path.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "app/firmware.h"
+#include "app/self_calibration.h"
+#include "calib/filter.h"
+#include "common/imu_params.h"
+#include "common/types.h"
+#include "emu/scenario.h"
+#include "emu/truth.h"
+
+namespace rins::emu {
+
+struct AttitudeResult {
+  double roll_rad = 0, pitch_rad = 0, heading_rad = 0;
+  double roll_sigma_rad = 0, pitch_sigma_rad = 0, heading_sigma_rad = 0;
+};
+
+// Truth of the biases: the scenario constant plus the mean of the emulated bias instability over
+// the last kBiasTruthWindow_s of the timeline (the bias the sensors had when the calibration ended).
+constexpr double kBiasTruthWindow_s = 100.0;
+
+struct RunResult {
+  std::string model;
+  ImuParams estimate;
+  double sigma_si[kNumImuParams] = {};
+  bool has_truth = false;
+  ImuParams truth;          // biases: constant + instability mean of the last window
+  ImuParams truth_nominal;  // the scenario constants
+  Vec3 bias_instability_gyro_radps = Vec3::Zero(), bias_instability_accel_mps2 = Vec3::Zero();
+  AttitudeResult alignment;       // end of fine alignment, as the firmware found it
+  AttitudeResult alignment_truth;
+  double duration_s = 0.0;        // cycle time of the last filter cycle
+  double path_s = 0.0;            // rotation-path time with the filter
+  // lever.outer + lever.inner (the only combination the data determine), value and sigma (m)
+  Vec3 lever_sum_m = Vec3::Zero(), lever_sum_sigma_m = Vec3::Zero();
+  std::vector<std::vector<double>> convergence;  // t_s, then (value, sigma) per parameter, report units
+  calib::CalibDiagnostics diag;
+  std::uint32_t invalid_cycles = 0, priming_cycles = 0, nav_rejected = 0, encoder_fallbacks = 0;
+  int passes = 1;                 // boots of the board (each one self-calibration)
+  bool calibrated_start = false;  // the first boot started from a calibrated set
+  bool reference_attitude = false;
+  int reference_attitude_from_pass = 0;  // first boot (1-based) with F/H at the reference attitude
+  std::string input;              // "frames" | "recording" | "imu-csv"
+  std::uint64_t seed = 0;
+  FilterOptions filter;           // the [filter] options the run used (echoed)
+};
+
+// Euler angles and their sigmas of an attitude with the n-frame attitude-error covariance P_phi.
+AttitudeResult attitude_of(const Quat& q_b_n, const Mat3& P_phi);
+// The estimates, sigmas, lever sums and diagnostics of a finished self-calibration.
+RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcessor& proc);
+// Truth of the run from the scenario and the emulator's truth model (t_align_s: end of fine alignment).
+void fill_truth(const Scenario& s, const TruthModel& truth, double t_align_s, const Vec3& flicker_g_mean_radps,
+                const Vec3& flicker_a_mean_mps2, RunResult* r);
+
+nlohmann::json calibration_json(const RunResult& r);
+nlohmann::json truth_json(const RunResult& r);
+std::string convergence_csv(const RunResult& r);
+// Writes text to path through a temporary file renamed into place (no partial file is left);
+// throws std::runtime_error naming the file.
+void write_text(const std::string& path, const std::string& text);
+
+}  // namespace rins::emu

@@ -1,0 +1,448 @@
+#include "emu/harness.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+
+#include "app/param_store.h"
+#include "common/units.h"
+#include "emu/frame_generator.h"
+#include "emu/recording.h"
+#include "io/front_end.h"
+
+namespace rins::emu {
+
+hal_emu::EmuFlash make_board_flash() {
+  const hal_emu::BoardConfig bc;
+  return hal_emu::EmuFlash(bc.flash_sector_size, bc.flash_sectors, bc.flash_page);
+}
+
+namespace {
+
+// The firmware's configuration for a scenario: front end from the board (or the recording's header),
+// site, timeline, the rotation path as stage commands, the prior.
+app::FirmwareConfig make_firmware_config(const Scenario& s, double fog_lsb, double piga_lsb, int bits,
+                                         double fog_delay_s, double rate_hz) {
+  app::FirmwareConfig c;
+  const double frame_rate_hz = s.board.frame_rate_hz;
+  c.front_end.piga_counter_bits = bits;
+  c.front_end.fog_lsb_rad = fog_lsb;
+  for (double& l : c.front_end.piga_lsb_mps) l = piga_lsb;
+  c.front_end.fog_delay_samples = static_cast<int>(std::lround(fog_delay_s * frame_rate_hz));
+  // Plausibility bound: 30 g per sample, capped to half the counter range.
+  const double max_p = 30.0 * units::kG0_mps2 / frame_rate_hz / piga_lsb;
+  const double half = std::ldexp(1.0, bits - 1) - 1.0;
+  c.front_end.max_pulses_per_sample = static_cast<std::int32_t>(std::min(max_p, half));
+  c.lat_rad = s.site.lat_deg * units::kDeg_rad;
+  c.lon_rad = s.site.lon_deg * units::kDeg_rad;
+  c.h_m = s.site.height_m;
+  c.strapdown.h_ref_m = s.site.height_m;
+  c.coarse_s = s.timeline.coarse_alignment_s;
+  c.fine_s = s.timeline.fine_alignment_s;
+  c.prior = s.prior;
+  c.use_store = true;
+  const std::size_t n = std::min<std::size_t>(s.path.stages.size(), app::kMaxStages);
+  c.path.n_stages = static_cast<int>(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    c.path.stages[i].axis = s.path.stages[i].axis == GimbalAxis::kOuter ? hal::motion::AxisId::kOuter
+                                                                         : hal::motion::AxisId::kInner;
+    c.path.stages[i].angle_rad = s.path.stages[i].angle_rad;
+    c.path.stages[i].t_start_s = s.path.initial_static_s + s.path.stage_period_s * static_cast<double>(i);
+  }
+  c.path.rate_radps = s.path.rate_dps * units::kDeg_rad;
+  c.path.accel_radps2 = s.path.accel_dps2 * units::kDeg_rad;
+  c.path.duration_s = s.path_duration_s();
+  const double cyc = s.board.nav_rate_hz / (rate_hz > 0.0 ? rate_hz : 1.0);
+  c.output_decimation = static_cast<std::uint32_t>(std::max(1.0, std::round(cyc)));
+  return c;
+}
+
+// The self-calibration the firmware is built with: the filter's noise model from the sensor specs
+// (the scenario's [noise], or [filter] overrides), the [filter] options, the site as rotation centre.
+app::SelfCalConfig make_selfcal_config(const Scenario& s) {
+  const FilterOptions& o = s.filter;
+  app::SelfCalConfig c;
+  const double arw = (o.gyro_arw_dpsh > 0.0 ? o.gyro_arw_dpsh : s.noise.gyro_arw_dpsh) * units::kDpsh_radps;
+  const double vrw = (o.accel_vrw_ugpsHz > 0.0 ? o.accel_vrw_ugpsHz : s.noise.accel_vrw_ugpsHz) * units::kUgpsHz_mps2;
+  c.filter = calib::default_calib_config(arw, vrw, s.noise.gyro_bias_instability_dph * units::kDph_radps,
+                                         s.noise.accel_bias_instability_ug * units::kUg_mps2);
+  c.filter.model = o.model == "traditional" ? calib::CalibModel::kTraditional : calib::CalibModel::kPaper;
+  c.filter.reference_attitude_tau_s = o.reference_attitude_tau_s;
+  c.filter.feedback_sigma_ratio = o.feedback_sigma_ratio;
+  c.filter.use_velocity_measurement = o.velocity_rows;
+  // Velocity rows: the PIGA pulse quantisation, lsb / sqrt(12) per axis, floored at 1e-6 m/s.
+  c.filter.vel_meas_sigma_mps = std::max(1e-6, s.board.piga_lsb_mps / std::sqrt(12.0));
+  c.filter.lever_split_unobservable = o.lever_split_unobservable;
+  c.filter.midpoint_linearisation = o.midpoint_linearisation;
+  c.filter.cycles_per_step = o.cycles_per_step;
+  c.force_reference_attitude = o.reference_attitude == "always";
+  c.lat_rad = s.site.lat_deg * units::kDeg_rad;
+  c.lon_rad = s.site.lon_deg * units::kDeg_rad;
+  c.h_m = s.site.height_m;
+  return c;
+}
+
+// The firmware's motion commands turn the emulated gimbal (TruthModel in kCommands mode).
+class TruthSink final : public hal_emu::MotionSink {
+ public:
+  explicit TruthSink(TruthModel& t) : t_(t) {}
+  double command_move(hal::motion::AxisId axis, double angle_rad, double rate_radps, double t_start_s) override {
+    try {
+      return t_.command_move(axis == hal::motion::AxisId::kOuter ? GimbalAxis::kOuter : GimbalAxis::kInner,
+                             angle_rad, rate_radps, t_start_s);
+    } catch (const std::exception&) {
+      ++refused;
+      return -1.0;
+    }
+  }
+  int refused = 0;
+
+ private:
+  TruthModel& t_;
+};
+
+}  // namespace
+
+// ---- board input: frames through the emulated board ---------------------------------------------
+struct Harness::BoardBoot {
+  std::unique_ptr<hal_emu::EmuBoard> board;
+  std::unique_ptr<FrameGenerator> gen;
+  std::unique_ptr<RecordingReader> rec;
+  std::unique_ptr<hal_emu::FrameSource> src;
+  std::unique_ptr<TruthSink> sink;
+  std::unique_ptr<app::SelfCalibration> plugin;
+  std::unique_ptr<app::Firmware> fw;
+  bool done = false;
+};
+
+// ---- increment-log input: the cycle processor without EMIF and front end -------------------------
+struct Harness::LogBoot {
+  std::ifstream in;
+  std::string path;
+  long lineno = 0, rows = 0;
+  double dt = 0.0, t0 = 0.0, t_prev = 0.0;
+  int n_per_cycle = 1;
+  struct Row {
+    double t;
+    Vec3 a, b;
+  };
+  Row head[2];       // the two rows read for the rate, handed out first
+  int head_used = 2;
+  app::CycleProcessor proc;
+  std::unique_ptr<app::SelfCalibration> plugin;
+  hal_emu::EmuFlash flash = make_board_flash();
+  std::unique_ptr<app::ParamStore> store;
+  bool path_started = false, done = false;
+  double path_t0 = 0.0, last_t = 0.0;
+  Vec3 dth[app::IncrementCycle::kMaxSamples], dv[app::IncrementCycle::kMaxSamples];
+
+  [[noreturn]] void bad(const std::string& what) const {
+    throw HarnessInputError(path + ":" + std::to_string(lineno) + ": " + what);
+  }
+  // Next data row (t, dtheta, dv); false at the end of the file.
+  bool row(double* t, Vec3* a, Vec3* b) {
+    std::string line;
+    while (std::getline(in, line)) {
+      ++lineno;
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      if (line.empty()) continue;
+      if (std::isalpha(static_cast<unsigned char>(line[0])) || line[0] == '#') {
+        if (rows == 0) continue;
+        bad("header line after data");
+      }
+      double v[7];
+      int nf = 0;
+      const char* p = line.c_str();
+      while (nf < 8) {
+        char* end = nullptr;
+        const double x = std::strtod(p, &end);
+        if (end == p) break;
+        if (nf < 7) v[nf] = x;
+        ++nf;
+        p = end;
+        while (*p == ' ' || *p == '\t') ++p;
+        if (*p == ',') ++p;
+        else break;
+      }
+      while (*p == ' ' || *p == '\t') ++p;
+      if (nf != 7 || *p != '\0')
+        bad("expected 7 numeric columns t_s,dtheta_x_rad,dtheta_y_rad,dtheta_z_rad,dv_x_mps,dv_y_mps,dv_z_mps");
+      for (double x : v)
+        if (!std::isfinite(x)) bad("non-finite value");
+      *t = v[0];
+      *a = Vec3(v[1], v[2], v[3]);
+      *b = Vec3(v[4], v[5], v[6]);
+      if (a->cwiseAbs().maxCoeff() > 1.0 || b->cwiseAbs().maxCoeff() > 100.0)
+        bad("increment out of range (|dtheta| > 1 rad or |dv| > 100 m/s per row)");
+      ++rows;
+      return true;
+    }
+    return false;
+  }
+  // Next row of the log in order, the rate checked against the previous one.
+  bool next(double* t, Vec3* a, Vec3* b) {
+    if (head_used < 2) {
+      *t = head[head_used].t;
+      *a = head[head_used].a;
+      *b = head[head_used].b;
+      ++head_used;
+      t_prev = *t;
+      return true;
+    }
+    if (!row(t, a, b)) return false;
+    const double d = *t - t_prev;
+    if (std::fabs(d - dt) > 0.01 * dt)
+      bad("time step " + std::to_string(d) + " s differs from the rate's " + std::to_string(dt) +
+          " s (rate must be constant, no gaps)");
+    t_prev = *t;
+    return true;
+  }
+};
+
+Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
+  if (o.passes < 1 || o.passes > 5) throw HarnessInputError("passes: must be 1..5");
+  if (!(o.duration_s >= 0.0) || !std::isfinite(o.duration_s)) throw HarnessInputError("duration: must be >= 0 s");
+  if (!o.recording.empty() && !o.imu_csv.empty()) throw HarnessInputError("a recording and an increment log: choose one");
+  if (o.imu_csv.empty() && (std::fabs(s.board.frame_rate_hz / s.board.nav_rate_hz - io::kSamplesPerCycle) > 1e-9 ||
+                            s.board.frame_rate_hz != 4000.0))
+    throw HarnessInputError(s.source + ": [board] the firmware runs 4000 Hz frames and 200 Hz cycles");
+  flash_ = o.flash;
+  if (!flash_.empty() && flash_.size() != make_board_flash().raw().size())
+    throw HarnessInputError("flash image: size " + std::to_string(flash_.size()) + " is not the board's " +
+                            std::to_string(make_board_flash().raw().size()) + " bytes");
+  fw_cfg_ = make_firmware_config(s, s.board.fog_lsb_rad, s.board.piga_lsb_mps, s.board.piga_counter_bits,
+                                 s.board.fog_delay_s, o.rate_hz);
+  sc_cfg_ = make_selfcal_config(s);
+  const bool path = !s.path.stages.empty();
+  duration_s_ = o.duration_s > 0.0 ? o.duration_s : s.total_duration_s() + (path && o.selfcal ? 1.0 : 0.0);
+}
+
+Harness::~Harness() = default;
+
+app::Firmware* Harness::firmware() { return bb_ ? bb_->fw.get() : nullptr; }
+hal_emu::EmuBoard* Harness::board() { return bb_ ? bb_->board.get() : nullptr; }
+const app::CycleProcessor& Harness::processor() const { return bb_ ? bb_->fw->processor() : lb_->proc; }
+const app::SelfCalibration* Harness::selfcal() const {
+  return bb_ ? bb_->plugin.get() : (lb_ ? lb_->plugin.get() : nullptr);
+}
+const TruthModel* Harness::truth() const { return bb_ && bb_->gen ? &bb_->gen->truth() : nullptr; }
+
+void Harness::boot() {
+  if (bb_ || lb_) end_boot();
+  ++boots_;
+  fl_g_.setZero();
+  fl_a_.setZero();
+  fl_n_ = 0;
+  next_conv_t_ = -1.0;
+  conv_.clear();
+  const bool selfcal = opt_.selfcal && !s_.path.stages.empty();
+  if (!opt_.imu_csv.empty()) {
+    lb_ = std::make_unique<LogBoot>();
+    LogBoot& L = *lb_;
+    L.path = opt_.imu_csv;
+    L.in.open(opt_.imu_csv);
+    if (!L.in) throw HarnessInputError(opt_.imu_csv + ": cannot open");
+    if (!flash_.empty()) L.flash.load_image(flash_);
+    L.store = std::make_unique<app::ParamStore>(L.flash);
+    // The rate from the first two rows.
+    if (!L.row(&L.head[0].t, &L.head[0].a, &L.head[0].b) || !L.row(&L.head[1].t, &L.head[1].a, &L.head[1].b))
+      throw HarnessInputError(opt_.imu_csv + ": fewer than two data rows");
+    L.head_used = 0;
+    L.dt = L.head[1].t - L.head[0].t;
+    if (!(L.dt > 1e-6) || L.dt > 0.1)
+      L.bad("sample interval " + std::to_string(L.dt) + " s not in (1e-6, 0.1]");
+    const double rate = 1.0 / L.dt;
+    L.n_per_cycle = rate >= 200.0 ? static_cast<int>(std::lround(rate / 200.0)) : 1;
+    L.n_per_cycle = std::min(L.n_per_cycle, app::IncrementCycle::kMaxSamples);
+    L.t0 = L.head[0].t - L.dt;  // start of the first interval = cycle time 0
+    app::SelfCalConfig sc = sc_cfg_;
+    // The epoch keeps its length in time: cycles_per_step counts 5 ms cycles.
+    const double Tc = L.n_per_cycle * L.dt;
+    sc.filter.cycles_per_step = std::max(1, static_cast<int>(std::lround(sc_cfg_.filter.cycles_per_step * 0.005 / Tc)));
+    sc.encoders = false;
+    app::ProcessorConfig pc = app::processor_config(fw_cfg_);
+    pc.output_decimation = static_cast<std::uint32_t>(std::max(1.0, std::round(1.0 / (opt_.rate_hz * Tc))));
+    if (selfcal) {
+      L.plugin = std::make_unique<app::SelfCalibration>();
+      L.plugin->configure(sc);
+    }
+    L.proc.configure(pc, L.plugin.get());
+    ImuParams p = fw_cfg_.prior;
+    app::StoredParams sp;
+    const bool loaded = L.store->load(&sp) == app::StoreStatus::kOk;
+    if (loaded) p = sp.params;
+    L.proc.start(p, loaded, loaded ? sp.meta.run_count : 0u);
+    return;
+  }
+  bb_ = std::make_unique<BoardBoot>();
+  BoardBoot& B = *bb_;
+  hal_emu::BoardConfig bc;
+  bc.fifo_depth = opt_.fifo_depth;
+  bc.motion.accel_radps2 = s_.path.accel_dps2 * units::kDeg_rad;
+  B.board = std::make_unique<hal_emu::EmuBoard>(bc);
+  B.board->fpga().faults() = opt_.faults;
+  app::FirmwareConfig cfg = fw_cfg_;
+  if (!opt_.recording.empty()) {
+    try {
+      B.rec = std::make_unique<RecordingReader>(opt_.recording);
+    } catch (const RecordingError& e) {
+      throw HarnessInputError(opt_.recording + ": " + e.what() + " (offset " + std::to_string(e.offset()) + ")");
+    }
+    const rec::FileHeader& h = B.rec->header();
+    cfg = make_firmware_config(s_, h.fog_lsb_rad, h.piga_lsb_mps, h.piga_counter_bits, h.fog_delay_s, opt_.rate_hz);
+    B.src = std::make_unique<hal_emu::FrameSourceRef<RecordingReader>>(*B.rec);
+  } else {
+    GeneratorOptions go;
+    go.motion = MotionSource::kCommands;
+    go.duration_s = duration_s_ + 0.1;
+    go.fill_truth_state = false;
+    B.gen = std::make_unique<FrameGenerator>(s_, opt_.seed, go);
+    B.sink = std::make_unique<TruthSink>(B.gen->truth());
+    B.board->set_motion_sink(B.sink.get());
+    B.src = std::make_unique<hal_emu::FrameSourceRef<FrameGenerator>>(*B.gen);
+  }
+  B.board->set_frame_source(B.src.get());
+  if (!flash_.empty() && !B.board->flash().load_image(flash_))
+    throw HarnessInputError("flash image: not the board's size");
+  if (selfcal) {
+    B.plugin = std::make_unique<app::SelfCalibration>();
+    B.plugin->configure(sc_cfg_);
+  }
+  B.fw = std::make_unique<app::Firmware>(B.board->hal(), cfg, B.plugin.get());
+  B.board->stop_at(static_cast<std::uint64_t>(std::llround(duration_s_ * 1e9)));
+  B.board->start();
+  if (!B.fw->boot()) throw std::runtime_error("firmware boot failed: front-end configuration or FPGA probe");
+}
+
+void Harness::sample(double t) {
+  const TruthModel* tm = truth();
+  if (tm != nullptr && bb_->gen && t > s_.total_duration_s() - kBiasTruthWindow_s && t <= s_.total_duration_s()) {
+    fl_g_ += bb_->gen->fog().flicker().value();
+    fl_a_ += bb_->gen->piga().flicker().value();
+    ++fl_n_;
+  }
+  const app::SelfCalibration* sc = selfcal();
+  if (opt_.convergence && sc != nullptr && sc->active()) {
+    if (next_conv_t_ < 0.0) next_conv_t_ = std::floor(sc->start_time_s()) + 1.0;
+    if (t >= next_conv_t_ - 1e-9) {
+      std::vector<double> row;
+      row.reserve(1 + 2 * kNumImuParams);
+      row.push_back(next_conv_t_);
+      const ImuParams est = sc->filter().estimate_total();
+      for (int i = 0; i < kNumImuParams; ++i) {
+        const double k = imu_param_info(i).si_per_unit;
+        row.push_back(imu_param_si(est, i) / k);
+        row.push_back(sc->filter().param_sigma(i) / k);
+      }
+      conv_.push_back(std::move(row));
+      next_conv_t_ += 1.0;
+    }
+  }
+}
+
+bool Harness::step() {
+  if (bb_) {
+    BoardBoot& B = *bb_;
+    if (B.done) return false;
+    if (!B.fw->step()) {
+      B.done = true;
+      return false;
+    }
+    sample(B.fw->time_s());
+    return true;
+  }
+  if (!lb_) return false;
+  LogBoot& L = *lb_;
+  if (L.done) return false;
+  int k = 0;
+  double t_last = 0.0;
+  for (; k < L.n_per_cycle; ++k)
+    if (!L.next(&t_last, &L.dth[k], &L.dv[k])) break;
+  if (k < L.n_per_cycle) {  // end of the log (a partial last cycle is dropped)
+    L.done = true;
+    return false;
+  }
+  app::IncrementCycle ic;
+  ic.dtheta_rad = L.dth;
+  ic.dv_mps = L.dv;
+  ic.n = L.n_per_cycle;
+  ic.dt_s = L.dt;
+  ic.t_s = t_last - L.t0;
+  ic.flags = io::kCycleEncoderStale;  // an increment log carries no gimbal angles
+  app::PathStatus ps;
+  ps.finished = L.path_started && ic.t_s >= L.path_t0 + s_.path_duration_s() - 1e-9;
+  L.proc.process(ic, ps);
+  L.last_t = ic.t_s;
+  if (L.plugin) L.plugin->background_slice(fw_cfg_.background_budget_us);
+  double t0 = 0.0;
+  if (L.proc.take_path_start(&t0)) {
+    L.path_started = true;
+    L.path_t0 = t0;
+  }
+  ImuParams p;
+  app::ParamMeta m;
+  if (L.proc.take_save(&p, &m)) L.store->save(p, m);
+  if (ic.t_s >= duration_s_ - 1e-9) L.done = true;
+  sample(ic.t_s);
+  return !L.done;
+}
+
+void Harness::finish_boot_result() {
+  const app::SelfCalibration* sc = selfcal();
+  if (sc == nullptr) return;
+  if (boots_ == 1) first_calibrated_start_ = sc->counters().runs > 0 && sc->calibrated_start();
+  if (reference_from_ == 0 && sc->counters().runs > 0 && sc->reference_attitude()) reference_from_ = boots_;
+  if (!sc->finished()) return;
+  ++completed_;
+  RunResult r = selfcal_result(*sc, processor());
+  if (bb_ && bb_->gen) {
+    const double n = fl_n_ > 0 ? static_cast<double>(fl_n_) : 1.0;
+    fill_truth(s_, bb_->gen->truth(), sc->start_time_s(), fl_g_ / n, fl_a_ / n, &r);
+  }
+  r.passes = boots_;
+  r.calibrated_start = first_calibrated_start_;
+  r.reference_attitude_from_pass = reference_from_;
+  r.input = !opt_.imu_csv.empty() ? "imu-csv" : (!opt_.recording.empty() ? "recording" : "frames");
+  r.seed = opt_.seed;
+  r.filter = s_.filter;
+  r.convergence = std::move(conv_);
+  conv_.clear();
+  result_ = std::move(r);
+  have_result_ = true;
+}
+
+void Harness::end_boot() {
+  if (!bb_ && !lb_) return;
+  finish_boot_result();
+  if (bb_) {
+    flash_ = bb_->board->flash().raw();
+    bb_.reset();
+  } else {
+    flash_ = lb_->flash.raw();
+    lb_.reset();
+  }
+}
+
+void Harness::run(HarnessObserver* obs) {
+  for (int k = 0; k < opt_.passes; ++k) {
+    boot();
+    if (obs) obs->on_boot(boots_);
+    while (step()) {
+      if (obs) {
+        obs->on_step();
+        app::NavRecord r;
+        if (bb_) {
+          while (bb_->fw->pop_output(&r)) obs->on_record(r);
+        } else {
+          while (lb_->proc.pop_output(&r)) obs->on_record(r);
+        }
+      }
+    }
+    if (obs) obs->on_boot_end(boots_);
+    end_boot();
+  }
+}
+
+}  // namespace rins::emu

@@ -1,0 +1,207 @@
+#include "emu/results.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include "common/units.h"
+#include "nav/attitude.h"
+
+namespace rins::emu {
+
+AttitudeResult attitude_of(const Quat& q, const Mat3& P_phi) {
+  AttitudeResult a;
+  const nav::Euler e = nav::euler_from_quat(q);
+  a.roll_rad = e.roll_rad;
+  a.pitch_rad = e.pitch_rad;
+  a.heading_rad = e.heading_rad;
+  // phi (n frame) -> Euler: for a near-level body, pitch ~ rotation about the body x axis, roll about
+  // body y, heading = -phi_U. The covariance projected on the horizontal body axes.
+  const Mat3 C = nav::dcm_from_quat(q);
+  Vec3 xh = C.col(0);
+  xh.z() = 0;
+  Vec3 yh = C.col(1);
+  yh.z() = 0;
+  if (xh.norm() > 1e-6) xh.normalize();
+  if (yh.norm() > 1e-6) yh.normalize();
+  a.pitch_sigma_rad = std::sqrt(std::max(0.0, double(xh.transpose() * P_phi * xh)));
+  a.roll_sigma_rad = std::sqrt(std::max(0.0, double(yh.transpose() * P_phi * yh)));
+  a.heading_sigma_rad = std::sqrt(std::max(0.0, P_phi(2, 2)));
+  return a;
+}
+
+RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcessor& proc) {
+  RunResult r;
+  const calib::CalibrationFilter& f = sc.filter();
+  r.model = f.config().model == calib::CalibModel::kPaper ? "paper" : "traditional";
+  r.estimate = f.estimate_total();
+  for (int i = 0; i < kNumImuParams; ++i) r.sigma_si[i] = f.param_sigma(i);
+  const calib::CovMat& P = f.covariance();
+  for (int i = 0; i < 3; ++i) {
+    r.lever_sum_m[i] = r.estimate.lever_outer_m[i] + r.estimate.lever_inner_m[i];
+    const int a = calib::kLox + i, b = calib::kRix + i;
+    r.lever_sum_sigma_m[i] = std::sqrt(std::max(0.0, P(a, a) + P(b, b) + 2 * P(a, b)));
+  }
+  r.alignment = attitude_of(proc.aligned_attitude(), proc.fine_alignment().attitude_covariance());
+  r.duration_s = sc.last_time_s();
+  r.path_s = sc.last_time_s() - sc.start_time_s();
+  r.diag = f.diagnostics();
+  r.invalid_cycles = proc.counters().invalid_cycles;
+  r.priming_cycles = proc.counters().priming_cycles;
+  r.nav_rejected = proc.counters().nav_rejected;
+  r.encoder_fallbacks = sc.gimbal().fallbacks();
+  r.calibrated_start = sc.calibrated_start();
+  r.reference_attitude = sc.reference_attitude();
+  return r;
+}
+
+void fill_truth(const Scenario& s, const TruthModel& truth, double t_align, const Vec3& flicker_g_mean_radps,
+                const Vec3& flicker_a_mean_mps2, RunResult* r) {
+  r->has_truth = true;
+  r->truth_nominal = s.truth;
+  r->truth = s.truth;
+  r->bias_instability_gyro_radps = flicker_g_mean_radps;
+  r->bias_instability_accel_mps2 = flicker_a_mean_mps2;
+  r->truth.b_g_radps += flicker_g_mean_radps;
+  r->truth.b_a_mps2 += flicker_a_mean_mps2;
+  r->alignment_truth = attitude_of(Quat(truth.C_b_n(t_align)), Mat3::Zero());
+}
+
+namespace {
+
+nlohmann::json attitude_json(const AttitudeResult& a, bool with_sigma) {
+  auto one = [&](double v, double s) {
+    nlohmann::json j;
+    j["value"] = v / units::kDeg_rad;
+    if (with_sigma) j["sigma"] = s / units::kDeg_rad;
+    j["unit"] = "deg";
+    return j;
+  };
+  nlohmann::json j;
+  j["roll_deg"] = one(a.roll_rad, a.roll_sigma_rad);
+  j["pitch_deg"] = one(a.pitch_rad, a.pitch_sigma_rad);
+  j["heading_deg"] = one(a.heading_rad, a.heading_sigma_rad);
+  return j;
+}
+
+nlohmann::json params_json(const RunResult& r, bool truth) {
+  nlohmann::json p = nlohmann::json::object();
+  const ImuParams& src = truth ? r.truth : r.estimate;
+  for (int i = 0; i < kNumImuParams; ++i) {
+    const ImuParamInfo& info = imu_param_info(i);
+    nlohmann::json e;
+    e["value"] = imu_param_si(src, i) / info.si_per_unit;
+    if (!truth) e["sigma"] = r.sigma_si[i] / info.si_per_unit;
+    if (truth) e["value_nominal"] = imu_param_si(r.truth_nominal, i) / info.si_per_unit;
+    e["unit"] = info.unit;
+    p[info.name] = e;
+  }
+  return p;
+}
+
+}  // namespace
+
+nlohmann::json calibration_json(const RunResult& r) {
+  nlohmann::json j;
+  j["schema"] = "rins-calibration/1";
+  j["model"] = r.model;
+  j["duration_s"] = r.duration_s;
+  j["parameters"] = params_json(r, false);
+  j["alignment"] = attitude_json(r.alignment, true);
+  nlohmann::json ls;
+  const char* ax[3] = {"x", "y", "z"};
+  for (int i = 0; i < 3; ++i)
+    ls[std::string("lever.total.") + ax[i]] = {{"value", r.lever_sum_m[i] / units::kMm_m},
+                                               {"sigma", r.lever_sum_sigma_m[i] / units::kMm_m},
+                                               {"unit", "mm"}};
+  j["derived"] = ls;
+  const FilterOptions& o = r.filter;
+  j["filter"] = {{"epochs", r.diag.epochs},
+                 {"scalar_updates", r.diag.updates},
+                 {"gated", r.diag.gated},
+                 {"recoveries", r.diag.recoveries},
+                 {"covariance_resets", r.diag.covariance_resets},
+                 {"late_slices", r.diag.late_slices},
+                 {"bad_inputs", r.diag.bad_inputs},
+                 {"divergence_inflations", r.diag.divergence_inflations},
+                 {"invalid_cycles", r.invalid_cycles},
+                 {"nav_rejected_cycles", r.nav_rejected},
+                 {"encoder_fallbacks", r.encoder_fallbacks},
+                 {"path_s", r.path_s},
+                 {"passes", r.passes},
+                 {"start", r.calibrated_start ? "calibrated" : "nominal"},
+                 {"reference_attitude_from_pass", r.reference_attitude_from_pass},
+                 {"input", r.input},
+                 {"seed", r.seed},
+                 {"options",
+                  {{"model", o.model},
+                   {"gyro_arw_dpsh", o.gyro_arw_dpsh},
+                   {"accel_vrw_ugpsHz", o.accel_vrw_ugpsHz},
+                   {"reference_attitude", o.reference_attitude},
+                   {"reference_attitude_tau_s", o.reference_attitude_tau_s},
+                   {"feedback_sigma_ratio", o.feedback_sigma_ratio},
+                   {"velocity_rows", o.velocity_rows},
+                   {"lever_split_unobservable", o.lever_split_unobservable},
+                   {"midpoint_linearisation", o.midpoint_linearisation},
+                   {"cycles_per_step", o.cycles_per_step}}}};
+  return j;
+}
+
+nlohmann::json truth_json(const RunResult& r) {
+  nlohmann::json j;
+  j["schema"] = "rins-calibration/1";
+  j["model"] = r.model;
+  j["duration_s"] = r.duration_s;
+  j["parameters"] = params_json(r, true);
+  j["alignment"] = attitude_json(r.alignment_truth, false);
+  j["bias_truth"] = "value = value_nominal (scenario constant) + mean of the emulated bias instability over the last " +
+                    std::to_string(static_cast<int>(kBiasTruthWindow_s)) +
+                    " s of the run: the bias the sensor had when the calibration ended";
+  return j;
+}
+
+std::string convergence_csv(const RunResult& r) {
+  std::string s = "t_s";
+  for (int i = 0; i < kNumImuParams; ++i) {
+    s += ",";
+    s += imu_param_info(i).name;
+    s += ",";
+    s += imu_param_info(i).name;
+    s += ".sigma";
+  }
+  s += "\n";
+  char b[40];
+  for (const auto& row : r.convergence) {
+    for (std::size_t k = 0; k < row.size(); ++k) {
+      std::snprintf(b, sizeof b, k == 0 ? "%.1f" : ",%.9g", row[k]);
+      s += b;
+    }
+    s += "\n";
+  }
+  return s;
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw std::runtime_error(path + ": cannot write");
+    f << text;
+    f.flush();
+    if (!f) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw std::runtime_error(path + ": write failed");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error(path + ": cannot write (" + ec.message() + ")");
+  }
+}
+
+}  // namespace rins::emu
