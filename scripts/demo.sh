@@ -8,8 +8,9 @@ bash scripts/deps.sh
 cmake --preset host >/dev/null
 cmake --build --preset host --target rins-emu
 out=out/demo
-# Two passes: the second re-processes the same data from the first pass's estimates (same wide
-# prior sigmas, no information counted twice); see docs/calibration-results.md section 2, step 6.
+# Two boots of the emulated board (the firmware on it, docs/architecture.md): the second boot
+# self-calibrates from the set the first one stored, with the same wide prior sigmas (no information
+# counted twice); see docs/calibration-model.md section 8.
 build/bin/rins-emu calibrate --scenario scenarios/paper-table2.toml --out "$out" --passes 2
 python3 - "$out" <<'PY'
 import json, sys

@@ -9,7 +9,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <vector>
 
+#include "app/param_store.h"
 #include "commands.h"
 #include "emu/flash_file.h"
 #include "emu/harness.h"
@@ -46,7 +48,8 @@ void run(const CalibrateArgs& a) {
   o.imu_csv = a.imu_csv;
   o.recording = a.recording;
   o.passes = a.passes;
-  std::unique_ptr<Harness> h;
+  std::vector<std::uint8_t> flash_out;
+  RunResult r;
   const auto t0 = std::chrono::steady_clock::now();
   try {
     // --flash: checked (and loaded) before any work, so a bad FILE ends with exit 2 and nothing written.
@@ -56,28 +59,29 @@ void run(const CalibrateArgs& a) {
     if (ec) throw cli::InputError("--out: cannot create directory " + a.out + ": " + ec.message());
     for (const char* f : {"calibration.json", "truth.json", "convergence.csv"})
       std::filesystem::remove(std::filesystem::path(a.out) / f, ec);
-    h = std::make_unique<Harness>(s, o);
-    h->run();
+    Harness h(s, o);
+    h.run();
+    h.require_result();
+    r = h.result();
+    flash_out = h.flash();
   } catch (const HarnessInputError& e) {
     throw cli::InputError(e.what());
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!h->have_result() || h->completed_selfcals() < a.passes) {
-    const double need = s.total_duration_s();
-    const double got = h->processor().time_s();
-    if (!a.imu_csv.empty() && got < need)
-      throw cli::InputError(a.imu_csv + ": input too short: data end at t = " + std::to_string(got) +
-                            " s, the scenario's timeline (coarse + fine alignment + rotation path) needs " +
-                            std::to_string(need) + " s");
-    throw std::runtime_error("the self-calibration did not complete (" + std::to_string(h->completed_selfcals()) +
-                             " of " + std::to_string(a.passes) + " boots; final mode " +
-                             app::mode_name(h->processor().mode()) + ")");
-  }
-  const RunResult& r = h->result();
   write_text(a.out + "/calibration.json", calibration_json(r).dump(2) + "\n");
   if (r.has_truth) write_text(a.out + "/truth.json", truth_json(r).dump(2) + "\n");
   write_text(a.out + "/convergence.csv", convergence_csv(r));
-  if (!a.flash.empty()) save_flash_file(a.flash, h->flash());
+  if (!a.flash.empty()) {
+    save_flash_file(a.flash, flash_out);
+    // What the board will boot with: the parameter store read back from the image.
+    hal_emu::EmuFlash fl = make_board_flash();
+    fl.load_image(flash_out);
+    app::ParamStore st(fl);
+    app::StoredParams sp;
+    if (!a.quiet && st.load(&sp) == app::StoreStatus::kOk)
+      std::printf("calibrate: stored parameter set seq %u (run %u) in %s%s\n", sp.seq, sp.meta.run_count,
+                  a.flash.c_str(), st.valid_copies() == 2 ? "; previous set kept as the second copy" : "");
+  }
   if (!a.quiet)
     std::printf("calibrate: model %s, %d boot%s, %.1f s of data (path %.1f s with the filter), %u epochs, "
                 "%u gated, %u recoveries; wrote %s/{calibration.json%s,convergence.csv}%s (%.2f s wall)\n",

@@ -58,14 +58,10 @@ void run(const McArgs& a) {
       HarnessOptions oi = o;
       oi.seed = seed0 + static_cast<std::uint64_t>(i);
       try {
-        Harness h(s, oi);
-        h.run();
-        if (!h.have_result() || h.completed_selfcals() < oi.passes)
-          throw std::runtime_error("seed " + std::to_string(oi.seed) + ": the self-calibration did not complete");
-        res[static_cast<std::size_t>(i)] = h.result();
+        res[static_cast<std::size_t>(i)] = run_calibration(s, oi);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> g(err_m);
-        if (err.empty()) err = e.what();
+        if (err.empty()) err = "seed " + std::to_string(oi.seed) + ": " + e.what();
       }
     }
   };

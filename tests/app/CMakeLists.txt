@@ -38,13 +38,12 @@ endif()
 # One compensation implementation: app::Compensation == calib::SensorCompensation, bit for bit.
 rins_add_gtest(app_compensation_equivalence_test SOURCES compensation_equivalence_test.cpp LIBS rins_app rins_calib)
 # rins-emu calibrate --flash: the store the firmware boots with holds the calibration.json estimates,
-# two runs keep two copies, power cuts at every flash operation of the save (emulator/cli/param_flash.h).
+# two runs keep two copies (the save is the firmware's; its power cuts: param_store_test).
 if(TARGET rins-emu)
   find_package(nlohmann_json 3.11 REQUIRED)
   find_package(CLI11 REQUIRED)
   rins_add_gtest(app_calibrate_store_test SOURCES calibrate_store_test.cpp
-                 LIBS rins_app rins_hal_emu rins_nav nlohmann_json::nlohmann_json CLI11::CLI11 TIMEOUT 300)
-  target_include_directories(app_calibrate_store_test PRIVATE ${PROJECT_SOURCE_DIR}/emulator/cli)
+                 LIBS rins_harness rins_app rins_hal_emu rins_nav nlohmann_json::nlohmann_json CLI11::CLI11 TIMEOUT 300)
   target_compile_definitions(app_calibrate_store_test PRIVATE RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              RINS_EMU_BIN="$<TARGET_FILE:rins-emu>")
   add_dependencies(app_calibrate_store_test rins-emu)

@@ -1,4 +1,5 @@
-// rins-emu calibrate --flash FILE: the calibration results go into the firmware's parameter store.
+// rins-emu calibrate --flash FILE: FILE is the emulated board's flash; the firmware stores the
+// calibration results in its parameter store there.
 //  - End to end on a 220 s scenario (tests/app/scenarios/calib-store-short.toml): calibrate, then
 //    `rins-emu run --flash` boots with "stored parameters loaded", and app::Firmware booted from the
 //    image uses exactly the calibration.json estimates (to the JSON's round-trip precision: the
@@ -6,9 +7,8 @@
 //    valid copies with consecutive sequence numbers, the older one intact.
 //  - A bad FILE (wrong size, a directory, no such directory) exits 2 with one line naming it, and
 //    nothing is written.
-//  - Power cuts at every flash operation of the calibrate-side save (emulator/cli/param_flash.h),
-//    with several random partial effects each: the store then loads the old or the new set, never
-//    neither, and FILE is not touched.
+// The save itself is the firmware's (app::ParamStore after a completed self-calibration); its power
+// cuts at every flash operation are in param_store_test.cpp.
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -32,10 +32,9 @@
 #include "app/param_store.h"
 #include "common/units.h"
 #include "hal_emu/emu_board.h"
-#include "param_flash.h"
+#include "emu/harness.h"
 
 using namespace rins;
-namespace paramflash = rins::emu::paramflash;
 namespace fs = std::filesystem;
 
 namespace {
@@ -127,7 +126,7 @@ TEST(CalibrateStore, CalibrateThenRunBootsWithTheCalibratedEstimatesAndTwoRunsKe
   ASSERT_EQ(c1.status, 0) << c1.out << c1.err;
   EXPECT_NE(c1.out.find("stored parameter set seq 1 (run 1) in " + F), std::string::npos) << c1.out;
   const ImuParams e1 = json_estimates(d1 + "/calibration.json");
-  ASSERT_EQ(fs::file_size(F), paramflash::make_board_flash().raw().size());
+  ASSERT_EQ(fs::file_size(F), emu::make_board_flash().raw().size());
 
   // rins-emu run boots with it (and writes the image back at the end).
   const CmdResult r = run("run --scenario " + kScn + " --flash " + F + " --out " + tmpdir() + "/run1 --duration-s 2 --quiet");
@@ -139,11 +138,12 @@ TEST(CalibrateStore, CalibrateThenRunBootsWithTheCalibratedEstimatesAndTwoRunsKe
     expect_equal_to_json_precision(b.used, e1, "after calibrate 1 + run");
   }
 
-  // Second calibration, other noise seed: seq 2 newest, seq 1 still valid as the second copy.
+  // Second calibration, other noise seed, booting from the stored set: seq 2 newest, seq 1 still
+  // valid as the second copy.
   const CmdResult c2 = run("calibrate --scenario " + kScn + " --out " + d2 + " --seed 12 --flash " + F);
   ASSERT_EQ(c2.status, 0) << c2.out << c2.err;
   EXPECT_NE(c2.out.find("stored parameter set seq 2 (run 2)"), std::string::npos) << c2.out;
-  EXPECT_NE(c2.out.find("previous set seq 1 kept"), std::string::npos) << c2.out;
+  EXPECT_NE(c2.out.find("previous set kept"), std::string::npos) << c2.out;
   const ImuParams e2 = json_estimates(d2 + "/calibration.json");
   EXPECT_NE(imu_param_si(e1, 0), imu_param_si(e2, 0)) << "the two runs must differ for this test to mean anything";
   {
@@ -151,7 +151,7 @@ TEST(CalibrateStore, CalibrateThenRunBootsWithTheCalibratedEstimatesAndTwoRunsKe
     EXPECT_TRUE(b.loaded);
     expect_equal_to_json_precision(b.used, e2, "after calibrate 2");
   }
-  hal_emu::EmuFlash fl = paramflash::make_board_flash();
+  hal_emu::EmuFlash fl = emu::make_board_flash();
   ASSERT_TRUE(fl.load_image(read_image(F)));
   app::ParamStore st(fl);
   app::StoredParams sp;
@@ -160,13 +160,14 @@ TEST(CalibrateStore, CalibrateThenRunBootsWithTheCalibratedEstimatesAndTwoRunsKe
   EXPECT_EQ(sp.seq, 2u);
   EXPECT_EQ(sp.meta.run_count, 2u);
   EXPECT_EQ(sp.meta.source, 1u);
-  // Meta: the end of the data (the scenario's 220 s less the 4 ms FOG delay line) and the rotation
-  // path with the filter, as calibration.json reports them.
+  // Meta: the end of the rotation path as the firmware's scheduler detected it (the scenario's
+  // timeline ends at 220 s; the scheduler closes the path within a few 5 ms cycles of it) and the
+  // path time with the filter, as calibration.json reports them.
   const nlohmann::json j2 = nlohmann::json::parse(slurp(d2 + "/calibration.json"));
   EXPECT_EQ(sp.meta.estimate_time_s, j2.at("duration_s").get<double>());
   EXPECT_EQ(sp.meta.duration_s, j2.at("filter").at("path_s").get<double>());
-  EXPECT_NEAR(sp.meta.estimate_time_s, 220.0, 0.01);
-  EXPECT_NEAR(sp.meta.duration_s, 100.0, 0.01);
+  EXPECT_NEAR(sp.meta.estimate_time_s, 220.0, 0.03);
+  EXPECT_NEAR(sp.meta.duration_s, 100.0, 0.03);
   // The other slot (sector 0: the first save) still holds the first set, seq 1.
   app::StoredParams old;
   ASSERT_TRUE(app::ParamStore::decode(fl.raw().data(), &old));
@@ -202,120 +203,4 @@ TEST(CalibrateStore, BadFlashFileExitsTwoNamingItAndWritesNothing) {
   const CmdResult h = run("calibrate --help");
   EXPECT_EQ(h.status, 0);
   EXPECT_NE(h.out.find("--flash"), std::string::npos);
-}
-
-namespace {
-ImuParams table2_like(double k) {
-  ImuParams p;
-  p.S_g.diagonal() = Vec3(637.6e-6, 679.0e-6, 531.2e-6) * k;
-  p.S_g(1, 0) = 3.654 * units::kArcmin_rad * k;
-  p.b_g_radps = Vec3(-0.0176, 0.0309, 0.0843) * units::kDph_radps * k;
-  p.S_a.diagonal() = Vec3(126e-6, 158e-6, 646.1e-6) * k;
-  p.b_a_mps2 = Vec3(423.71, -808.47, 687.36) * units::kUg_mps2 * k;
-  p.Kw_mps2_per_radps = Vec3(-0.981, -3.301, 3.112) * k;
-  p.lever_outer_m = Vec3(0.03, -0.02, 0.04) * k;
-  p.accel_lag_s = 0.3e-3 * k;
-  return p;
-}
-bool same(const ImuParams& a, const ImuParams& b) {
-  for (int i = 0; i < kNumImuParams; ++i) {
-    const double x = imu_param_si(a, i), y = imu_param_si(b, i);
-    if (std::memcmp(&x, &y, sizeof(double)) != 0) return false;
-  }
-  return true;
-}
-}  // namespace
-
-// Power cut at every flash operation of the calibrate save path, on an image that holds one copy and
-// on one that holds two; each with several partial-effect seeds.
-TEST(CalibrateStore, PowerCutAtEveryOperationOfTheSaveLeavesTheOldOrTheNewSet) {
-  const std::string F = tmpdir() + "/cut.bin";
-  for (int prior_copies = 1; prior_copies <= 2; ++prior_copies) {
-    fs::remove(F);
-    std::vector<ImuParams> sets;
-    {
-      hal_emu::EmuFlash fl = paramflash::make_board_flash();
-      ASSERT_FALSE(paramflash::load_flash_file(F, fl));
-      for (int k = 1; k <= prior_copies; ++k) {
-        sets.push_back(table2_like(k));
-        const paramflash::StoreOutcome so = paramflash::store_to_flash_file(F, fl, sets.back(), 2100.0, 1800.0);
-        ASSERT_EQ(so.stored.seq, static_cast<std::uint32_t>(k));
-      }
-    }
-    const ImuParams& old_set = sets.back();
-    const std::uint32_t old_seq = static_cast<std::uint32_t>(prior_copies);
-    const ImuParams new_set = table2_like(0.5);
-    const std::vector<std::uint8_t> before = read_image(F);
-    // Operations of one uncut save.
-    std::uint64_t ops = 0;
-    {
-      hal_emu::EmuFlash fl = paramflash::make_board_flash();
-      ASSERT_TRUE(paramflash::load_flash_file(F, fl));
-      const std::uint64_t o0 = fl.operations();
-      const std::string G = tmpdir() + "/uncut.bin";
-      paramflash::store_to_flash_file(G, fl, new_set, 2100.0, 1800.0);
-      ops = fl.operations() - o0;
-      fs::remove(G);
-    }
-    ASSERT_GE(ops, 3u) << "erase + 2 page programs of a 312-byte record";
-    int old_seen = 0, new_seen = 0;
-    for (std::uint64_t k = 0; k <= ops; ++k) {
-      for (std::uint64_t seed = 1; seed <= 8; ++seed) {
-        hal_emu::EmuFlash fl = paramflash::make_board_flash();
-        ASSERT_TRUE(paramflash::load_flash_file(F, fl));
-        fl.cut_power_at_operation(k, 1000 * k + seed);
-        bool threw = false;
-        try {
-          paramflash::store_to_flash_file(F, fl, new_set, 2100.0, 1800.0);
-        } catch (const std::runtime_error& e) {
-          threw = true;
-          EXPECT_NE(std::string(e.what()).find("file not written"), std::string::npos) << e.what();
-        }
-        EXPECT_EQ(threw, k < ops) << "cut at op " << k;
-        if (threw) {
-          EXPECT_EQ(read_image(F), before) << "FILE must not change when the save failed";
-        }
-        // Power back: the store loads the old or the new set, complete.
-        fl.power_on();
-        app::ParamStore st(fl);
-        app::StoredParams sp;
-        ASSERT_EQ(st.load(&sp), app::StoreStatus::kOk) << "cut at op " << k << " seed " << seed;
-        const bool is_old = sp.seq == old_seq && same(sp.params, old_set);
-        const bool is_new = sp.seq == old_seq + 1 && same(sp.params, new_set);
-        EXPECT_TRUE(is_old || is_new) << "cut at op " << k << " seed " << seed << ": seq " << sp.seq;
-        old_seen += is_old;
-        new_seen += is_new;
-        if (!threw) {  // the uncut run wrote FILE: it boots with the new set, the old one kept
-          hal_emu::EmuFlash f2 = paramflash::make_board_flash();
-          ASSERT_TRUE(paramflash::load_flash_file(F, f2));
-          app::ParamStore s2(f2);
-          ASSERT_EQ(s2.load(&sp), app::StoreStatus::kOk);
-          EXPECT_TRUE(same(sp.params, new_set));
-          EXPECT_EQ(s2.valid_copies(), 2);
-          std::ofstream o(F, std::ios::binary | std::ios::trunc);  // restore for the next iterations
-          o.write(reinterpret_cast<const char*>(before.data()), static_cast<std::streamsize>(before.size()));
-        }
-      }
-    }
-    // A cut before the last programmed byte keeps the old set; the read-back of the new one can only
-    // be found once the CRC is complete, and the last op (the final page) can still be cut part way.
-    EXPECT_GE(old_seen, static_cast<int>(8 * (ops - 1))) << "prior copies " << prior_copies;
-    EXPECT_GE(new_seen, 8) << "the uncut save";
-  }
-}
-
-TEST(CalibrateStore, EstimatesTheFirmwareWouldRefuseAreNotStored) {
-  const std::string F = tmpdir() + "/refuse.bin";
-  fs::remove(F);
-  hal_emu::EmuFlash fl = paramflash::make_board_flash();
-  ImuParams p = table2_like(1.0);
-  p.S_g(2, 2) = -1.0;  // I + S_g singular
-  EXPECT_THROW(paramflash::store_to_flash_file(F, fl, p, 1.0, 1.0), std::runtime_error);
-  p = table2_like(1.0);
-  p.b_a_mps2.x() = std::nan("");
-  EXPECT_THROW(paramflash::store_to_flash_file(F, fl, p, 1.0, 1.0), std::runtime_error);
-  EXPECT_FALSE(fs::exists(F));
-  app::ParamStore st(fl);
-  app::StoredParams sp;
-  EXPECT_EQ(st.load(&sp), app::StoreStatus::kEmpty);
 }

@@ -4,7 +4,7 @@
 # themselves are read from a full run (see the module's closing notes), never asserted on time.
 file(GLOB RINS_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 set(RINS_BENCH_LIBS)
-foreach(lib rins_emulator rins_hal_emu rins_app rins_calib rins_nav rins_io rins_link rins_host rins_fw_common)
+foreach(lib rins_harness rins_emulator rins_hal_emu rins_app rins_calib rins_nav rins_io rins_link rins_host rins_fw_common)
   if(TARGET ${lib})
     list(APPEND RINS_BENCH_LIBS ${lib})
   endif()

@@ -4,16 +4,17 @@
 //  - one epoch's measurement update: 3 sequential scalar Joseph updates (position rows, the
 //    default) and 6 (with the velocity rows, the target replay's configuration);
 //  - one navigation cycle of the filter's ISR part (F rows + Phi accumulation);
-//  - the whole default calibration in-process: 2100 s of 4 kHz frames -> io front end ->
-//    compensation -> nav -> 43-state filter (scenarios/paper-table2.toml), one core.
+//  - the whole default calibration in-process through the emulation harness (what rins-emu
+//    calibrate runs): 2100 s of 4 kHz frames -> emulated board -> app::Firmware (EMIF reader, front
+//    end, compensation, alignment, strapdown, the 43-state filter) (scenarios/paper-table2.toml), one core.
 #include <benchmark/benchmark.h>
 
 #include <memory>
 #include <random>
 #include <string>
 
-#include "../../emulator/cli/calibrate_runner.h"
 #include "calib/error_model.h"
+#include "emu/harness.h"
 #include "calib/filter.h"
 #include "nav/attitude.h"
 
@@ -117,10 +118,10 @@ void BM_WholeDefaultCalibration(benchmark::State& st) {
   const std::string file = std::string(__FILE__);
   const std::string root = file.substr(0, file.rfind("/tests/bench/"));
   const rins::emu::Scenario s = rins::emu::load_scenario(root + "/scenarios/paper-table2.toml");
-  rins::emu::calrun::RunOptions o;
+  rins::emu::HarnessOptions o;
   o.convergence = false;
   for (auto _ : st) {
-    const auto r = rins::emu::calrun::run_calibration(s, o);
+    const auto r = rins::emu::run_calibration(s, o);
     benchmark::DoNotOptimize(r.estimate.b_g_radps.data());
   }
 }

@@ -1,8 +1,8 @@
 rins_add_gtest(calib_test SOURCES model_fd_test.cpp filter_linear_test.cpp robustness_test.cpp reference_attitude_test.cpp
-               LIBS rins_calib rins_nav rins_emulator rins_io)
+               LIBS rins_harness rins_calib rins_nav rins_emulator rins_io)
 # Monte Carlo and end-to-end runs: Release CI pass only.
 rins_add_gtest(calib_slow_test SOURCES filter_linear_mc_test.cpp end_to_end_test.cpp
-               LIBS rins_calib rins_nav rins_emulator rins_io LABELS slow TIMEOUT 900)
+               LIBS rins_harness rins_calib rins_nav rins_emulator rins_io LABELS slow TIMEOUT 900)
 # rins-emu montecarlo reports what the individual calibrate runs give (errors against each run's
 # truth.json, the biases at the end of the run), two seeds of the Table 2 scenario.
 if(TARGET rins-emu)

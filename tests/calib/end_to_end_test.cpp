@@ -1,5 +1,5 @@
-// Issue 5 "must show" 2 (partial, the groups that meet it today): the whole online procedure on the
-// Table 2 scenario (frames -> io -> compensation -> nav -> filter), seed 1, two passes as the demo.
+// The whole online procedure on the Table 2 scenario through the emulation harness (app::Firmware
+// with its self-calibration on the emulated board), seed 1, two boots as the demo.
 // Asserted against truth: Kw within 0.006 (m/s^2)/(rad/s), gyro and accel scale within 3 ppm, gyro
 // misalignment within 15 arcsec, accel misalignment within 9 arcsec, accel lag within 0.05 ms,
 // lever-arm sum within 2 mm, no gated update, and every error within 3 of its own sigma (the
@@ -13,7 +13,8 @@
 #include <cstdio>
 #include <string>
 
-#include "../../emulator/cli/calibrate_runner.h"
+#include "common/units.h"
+#include "emu/harness.h"
 
 using namespace rins;
 using namespace rins::emu;
@@ -30,12 +31,14 @@ Scenario table2_scenario() {
 
 TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
   const Scenario s = table2_scenario();
-  calrun::RunOptions o;
+  HarnessOptions o;
   o.convergence = false;
   o.passes = 2;
-  const calrun::RunResult r = calrun::run_calibration(s, o);
+  const RunResult r = run_calibration(s, o);
   EXPECT_EQ(r.diag.gated, 0u);
   EXPECT_EQ(r.diag.recoveries, 0u);
+  EXPECT_EQ(r.passes, 2);
+  EXPECT_EQ(r.reference_attitude_from_pass, 2);
   auto err = [&](const char* name) {
     const int i = imu_param_index(name);
     return std::fabs(imu_param_si(r.estimate, i) - imu_param_si(r.truth, i)) /
@@ -69,12 +72,12 @@ TEST(CalibEndToEnd, NoiseFreeTable2TruthIsRecoveredWithinHalfSigma) {
   s.noise.gyro_bias_instability_dph = 0.0;
   s.noise.accel_vrw_ugpsHz = 0.0;
   s.noise.accel_bias_instability_ug = 0.0;
-  calrun::RunOptions o;
+  s.filter.gyro_arw_dpsh = 1e-4;  // the filter keeps a paper-grade noise model
+  s.filter.accel_vrw_ugpsHz = 2.0;
+  HarnessOptions o;
   o.convergence = false;
   o.passes = 2;
-  o.filter_gyro_arw_rad_per_sqrt_s = 1e-4 * units::kDpsh_radps;
-  o.filter_accel_vrw_mps_per_sqrt_s = 2.0 * units::kUgpsHz_mps2;
-  const calrun::RunResult r = calrun::run_calibration(s, o);
+  const RunResult r = run_calibration(s, o);
   EXPECT_EQ(r.diag.gated, 0u);
   double worst = 0.0;
   for (int i = 0; i < kNumImuParams; ++i) {

@@ -90,7 +90,7 @@ Computed computed_from_error(const Nominal& n, const VecN<kNumStates>& e, bool i
   sensors(n, &w_m, &wd_m, &f_m, indep_rate);
   c.w = compensate_gyro_rate(c.m, w_m);
   c.wd = c.m.Gg * wd_m;
-  // Independent (commanded) rate for the Kw term, evaluated at t - dt_hat (calibrate_runner.h).
+  // Independent (commanded) rate for the Kw term, evaluated at t - dt_hat.
   c.f1 = compensate_accel_point(c.m, f_m, indep_rate ? Vec3(n.w - est.accel_lag_s * n.wd) : c.w);
   c.f = compensate_accel_lag_size(c.m, c.f1, c.w, c.wd);
   return c;

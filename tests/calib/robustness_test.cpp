@@ -8,7 +8,8 @@
 #include <fstream>
 #include <string>
 
-#include "../../emulator/cli/calibrate_runner.h"
+#include "common/units.h"
+#include "emu/harness.h"
 
 using namespace rins;
 using namespace rins::emu;
@@ -39,11 +40,11 @@ std::string static_rows(double rate_hz, double dur_s) {
 std::string error_of(const std::string& csv) {
   Scenario s = default_scenario();
   s.site.lat_deg = 28.2;
-  calrun::RunOptions o;
+  HarnessOptions o;
   o.imu_csv = csv;
   try {
-    calrun::run_calibration(s, o);
-  } catch (const calrun::CalibInputError& e) {
+    run_calibration(s, o);
+  } catch (const HarnessInputError& e) {
     return e.what();
   }
   return "";

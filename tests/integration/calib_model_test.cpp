@@ -73,7 +73,7 @@ Stage4 run_stage4(const Vec3& lo, const Vec3& li) {
           std::max(r.max_coriolis_pred_mps2, (2.0 * wie_b.cross(st.omega_tb_b_radps)).cross(lo + li).norm());
     }
     // (c) the runner's rate at the measurement instant: mean of the cycle + half-cycle extrapolation
-    // with wdot from the two half-cycle means (calibrate_runner.h path_cycle()).
+    // with wdot from the two half-cycle means.
     const emu::Increment full = truth.interval_len(t - T, T);
     const emu::Increment h1 = truth.interval_len(t - T, 0.5 * T), h2 = truth.interval_len(t - 0.5 * T, 0.5 * T);
     const Vec3 w = full.dtheta_rad / T;

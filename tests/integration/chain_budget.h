@@ -157,7 +157,7 @@ inline CycleSource truth_source(const emu::TruthModel& truth, double t_stop_s) {
   };
 }
 
-// Stage 2 chain: frames -> decode -> FrontEnd (the calibrate_runner's wiring), aligned samples.
+// Stage 2 chain: frames -> decode -> FrontEnd (the firmware front end wiring), aligned samples.
 struct FrameChain {
   std::unique_ptr<emu::FrameGenerator> gen;
   io::FrontEnd fe;
@@ -175,7 +175,7 @@ struct FrameChain {
     fc.fog_delay_samples = static_cast<int>(std::lround(s.board.fog_delay_s * s.board.frame_rate_hz));
     fe.configure(fc);
   }
-  // Next non-priming aligned cycle; t_end as in calibrate_runner.h ((20 cyc - delay) Ts).
+  // Next non-priming aligned cycle; t_end = (20 cyc - delay) Ts.
   bool next(Vec3* dth, Vec3* dv, double* t_end) {
     for (;;) {
       io::Slot slots[kN];

@@ -301,7 +301,7 @@ void Harness::boot() {
     B.gen = std::make_unique<FrameGenerator>(s_, opt_.seed, go);
     B.sink = std::make_unique<TruthSink>(B.gen->truth());
     B.board->set_motion_sink(B.sink.get());
-    B.src = std::make_unique<hal_emu::FrameSourceRef<FrameGenerator>>(*B.gen);
+    B.src = std::make_unique<hal_emu::FrameSourceRef<FrameGenerator>>(*B.gen, true);  // intact frames
   }
   B.board->set_frame_source(B.src.get());
   if (!flash_.empty() && !B.board->flash().load_image(flash_))
@@ -415,6 +415,7 @@ void Harness::finish_boot_result() {
 
 void Harness::end_boot() {
   if (!bb_ && !lb_) return;
+  last_time_s_ = processor().time_s();
   finish_boot_result();
   if (bb_) {
     flash_ = bb_->board->flash().raw();
@@ -443,6 +444,25 @@ void Harness::run(HarnessObserver* obs) {
     if (obs) obs->on_boot_end(boots_);
     end_boot();
   }
+}
+
+void Harness::require_result() const {
+  if (have_result_ && completed_ >= opt_.passes) return;
+  const double need = s_.total_duration_s();
+  const double got = last_time_s_;
+  if (!opt_.imu_csv.empty() && got < need)
+    throw HarnessInputError(opt_.imu_csv + ": input too short: data end at t = " + std::to_string(got) +
+                            " s, the scenario's timeline (coarse + fine alignment + rotation path) needs " +
+                            std::to_string(need) + " s");
+  throw std::runtime_error("the self-calibration did not complete (" + std::to_string(completed_) + " of " +
+                           std::to_string(opt_.passes) + " boots)");
+}
+
+RunResult run_calibration(const Scenario& s, const HarnessOptions& o) {
+  Harness h(s, o);
+  h.run();
+  h.require_result();
+  return h.result();
 }
 
 }  // namespace rins::emu

@@ -90,6 +90,9 @@ class Harness {
   bool have_result() const { return have_result_; }
   const RunResult& result() const { return result_; }
   int completed_selfcals() const { return completed_; }
+  // After run(): throws unless every boot completed its self-calibration (HarnessInputError for an
+  // increment log too short for the scenario's timeline, std::runtime_error otherwise).
+  void require_result() const;
 
   const Scenario& scenario() const { return s_; }
   const app::FirmwareConfig& firmware_config() const { return fw_cfg_; }
@@ -111,6 +114,7 @@ class Harness {
   std::unique_ptr<LogBoot> lb_;
   int boots_ = 0;
   int completed_ = 0;
+  double last_time_s_ = 0.0;  // cycle time at the end of the last boot
   bool first_calibrated_start_ = false;
   int reference_from_ = 0;
   bool have_result_ = false;
@@ -121,5 +125,10 @@ class Harness {
   double next_conv_t_ = -1.0;
   std::vector<std::vector<double>> conv_;
 };
+
+// Every boot of a harness; the result of the last one. Throws HarnessInputError on bad input (an
+// increment log too short for the scenario's timeline included) and std::runtime_error when a boot's
+// self-calibration did not complete.
+RunResult run_calibration(const Scenario& s, const HarnessOptions& o);
 
 }  // namespace rins::emu
