@@ -45,7 +45,7 @@ void encode_frame(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
   put32(out + 60, crc32(out, kFrameCheckedBytes));
 }
 
-FrameDecode decode_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f) {
+void parse_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f) {
   f->seq = get16(in + 2);
   for (int i = 0; i < 3; ++i) f->fog_counts[i] = to_i32(get32(in + 4 + 4 * i));
   for (int i = 0; i < 3; ++i) f->fog_status[i] = get16(in + 16 + 2 * i);
@@ -57,6 +57,10 @@ FrameDecode decode_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f) {
   f->enc_inner_age_us = get16(in + 46);
   f->time_us = get32(in + 48);
   f->seq_tail = get16(in + 56);
+}
+
+FrameDecode decode_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f) {
+  parse_frame(in, f);
   if (get16(in + 0) != kFrameSync) return FrameDecode::kBadSync;
   // A read that straddles an FPGA update mixes two samples: head and tail sequence differ (and the
   // check word fails too). Report it as torn so the reader can re-read instead of dropping it.

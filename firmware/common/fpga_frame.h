@@ -60,5 +60,7 @@ enum class FrameDecode : std::uint8_t { kOk, kBadSync, kBadCheck, kTorn };
 void encode_frame(const FpgaFrame& f, std::uint8_t out[kFrameBytes]);
 // Decodes and validates: sync, then seq == seq_tail (torn), then the check word. Fields are filled even on error.
 FrameDecode decode_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f);
+// The fields only, no validation (decode_frame's first step; for frames known to be intact).
+void parse_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f);
 
 }  // namespace rins

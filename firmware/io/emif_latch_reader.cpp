@@ -27,10 +27,11 @@ EmifLatchReader::ReadResult EmifLatchReader::read_head(FpgaFrame* f) {
   FrameDecode first = FrameDecode::kOk;
   FrameDecode r = FrameDecode::kOk;
   for (int attempt = 0; attempt <= max_rereads_; ++attempt) {
+    std::uint16_t words[fpga::kWindowWords];
+    emif_.read_words16(fpga::kRegWindow, words, fpga::kWindowWords);
     for (std::uint16_t w = 0; w < fpga::kWindowWords; ++w) {
-      const std::uint16_t v = emif_.read16(static_cast<std::uint16_t>(fpga::kRegWindow + w));
-      bytes[2 * w] = static_cast<std::uint8_t>(v & 0xFFu);
-      bytes[2 * w + 1] = static_cast<std::uint8_t>(v >> 8);
+      bytes[2 * w] = static_cast<std::uint8_t>(words[w] & 0xFFu);
+      bytes[2 * w + 1] = static_cast<std::uint8_t>(words[w] >> 8);
     }
     r = decode_frame(bytes, f);
     if (attempt == 0) first = r;

@@ -12,7 +12,8 @@ class EmuBoard::Impl final : public hal::FpgaEmif,
  public:
   explicit Impl(EmuBoard& b) : b_(b), uart_(b), link_(b) {}
   // FpgaEmif
-  std::uint16_t read16(std::uint16_t addr) override {
+  // One EMIF read: an injected ISR stall first, then the access time, then the FPGA's answer.
+  std::uint16_t word(std::uint16_t addr) {
     if (b_.in_isr_ && b_.stall_due_ns_ > 0) {
       const std::uint64_t s = b_.stall_due_ns_;
       b_.stall_due_ns_ = 0;
@@ -20,6 +21,20 @@ class EmuBoard::Impl final : public hal::FpgaEmif,
     }
     b_.charge(addr >= hal::fpga::kRegWindow ? b_.cfg_.emif_access_ns : b_.cfg_.reg_access_ns);
     return b_.fpga_.read16(addr);
+  }
+  std::uint16_t read16(std::uint16_t addr) override { return word(addr); }
+  // The same accesses as n read16 calls, without the interface call per word. Inside the read
+  // window with no stall due and no board event before the last word's access time, nothing can
+  // change between the words: all n at once, the clock advanced by their access times.
+  void read_words16(std::uint16_t first, std::uint16_t* out, std::uint16_t n) override {
+    const std::uint64_t t_end = b_.clock_.now_ns() + static_cast<std::uint64_t>(n) * b_.cfg_.emif_access_ns;
+    if (first >= hal::fpga::kRegWindow && first + n <= hal::fpga::kRegWindow + hal::fpga::kWindowWords &&
+        !(b_.in_isr_ && b_.stall_due_ns_ > 0) && t_end < b_.clock_.next_event_ns()) {
+      b_.clock_.run_until(t_end);
+      b_.fpga_.read_window(first - hal::fpga::kRegWindow, out, n);
+      return;
+    }
+    for (std::uint16_t i = 0; i < n; ++i) out[i] = word(static_cast<std::uint16_t>(first + i));
   }
   void write16(std::uint16_t addr, std::uint16_t v) override {
     b_.charge(b_.cfg_.reg_access_ns);
@@ -249,8 +264,7 @@ void EmuBoard::dispatch_irq() {
   }
 }
 
-void EmuBoard::charge(std::uint64_t ns) {
-  const std::uint64_t target = clock_.now_ns() + ns;
+void EmuBoard::charge_events(std::uint64_t target) {
   while (clock_.next_event_ns() <= target) clock_.run_next();
   clock_.run_until(target);
 }

@@ -6,10 +6,16 @@ namespace rins::hal_emu {
 
 namespace fpga = hal::fpga;
 
-void FpgaModel::modify(std::uint64_t n, std::uint8_t bytes[kFrameBytes]) {
+bool FpgaModel::modify(std::uint64_t n, std::uint8_t bytes[kFrameBytes]) {
+  // No fault touches frame n: the bytes pass unchanged (and unchecked).
+  if (!flag_next_overflow_ && n < faults_.seq_jump_at && !have_frozen_enc_ &&
+      !(n >= faults_.stale_encoder_from && n < faults_.stale_encoder_to) &&
+      (faults_.fog_invalid.empty() || faults_.fog_invalid.count(n) == 0) &&
+      (faults_.corrupt_check.empty() || faults_.corrupt_check.count(n) == 0))
+    return false;
   FpgaFrame f;
   const bool ok = decode_frame(bytes, &f) == FrameDecode::kOk;
-  if (!ok) return;  // source frame already damaged: pass through as is
+  if (!ok) return true;  // source frame already damaged: pass through as is
   bool changed = false;
   if (flag_next_overflow_) {
     f.flags |= kFlagFifoOverflow;
@@ -49,6 +55,7 @@ void FpgaModel::modify(std::uint64_t n, std::uint8_t bytes[kFrameBytes]) {
     bytes[5] ^= 0x10u;  // one bit of fog_counts[0]; the check word no longer matches
     ++c_.faults_applied;
   }
+  return true;
 }
 
 void FpgaModel::push(const Entry& e) {
@@ -60,9 +67,14 @@ void FpgaModel::push(const Entry& e) {
     return;
   }
   Entry x = e;
-  modify(e.index, x.bytes);
+  const bool touched = modify(e.index, x.bytes);
   fifo_.push_back(x);
   ++c_.pushed;
+  if (src_intact_ && !touched) {  // an intact source frame, unchanged: no check needed
+    parse_frame(x.bytes, &last_);
+    have_last_ = true;
+    return;
+  }
   FpgaFrame f;
   if (decode_frame(x.bytes, &f) == FrameDecode::kOk) {
     last_ = f;
@@ -104,6 +116,11 @@ bool FpgaModel::latch() {
 }
 
 std::uint16_t FpgaModel::read16(std::uint16_t addr) {
+  if (addr >= fpga::kRegWindow && addr < fpga::kRegWindow + fpga::kWindowWords) {
+    ++c_.word_reads;
+    if (fifo_.empty()) return 0;
+    return window_word(addr - fpga::kRegWindow);
+  }
   switch (addr) {
     case fpga::kRegId:
       return fpga::kFpgaId;
@@ -127,32 +144,44 @@ std::uint16_t FpgaModel::read16(std::uint16_t addr) {
     default:
       break;
   }
-  if (addr >= fpga::kRegWindow && addr < fpga::kRegWindow + fpga::kWindowWords) {
-    ++c_.word_reads;
-    if (fifo_.empty()) return 0;
-    const int w = addr - fpga::kRegWindow;
-    if (w == 0) ++head_pass_;
-    const Entry& h = fifo_.front();
-    const std::uint8_t* b = h.bytes;
-    std::uint8_t tmp[kFrameBytes];
-    const bool torn = (faults_.torn_always.count(h.index) != 0) ||
-                      (faults_.torn_once.count(h.index) != 0 && head_pass_ <= 1);
-    if (torn && w >= 16) {
-      // The second half of the window was updated by the next sample before it was read: take
-      // that half from the next frame in the FIFO, or from this frame with seq_tail advanced.
-      if (fifo_.size() > 1) {
-        b = fifo_[1].bytes;
-      } else {
-        std::memcpy(tmp, h.bytes, kFrameBytes);
-        tmp[56] = static_cast<std::uint8_t>(tmp[56] + 1u);
-        b = tmp;
-      }
-    }
-    std::uint16_t v = static_cast<std::uint16_t>(b[2 * w] | (b[2 * w + 1] << 8));
-    if (w == 3 && faults_.corrupt_read_once.count(h.index) != 0 && head_pass_ <= 1) v ^= 0x0100u;
-    return v;
-  }
   return 0;  // unmapped: reads 0
+}
+
+std::uint16_t FpgaModel::window_word(int w) {
+  if (w == 0) ++head_pass_;
+  const Entry& h = fifo_.front();
+  const std::uint8_t* b = h.bytes;
+  std::uint8_t tmp[kFrameBytes];
+  if (fault_cache_index_ != h.index || fault_cache_pass_ != head_pass_) {  // once per read pass
+    fault_cache_index_ = h.index;
+    fault_cache_pass_ = head_pass_;
+    fault_torn_ = (faults_.torn_always.count(h.index) != 0) ||
+                  (faults_.torn_once.count(h.index) != 0 && head_pass_ <= 1);
+    fault_flip_ = faults_.corrupt_read_once.count(h.index) != 0 && head_pass_ <= 1;
+  }
+  if (fault_torn_ && w >= 16) {
+    // The second half of the window was updated by the next sample before it was read: take that
+    // half from the next frame in the FIFO, or from this frame with seq_tail advanced.
+    if (fifo_.size() > 1) {
+      b = fifo_[1].bytes;
+    } else {
+      std::memcpy(tmp, h.bytes, kFrameBytes);
+      tmp[56] = static_cast<std::uint8_t>(tmp[56] + 1u);
+      b = tmp;
+    }
+  }
+  std::uint16_t v = static_cast<std::uint16_t>(b[2 * w] | (b[2 * w + 1] << 8));
+  if (w == 3 && fault_flip_) v ^= 0x0100u;
+  return v;
+}
+
+void FpgaModel::read_window(int first_w, std::uint16_t* out, int n) {
+  c_.word_reads += static_cast<std::uint64_t>(n);
+  if (fifo_.empty()) {
+    for (int i = 0; i < n; ++i) out[i] = 0;
+    return;
+  }
+  for (int i = 0; i < n; ++i) out[i] = window_word(first_w + i);
 }
 
 void FpgaModel::write16(std::uint16_t addr, std::uint16_t value) {

@@ -23,6 +23,12 @@ class FpgaEmif {
  public:
   virtual std::uint16_t read16(std::uint16_t word_addr) = 0;
   virtual void write16(std::uint16_t word_addr, std::uint16_t value) = 0;
+  // n consecutive words from first_addr, one bus cycle each, in address order: exactly n read16
+  // calls (the default). A port may implement it with fewer calls through the interface; the bus
+  // sees the same accesses.
+  virtual void read_words16(std::uint16_t first_addr, std::uint16_t* out, std::uint16_t n) {
+    for (std::uint16_t i = 0; i < n; ++i) out[i] = read16(static_cast<std::uint16_t>(first_addr + i));
+  }
 
  protected:
   ~FpgaEmif() = default;

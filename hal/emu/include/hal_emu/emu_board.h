@@ -88,11 +88,19 @@ class EmuBoard {
   std::vector<std::uint8_t> host_receive();
 
   // Advances virtual time by ns (HAL access cost), servicing events and preempting interrupts.
-  void charge(std::uint64_t ns);
+  void charge(std::uint64_t ns) {
+    const std::uint64_t target = clock_.now_ns() + ns;
+    if (target < clock_.next_event_ns()) {  // no event in between: time only moves
+      clock_.run_until(target);
+      return;
+    }
+    charge_events(target);
+  }
 
  private:
   class Impl;
   friend class Impl;
+  void charge_events(std::uint64_t target_ns);
   void on_latch();
   void on_edge();
   void dispatch_irq();

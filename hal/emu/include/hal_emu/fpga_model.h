@@ -20,15 +20,20 @@ class FrameSource {
  public:
   virtual ~FrameSource() = default;
   virtual bool next(std::uint8_t out[kFrameBytes]) = 0;
+  // Every frame it gives is intact (valid sync, seq and check word): the emulator's generator. The
+  // FPGA model then skips re-checking the frames no fault touches.
+  virtual bool intact() const { return false; }
 };
 template <class T>
 class FrameSourceRef final : public FrameSource {
  public:
-  explicit FrameSourceRef(T& src) : src_(src) {}
+  explicit FrameSourceRef(T& src, bool intact = false) : src_(src), intact_(intact) {}
   bool next(std::uint8_t out[kFrameBytes]) override { return src_.next(out); }
+  bool intact() const override { return intact_; }
 
  private:
   T& src_;
+  bool intact_;
 };
 
 // Faults keyed by the source frame index n (0 = first frame pulled from the source).
@@ -60,7 +65,13 @@ struct FpgaCounters {
 class FpgaModel final : public hal::FpgaEmif {
  public:
   explicit FpgaModel(int fifo_depth = 64) : depth_(fifo_depth < 1 ? 1 : fifo_depth) {}
-  void set_source(FrameSource* src) { src_ = src; }
+  // Words [first_w, first_w + n) of the read window as n read16 calls in a row would return them
+  // (no time passes between them: the caller has checked that no event falls inside).
+  void read_window(int first_w, std::uint16_t* out, int n);
+  void set_source(FrameSource* src) {
+    src_ = src;
+    src_intact_ = src != nullptr && src->intact();
+  }
   FrameFaults& faults() { return faults_; }
   // One latch tick: pulls the next frame from the source into the FIFO (applying faults).
   // Returns false once the source is exhausted (the latch stops: STATUS.RUNNING cleared).
@@ -81,10 +92,13 @@ class FpgaModel final : public hal::FpgaEmif {
     std::uint64_t index;
   };
   void push(const Entry& e);
-  void modify(std::uint64_t n, std::uint8_t bytes[kFrameBytes]);
+  std::uint16_t window_word(int w);  // word w of the head frame (FIFO not empty), read faults applied
+  // Applies the faults keyed to frame n; false when none touched it (bytes unchanged, not checked).
+  bool modify(std::uint64_t n, std::uint8_t bytes[kFrameBytes]);
 
   int depth_;
   FrameSource* src_ = nullptr;
+  bool src_intact_ = false;
   FrameFaults faults_;
   std::deque<Entry> fifo_;
   bool running_ = true;
@@ -95,6 +109,10 @@ class FpgaModel final : public hal::FpgaEmif {
   bool have_held_ = false;
   Entry held_{};  // swap_with_next
   int head_pass_ = 0;  // read passes of the head frame
+  // The head frame's read faults, looked up once per read pass (index, pass) instead of per word.
+  std::uint64_t fault_cache_index_ = UINT64_MAX;
+  int fault_cache_pass_ = -1;
+  bool fault_torn_ = false, fault_flip_ = false;
   bool have_frozen_enc_ = false;
   std::uint32_t frozen_outer_ = 0, frozen_inner_ = 0, frozen_time_us_ = 0;
   FpgaFrame last_{};
