@@ -63,6 +63,7 @@ bool CycleProcessor::take_save(ImuParams* params, ParamMeta* meta) {
 }
 
 void CycleProcessor::process(const IncrementCycle& cyc, const PathStatus& path) {
+  mark(Stage::kInput);
   if (cyc.n < 1 || cyc.n > IncrementCycle::kMaxSamples || cyc.dtheta_rad == nullptr || cyc.dv_mps == nullptr ||
       !(cyc.dt_s > 0.0) || !(cyc.dt_s < 1.0)) {
     ++c_.rejected_cycles;

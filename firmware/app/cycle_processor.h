@@ -101,7 +101,8 @@ struct ProcessorCounters {
 };
 
 // Per-stage markers for timing probes (the target timing image measures each stage's cost).
-enum class Stage : std::uint8_t { kCompensation = 0, kModeWork = 1, kSelfCal = 2, kOutput = 3 };
+// kInput: a cycle was handed to process() (what ran before it: EMIF reader and front end).
+enum class Stage : std::uint8_t { kCompensation = 0, kModeWork = 1, kSelfCal = 2, kOutput = 3, kInput = 4 };
 class StageProbe {
  public:
   virtual void mark(Stage finished_stage) = 0;
