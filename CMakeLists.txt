@@ -2,8 +2,9 @@ cmake_minimum_required(VERSION 3.25)
 project(rins VERSION 0.1.0 LANGUAGES C CXX)
 
 # rins: firmware and tools for a dual-axis rotational INS that self-calibrates its IMU online.
-# Layout: firmware/ (target code, strict rules), hal/ (HAL interface + ports), emulator/ (board and
-# sensor emulation, rins-emu), host/ (link transports, rins CLI), tests/.
+# Layout: firmware/ (target code, strict rules), hal/ (HAL interface + board ports), targets/ (the
+# firmware images per board, target builds only), emulator/ (board and sensor emulation, rins-emu),
+# host/ (link transports, rins CLI), tests/.
 
 option(RINS_BUILD_TESTS "Build the unit and system tests" ON)
 option(RINS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
@@ -33,6 +34,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # Firmware: built for the host here, for a target with a toolchain file (toolchains/).
 add_subdirectory(firmware)
 add_subdirectory(hal)
+add_subdirectory(targets)
 
 if(RINS_BUILD_HOST_TOOLS)
   add_subdirectory(emulator)

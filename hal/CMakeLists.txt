@@ -1,9 +1,10 @@
-# HAL interface (header-only) and its ports: emu (emulated board, host only), mps2 (Cortex-M7 under
+# HAL interface (header-only) and its board ports: emu (emulated board, host only), replay (recorded
+# frames through a RAM FIFO: the timing image and its host reference), mps2 (Cortex-M7 under
 # QEMU), c6748 (TI C6748 navigation DSP board, TI compiler only).
 add_library(rins_hal INTERFACE)
 target_include_directories(rins_hal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(rins_hal INTERFACE rins_fw_common)
-foreach(port emu mps2 c6748)
+foreach(port emu replay mps2 c6748)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${port}/CMakeLists.txt)
     add_subdirectory(${port})
   endif()

@@ -15,12 +15,17 @@ SYSCLK_HZ = 25_000_000
 NS_PER_TICK = 1e9 / SYSCLK_HZ
 INSTR_PER_TICK = NS_PER_TICK / (1 << ICOUNT_SHIFT)
 
-STAGES = ["ingest", "frontend", "comp", "mech", "filter_isr", "filter_slice", "cycle", "frame"]
+STAGES = ["input", "comp", "mode_work", "selfcal_isr", "output", "isr", "background", "cycle"]
+MODES = ["boot", "coarse", "fine", "selfcal", "nav", "fault"]
 CALIB_FMT = "<8s 4I 34d 34d"
 CALIB_SIZE = struct.calcsize(CALIB_FMT)
 RESULT_FMT = "<4I d 4d 3d 3d 3d"
 RESULT_SIZE = struct.calcsize(RESULT_FMT)
-SUMMARY_HEAD_FMT = "<8s 6I"
+SUMMARY_HEAD_FMT = "<8s 17I 6I I"
+SUMMARY_FIELDS = ["cycles", "frames", "bad_frames", "rejected_cycles", "stamp_overhead_ticks",
+                  "stack_peak_bytes", "final_mode", "mode_changes", "selfcal_runs", "selfcal_finished",
+                  "param_saves", "stages_done", "path_fault", "output_records", "motion_acks",
+                  "overrun_late", "catchup_cycles"]
 STAGE_FMT = "<2I Q"
 
 
@@ -40,12 +45,14 @@ def run_qemu(elf, semihost_args, timeout_s=600, cwd=None, shift=ICOUNT_SHIFT):
 
 
 def read_results(path):
-    """Returns (list of result tuples, summary dict) of a replay output file; the summary has the
-    calibration record under "calib" (None if the run did not write it)."""
+    """Returns (list of result tuples, summary dict) of a replay output file. The summary has the
+    calibration record under "calib" (None if the run did not write it), the per-mode per-stage
+    timing under "modes" (mode -> stage -> worst_ticks / worst_at / total_ticks, and "cycles"), and
+    per stage over all modes under "stages"."""
     data = open(path, "rb").read()
     head = struct.calcsize(SUMMARY_HEAD_FMT)
     stage = struct.calcsize(STAGE_FMT)
-    sum_size = head + stage * len(STAGES)
+    sum_size = head + stage * len(STAGES) * len(MODES)
     calib = None
     body = len(data) - sum_size
     if body >= CALIB_SIZE and (body - CALIB_SIZE) % RESULT_SIZE == 0 and \
@@ -60,15 +67,23 @@ def read_results(path):
     n = body // RESULT_SIZE
     recs = [struct.unpack_from(RESULT_FMT, data, i * RESULT_SIZE) for i in range(n)]
     s = data[len(data) - sum_size:]
-    magic, cycles, frames, bad, rejected, overhead, stack = struct.unpack_from(SUMMARY_HEAD_FMT, s)
-    if magic != b"RINSSUM1":
-        raise ValueError("%s: bad summary magic %r" % (path, magic))
-    stages = {}
-    for i, name in enumerate(STAGES):
-        worst, at, total = struct.unpack_from(STAGE_FMT, s, head + i * stage)
-        stages[name] = {"worst_ticks": worst, "worst_at": at, "total_ticks": total}
-    summary = {"calib": calib, "cycles": cycles, "frames": frames, "bad_frames": bad, "rejected_cycles": rejected,
-               "stamp_overhead_ticks": overhead, "stack_peak_bytes": stack, "stages": stages}
+    h = struct.unpack_from(SUMMARY_HEAD_FMT, s)
+    if h[0] != b"RINSSUM2":
+        raise ValueError("%s: bad summary magic %r" % (path, h[0]))
+    summary = dict(zip(SUMMARY_FIELDS, h[1:1 + len(SUMMARY_FIELDS)]))
+    mode_cycles = h[1 + len(SUMMARY_FIELDS):1 + len(SUMMARY_FIELDS) + len(MODES)]
+    modes = {}
+    stages = {n: {"worst_ticks": 0, "worst_at": 0, "total_ticks": 0} for n in STAGES}
+    for m, mname in enumerate(MODES):
+        modes[mname] = {"cycles": mode_cycles[m]}
+        for i, name in enumerate(STAGES):
+            worst, at, total = struct.unpack_from(STAGE_FMT, s, head + (m * len(STAGES) + i) * stage)
+            modes[mname][name] = {"worst_ticks": worst, "worst_at": at, "total_ticks": total}
+            a = stages[name]
+            if worst > a["worst_ticks"]:
+                a["worst_ticks"], a["worst_at"] = worst, at
+            a["total_ticks"] += total
+    summary.update({"calib": calib, "modes": modes, "stages": stages})
     return recs, summary
 
 

@@ -1,24 +1,36 @@
-// rins-target-scenario: writes a "rins-target-recording/1" file (hal/mps2/replay/replay_format.h) for
-// the target replay tests, and a truth file with the true attitude at the replay's last cycle.
+// rins-target-scenario: writes a "rins-target-recording/2" file (targets/replay/replay_format.h) for
+// the target replay tests (app::Firmware on the replay board, QEMU and host), and a truth file with
+// the true attitude at the replay's last cycle and the true sensor errors.
 //
-// Scenario (static base, ENU, known initial attitude): a level IMU at latitude 45 deg, heading 30 deg,
-// on a dual-axis turntable:  0-10 s static; 10-30 s inner axis (body z) +9 deg/s; 30-35 s static;
-// 35-55 s outer axis (body x) +9 deg/s; 55-60 s static (longer runs repeat the profile).
+// Scenario (static base, ENU): a level IMU at latitude 45 deg, heading 30 deg, on a dual-axis
+// turntable. Timeline as the firmware is configured (ReplayConfig): coarse alignment 0-10 s, fine
+// alignment 10-30 s, then the rotation path (relative to its start at 30 s): 0-10 s static; 10-30 s
+// inner axis (body z) +180 deg at 9 deg/s; 30-35 s static; 35-55 s outer axis (body x) 180 deg;
+// 55-60 s static; then navigation (default duration 92 s: 2 s after the path). The scheduler commands
+// the two stages at 10 s and 35 s of the path; the turns are in the recorded encoders, each starting
+// 20 ms after its stage time (the command's latency).
 // Increments are the exact integrals of omega_ib_b = omega_nb_b + C_n_b omega_ie_n and of
 // f_b = C_n_b (0, 0, g) (composite Simpson, 16 sub-intervals per 250 us sample), quantised the way
 // the FPGA does it: FOG counts are differences of the rounded cumulative angle (no lost LSBs) and
 // arrive 16 samples (4 ms) late; PIGA counters are floor(cumulative dv / LSB) + offset modulo
 // 2^24 (the offset makes them wrap during the run).
 //
-// Gimbal encoders (what app::SelfCalibration takes its kinematics from): the table rotation read as
-// C_b_t = R_x(outer) R_z(inner) (docs/conventions.md), the angles at each frame's time (age 0),
-// 32-bit words (LSB 2^-32 rev).
+// Gimbal encoders (what app::SelfCalibration and the rotation scheduler take the motion from): the
+// table rotation read as C_b_t = R_x(outer) R_z(inner) (docs/conventions.md), the angles at each
+// frame's time (age 0), 32-bit words (LSB 2^-32 rev). The body-x turn after the 180 deg body-z turn
+// reads as the outer encoder going from 0 to -180 deg (R_z(pi) R_x(a) = R_x(-a) R_z(pi)).
 //
 // Sensor errors (interfaces.md section 3, forward sense, applied to the exact increments):
 //   gyro bias (0.01, -0.02, 0.015) deg/h, gyro scale x +20 ppm, accel bias (50, -80, 100) ug,
-//   accel scale z +50 ppm. No noise: the recording is deterministic.
+//   accel scale z +50 ppm. No noise: the recording is deterministic. The firmware boots with the
+//   nominal (all-zero) prior and self-calibrates on the path: paper model, velocity rows, midpoint
+//   Jacobians and the reference attitude forced on (the heaviest configuration of every option, so
+//   the timing budget covers them), noise model ARW 1e-4 deg/sqrt(h), VRW 2 ug/sqrt(Hz).
 //
 // Usage: rins-target-scenario OUT.rec TRUTH.txt [duration_s] [corrupt_frame_index]
+//        rins-target-scenario --config-static LAT_DEG LON_DEG H_M COARSE_S FINE_S OUT.cfg
+//   (the second form writes a ReplayConfig without a rotation path, for a rins-emu recording of a
+//   static scenario such as scenarios/short-static.toml)
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -30,7 +42,7 @@
 #include "common/imu_params.h"
 #include "nav/attitude.h"
 #include "nav/earth.h"
-#include "replay/replay_format.h"
+#include "replay_format.h"
 
 namespace {
 
@@ -46,9 +58,16 @@ constexpr double kPigaLsb = 2.0e-6;  // m/s per pulse
 constexpr std::uint32_t kPigaBits = 24;
 constexpr std::uint32_t kFogDelay = 16;
 constexpr double kRate = 9.0 * kDeg;  // turntable rate, rad/s
-constexpr double kPeriod = 60.0;      // profile period, s
+constexpr double kCoarse = 10.0, kFine = 20.0;  // timeline (s)
+constexpr double kPathStart = kCoarse + kFine;  // the rotation path starts at the end of fine alignment
+constexpr double kPathDuration = 60.0;
+constexpr double kAfterPath = 2.0;              // navigation after the path (default duration)
+// A recorded turn starts this long after its stage time: the firmware commands a stage in the first
+// cycle at or after its time (path start and stage times fall up to 5 ms late each) and the motion
+// controller starts after the command, so the scheduler reads the start angle before the motion.
+constexpr double kStartLatency = 0.02;
 
-// Stage of the profile at time t (s): axis (0 none, 1 inner z, 2 outer x) and start time.
+// Stages of the path (times relative to its start): axis 1 inner z, 2 outer x.
 struct Stage {
   double t0, t1;
   int axis;
@@ -59,12 +78,8 @@ Mat3 table_rotation(double t, Vec3* omega_nb_b) {
   // Rotation of the body relative to its initial attitude (body axes, composed in order).
   Mat3 R = Mat3::Identity();
   *omega_nb_b = Vec3::Zero();
-  if (t <= 0.0) return R;
-  const double n_per = std::floor(t / kPeriod);
-  // Completed periods: each period is Rz(180) then Rx(180) in body axes.
-  const Mat3 per = rins::nav::rot_z(kRate * 20.0) * rins::nav::rot_x(kRate * 20.0);
-  for (int i = 0; i < static_cast<int>(n_per) && i < 100; ++i) R = R * per;
-  const double tp = t - n_per * kPeriod;
+  const double tp = t - kPathStart - kStartLatency;
+  if (tp <= 0.0) return R;
   for (const Stage& s : kStages) {
     if (tp <= s.t0) break;
     const double dur = std::min(tp, s.t1) - s.t0;
@@ -73,6 +88,40 @@ Mat3 table_rotation(double t, Vec3* omega_nb_b) {
     if (tp < s.t1) *omega_nb_b = s.axis == 1 ? Vec3(0, 0, kRate) : Vec3(kRate, 0, 0);
   }
   return R;
+}
+
+// The firmware's configuration (site, timeline, path, prior, self-calibration options).
+rins::replay::ReplayConfig make_config(double lat, double lon, double h, double coarse, double fine, bool path) {
+  rins::replay::ReplayConfig c;
+  std::memset(&c, 0, sizeof c);
+  std::memcpy(c.magic, rins::replay::kConfigMagic, 8);
+  c.lat_rad = lat;
+  c.lon_rad = lon;
+  c.h_m = h;
+  c.coarse_s = coarse;
+  c.fine_s = fine;
+  c.path_rate_radps = kRate;
+  c.path_accel_radps2 = 1000.0;  // the recorded turns start and stop at full rate
+  if (path) {
+    c.n_stages = 2;
+    c.stages[0].axis = 1;  // inner
+    c.stages[0].angle_rad = kRate * (kStages[0].t1 - kStages[0].t0);
+    c.stages[0].t_start_s = kStages[0].t0;
+    c.stages[1].axis = 0;  // outer, read as -180 deg by the encoders (see the file comment)
+    c.stages[1].angle_rad = -kRate * (kStages[1].t1 - kStages[1].t0);
+    c.stages[1].t_start_s = kStages[1].t0;
+    c.path_duration_s = kPathDuration;
+  }
+  using rins::replay::ConfigOption;
+  c.options = rins::replay::kOptSelfCal | rins::replay::kOptVelocityRows | rins::replay::kOptMidpoint |
+              rins::replay::kOptForceReference | rins::replay::kOptLeverSplit;
+  c.cycles_per_step = 20;
+  c.gyro_arw = 1e-4 * kDeg / 60.0;  // 1e-4 deg/sqrt(h)
+  c.accel_vrw = 2.0 * 9.80665e-6;   // 2 ug/sqrt(Hz)
+  c.vel_meas_sigma_mps = std::max(1e-6, kPigaLsb / std::sqrt(12.0));  // as emulator/harness
+  c.reference_attitude_tau_s = 300.0;
+  c.feedback_sigma_ratio = 0.2;
+  return c;  // prior: nominal (zeros)
 }
 
 // Encoder word of an angle (rad, any value): LSB 2^-32 revolution, modulo one revolution.
@@ -126,11 +175,19 @@ void integrate(const Truth& tr, double a, double b, Vec3* dth, Vec3* dv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 8 && std::strcmp(argv[1], "--config-static") == 0) {
+    const rins::replay::ReplayConfig c = make_config(std::atof(argv[2]) * kDeg, std::atof(argv[3]) * kDeg,
+                                                     std::atof(argv[4]), std::atof(argv[5]), std::atof(argv[6]), false);
+    std::FILE* f = std::fopen(argv[7], "wb");
+    if (f == nullptr || std::fwrite(&c, sizeof c, 1, f) != 1) return 1;
+    return std::fclose(f) == 0 ? 0 : 1;
+  }
   if (argc < 3) {
-    std::fprintf(stderr, "usage: rins-target-scenario OUT.rec TRUTH.txt [duration_s] [corrupt_frame]\n");
+    std::fprintf(stderr, "usage: rins-target-scenario OUT.rec TRUTH.txt [duration_s] [corrupt_frame]\n"
+                         "       rins-target-scenario --config-static LAT_DEG LON_DEG H_M COARSE_S FINE_S OUT.cfg\n");
     return 2;
   }
-  const double duration = argc > 3 ? std::atof(argv[3]) : 60.0;
+  const double duration = argc > 3 ? std::atof(argv[3]) : kPathStart + kPathDuration + kAfterPath;
   const long corrupt = argc > 4 ? std::atol(argv[4]) : -1;
   if (!(duration >= 0.1 && duration <= 600.0)) {
     std::fprintf(stderr, "rins-target-scenario: duration_s must be in [0.1, 600], got %s\n", argv[3]);
@@ -160,15 +217,7 @@ int main(int argc, char** argv) {
   h.piga_counter_bits = kPigaBits;
   h.fog_delay_samples = kFogDelay;
   h.sample_dt_s = kDt;
-  h.lat0_rad = kLat;
-  h.lon0_rad = kLon;
-  h.h0_m = kH;
-  const rins::Quat q0(tr.C_b_n0);
-  h.q0_b_n[0] = q0.w();
-  h.q0_b_n[1] = q0.x();
-  h.q0_b_n[2] = q0.y();
-  h.q0_b_n[3] = q0.z();
-  h.t0_s = (20.0 - kFogDelay) * kDt;
+  const rins::replay::ReplayConfig cfg = make_config(kLat, kLon, kH, kCoarse, kFine, true);
 
   std::FILE* out = std::fopen(argv[1], "wb");
   if (out == nullptr) {
@@ -176,6 +225,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::fwrite(&h, sizeof h, 1, out);
+  std::fwrite(&cfg, sizeof cfg, 1, out);
 
   // Samples j = -kFogDelay .. n_frames-1 (negative: before the recording, static).
   const long n_samples = static_cast<long>(n_frames) + kFogDelay;
@@ -229,14 +279,17 @@ int main(int argc, char** argv) {
   }
   if (std::fclose(out) != 0) return 1;
 
-  // Truth at the replay's last navigated cycle: t = t0 + (cycles - 1) * 5 ms.
-  const double t_end = h.t0_s + (n_frames / 20.0 - 1.0) * 20.0 * kDt;
+  // Truth at the replay's last cycle: the time of its last aligned sample, whose PIGA data is
+  // kFogDelay frames older than the cycle's last frame (the FOG counts arrive that much later).
+  const double t_end = (static_cast<double>(n_frames) - kFogDelay) * kDt;
   Vec3 w_dummy;
   const rins::Quat q_end(tr.C_b_n0 * table_rotation(t_end, &w_dummy));
   std::FILE* tf = std::fopen(argv[2], "w");
   if (tf == nullptr) return 1;
   std::fprintf(tf, "t_s %.17g\nq_b_n %.17g %.17g %.17g %.17g\nlat_rad %.17g\nlon_rad %.17g\nh_m %.17g\n",
                t_end, q_end.w(), q_end.x(), q_end.y(), q_end.z(), kLat, kLon, kH);
+  std::fprintf(tf, "coarse_s %.17g\nfine_s %.17g\npath_duration_s %.17g\nn_stages %u\n", cfg.coarse_s,
+               cfg.fine_s, cfg.path_duration_s, cfg.n_stages);
   std::fprintf(tf, "params_si");
   for (int i = 0; i < rins::kNumImuParams; ++i) std::fprintf(tf, " %.17g", rins::imu_param_si(tr.err, i));
   std::fprintf(tf, "\n");

@@ -1,19 +1,22 @@
 #!/usr/bin/env python3
 """Timing budget of the 200 Hz cycle on the Cortex-M7 image (docs/timing.md).
 
-Runs the replay image under QEMU mps2-an500 with -icount shift=6 (deterministic: 64 ns of virtual
-time per executed instruction) on the 60 s recording, reads the per-stage SysTick figures of the
-image's summary and converts them to instruction counts. Fails when
-  (a) the worst 200 Hz cycle exceeds the budget: 25 % of the 5 ms cycle at 480 MHz = 600,000 cycles,
-      i.e. 400,000 instructions at the assumed 1.5 cycles per instruction (docs/timing.md: FP64-heavy
-      code on a Cortex-M7 with code/data in TCM; the figure at CPI 2.0 is printed as well), or
-  (b) the worst cycle or any stage's worst grows by more than 10 % over tests/timing/baseline.json.
+Runs the replay image (app::Firmware on the replay board) under QEMU mps2-an500 with -icount shift=6
+(deterministic: 64 ns of virtual time per executed instruction) on the recording of
+rins-target-scenario (92 s: coarse and fine alignment, the rotation path with the self-calibration,
+navigation), reads the image's per-mode, per-stage SysTick figures and converts them to instruction
+counts. Fails when
+  (a) the worst 200 Hz cycle (ISR + the background pass after it) of any mode exceeds the budget:
+      25 % of the 5 ms cycle at 480 MHz = 600,000 cycles, i.e. 400,000 instructions at the assumed
+      1.5 cycles per instruction (docs/timing.md; the figure at CPI 2.0 is printed as well), or
+  (b) the worst of any stage in any mode grows by more than 10 % (at least 20 instructions) over
+      tests/timing/baseline.json ("mode.stage" keys; modes the run does not reach are not checked).
 
 Usage: check_budget.py GEN ELF WORKDIR BASELINE.json [--expect-fail budget|growth]
                        [--update-baseline] [--report OUT.json] [--scenario-s S]
 --expect-fail REASON inverts the verdict: exit 0 only if the check fails for that reason (used to
-prove the test catches a deliberately slowed build). --scenario-s shortens the recording (default 60 s;
-the slowed builds use 10 s to keep the test time small).
+prove the test catches a deliberately slowed build). --scenario-s shortens the recording (default: the
+whole scenario; the slowed builds use 10 s, coarse alignment only, to keep the test time small).
 """
 import json
 import os
@@ -32,7 +35,7 @@ CPI_PESSIMISTIC = 2.0
 BUDGET_CYCLES = BUDGET_FRACTION * CYCLE_S * M7_CLOCK_HZ          # 600,000
 BUDGET_INSTRUCTIONS = BUDGET_CYCLES / CPI_ASSUMED                # 400,000
 GROWTH_LIMIT = 1.10
-SCENARIO_S = "60"
+SCENARIO_S = "92"
 
 
 def measure(gen, elf, work, scenario_s):
@@ -40,44 +43,59 @@ def measure(gen, elf, work, scenario_s):
     rec = os.path.join(work, "scenario_%ss.rec" % scenario_s)
     truth = os.path.join(work, "truth_%ss.txt" % scenario_s)
     out = os.path.join(work, os.path.basename(elf) + ".bin")
-    if not os.path.exists(rec):
-        subprocess.run([gen, rec, truth, scenario_s], check=True)
+    subprocess.run([gen, rec, truth, scenario_s], check=True)
     rc, con = m7.run_qemu(elf, ["replay", rec, out], cwd=work)
     if rc != 0:
         print(con)
         raise SystemExit("FAIL: replay image exited with %d" % rc)
     _, s = m7.read_results(out)
-    res = {"cycles": s["cycles"] + 1, "frames": s["frames"], "stack_peak_bytes": s["stack_peak_bytes"],
-           "icount_shift": m7.ICOUNT_SHIFT, "stages": {}}
-    for name, st in s["stages"].items():
-        res["stages"][name] = {
-            "worst_instructions": round(m7.ticks_to_instructions(st["worst_ticks"])),
-            "worst_at": st["worst_at"],
-            "total_instructions": round(m7.ticks_to_instructions(st["total_ticks"])),
-        }
-    fr = res["stages"]["frame"]
-    fr["mean_instructions"] = fr["total_instructions"] / max(1, res["frames"])
-    cyc = res["stages"]["cycle"]
-    cyc["mean_instructions"] = cyc["total_instructions"] / max(1, res["cycles"])
+    res = {"cycles": s["cycles"], "frames": s["frames"], "stack_peak_bytes": s["stack_peak_bytes"],
+           "final_mode": s["final_mode"], "icount_shift": m7.ICOUNT_SHIFT, "modes": {}}
+    for mode in m7.MODES:
+        md = s["modes"][mode]
+        if md["cycles"] == 0:
+            continue
+        r = {"cycles": md["cycles"]}
+        for name in m7.STAGES:
+            st = md[name]
+            total = m7.ticks_to_instructions(st["total_ticks"])
+            r[name] = {"worst_instructions": round(m7.ticks_to_instructions(st["worst_ticks"])),
+                       "worst_at": st["worst_at"], "total_instructions": round(total),
+                       "mean_instructions": round(total / md["cycles"])}
+        res["modes"][mode] = r
+    res["worst_cycle_instructions"] = max(r["cycle"]["worst_instructions"] for r in res["modes"].values())
     return res
 
 
 def verdict(res, baseline):
     """Returns a list of (reason, message) violations."""
     v = []
-    worst = res["stages"]["cycle"]["worst_instructions"]
-    if worst > BUDGET_INSTRUCTIONS:
-        v.append(("budget", "worst 200 Hz cycle %d instructions > budget %d (25 %% of 5 ms at "
-                  "480 MHz, CPI %.1f)" % (worst, BUDGET_INSTRUCTIONS, CPI_ASSUMED)))
-    for name, b in baseline.get("worst_instructions", {}).items():
-        m = res["stages"].get(name, {}).get("worst_instructions")
+    for mode, r in res["modes"].items():
+        worst = r["cycle"]["worst_instructions"]
+        if worst > BUDGET_INSTRUCTIONS:
+            v.append(("budget", "%s: worst 200 Hz cycle %d instructions > budget %d (25 %% of 5 ms at "
+                      "480 MHz, CPI %.1f)" % (mode, worst, BUDGET_INSTRUCTIONS, CPI_ASSUMED)))
+    for key, b in baseline.get("worst_instructions", {}).items():
+        mode, _, name = key.partition(".")
+        m = res["modes"].get(mode, {}).get(name, {}).get("worst_instructions")
         if m is None:
             continue
         # A stage whose baseline is tiny (< 200 instructions) may move by 20 instructions.
         limit = max(b * GROWTH_LIMIT, b + 20)
         if m > limit:
-            v.append(("growth", "stage %s worst %d instructions > baseline %d + 10 %%" % (name, m, b)))
+            v.append(("growth", "%s worst %d instructions > baseline %d + 10 %%" % (key, m, b)))
     return v
+
+
+def print_table(res):
+    modes = list(res["modes"])
+    print("  worst / mean instructions per cycle, by mode (at ISR entry) and stage:")
+    print("  %-12s" % "stage" + "".join("%24s" % ("%s (%d cycles)" % (m, res["modes"][m]["cycles"]))
+                                         for m in modes))
+    for name in m7.STAGES:
+        print("  %-12s" % name + "".join("%24s" % ("%d / %d" % (res["modes"][m][name]["worst_instructions"],
+                                                               res["modes"][m][name]["mean_instructions"]))
+                                         for m in modes))
 
 
 def main(argv):
@@ -89,33 +107,32 @@ def main(argv):
     if "--scenario-s" in opts:
         args.remove(scenario_s)
     res = measure(gen, elf, work, scenario_s)
-    st = res["stages"]
     print("timing (%s, -icount shift=%d, %d cycles, %d frames):" %
           (os.path.basename(elf), m7.ICOUNT_SHIFT, res["cycles"], res["frames"]))
-    for name in m7.STAGES:
-        s = st[name]
-        print("  %-7s worst %8d instr (at %d)  total %11d instr" %
-              (name, s["worst_instructions"], s["worst_at"], s["total_instructions"]))
-    worst = st["cycle"]["worst_instructions"]
+    print_table(res)
+    for mode, r in res["modes"].items():
+        w = r["cycle"]["worst_instructions"]
+        print("  worst cycle in %-8s %7d instructions (cycle %d) = %5.1f %% of the budget; mean %d" %
+              (mode, w, r["cycle"]["worst_at"], 100.0 * w / BUDGET_INSTRUCTIONS, r["cycle"]["mean_instructions"]))
+    worst = res["worst_cycle_instructions"]
     print("  worst cycle %d instructions = %.1f %% of the %d-instruction budget; at 480 MHz "
-          "%.1f us = %.1f %% of 5 ms with CPI %.1f (%.1f %% with CPI %.1f); mean cycle %.0f "
-          "instructions; per-frame ingest mean %.1f, worst-cycle mean %d instructions; stack peak "
-          "%d bytes" %
+          "%.1f us = %.1f %% of 5 ms with CPI %.1f (%.1f %% with CPI %.1f); stack peak %d bytes" %
           (worst, 100.0 * worst / BUDGET_INSTRUCTIONS, BUDGET_INSTRUCTIONS,
            worst * CPI_ASSUMED / M7_CLOCK_HZ * 1e6,
            100.0 * worst * CPI_ASSUMED / M7_CLOCK_HZ / CYCLE_S, CPI_ASSUMED,
            100.0 * worst * CPI_PESSIMISTIC / M7_CLOCK_HZ / CYCLE_S, CPI_PESSIMISTIC,
-           st["cycle"]["mean_instructions"], st["frame"]["mean_instructions"],
-           st["frame"]["worst_instructions"], res["stack_peak_bytes"]))
+           res["stack_peak_bytes"]))
     if "--report" in opts:
         with open(opts[opts.index("--report") + 1], "w") as f:
             json.dump(res, f, indent=2)
     if "--update-baseline" in opts:
-        base = {"comment": "worst per-stage instruction counts of the Cortex-M7 replay under QEMU "
-                           "-icount (tests/timing/check_budget.py --update-baseline); the timing "
-                           "test fails when a stage grows > 10 % over these",
-                "scenario_s": float(SCENARIO_S),
-                "worst_instructions": {n: st[n]["worst_instructions"] for n in m7.STAGES}}
+        base = {"comment": "worst per-mode, per-stage instruction counts of the Cortex-M7 replay "
+                           "(app::Firmware on the replay board) under QEMU -icount "
+                           "(tests/timing/check_budget.py --update-baseline); the timing test fails "
+                           "when one grows > 10 % over these",
+                "scenario_s": float(scenario_s),
+                "worst_instructions": {"%s.%s" % (m, n): r[n]["worst_instructions"]
+                                       for m, r in res["modes"].items() for n in m7.STAGES}}
         with open(base_path, "w") as f:
             json.dump(base, f, indent=2)
             f.write("\n")

@@ -1,8 +1,8 @@
-// The FPGA latch FIFO as seen through the EMIF window (hal/fpga_regs.h), backed by RAM: the replay's
-// frame source. The replay pushes the frames of a recording into it (the role of the FPGA latching
-// samples); the firmware's io::EmifLatchReader reads it through the hal::FpgaEmif interface exactly
-// as it reads the real FPGA (ID, STATUS, FIFO_LEVEL, DROP_COUNT, CTRL POP/RESET, WINDOW words).
-// Platform-neutral (used by the Cortex-M7 image and by the host reference). No heap.
+// The FPGA latch FIFO as seen through the EMIF window (hal/fpga_regs.h), backed by RAM: the replay
+// board's FPGA (hal_replay::ReplayBoard pushes the recorded frames of each cycle into it, the role of
+// the FPGA latching samples); the firmware's io::EmifLatchReader reads it through hal::FpgaEmif
+// exactly as it reads the real FPGA (ID, STATUS, FIFO_LEVEL, DROP_COUNT, CTRL POP/RESET, WINDOW
+// words). Platform-neutral (the Cortex-M7 image and the host reference). No heap.
 #pragma once
 
 #include <cstdint>
@@ -13,7 +13,7 @@
 #include "hal/hal.h"
 
 namespace rins {
-namespace replay {
+namespace hal_replay {
 
 class RamFifoEmif final : public hal::FpgaEmif {
  public:
@@ -30,6 +30,8 @@ class RamFifoEmif final : public hal::FpgaEmif {
     ++level_;
   }
   int level() const { return level_; }
+  // The frame latched last (valid when level() > 0).
+  const std::uint8_t* last() const { return fifo_[(head_ + level_ + kDepth - 1) % kDepth]; }
 
   std::uint16_t read16(std::uint16_t a) override {
     namespace f = hal::fpga;
@@ -80,5 +82,5 @@ class RamFifoEmif final : public hal::FpgaEmif {
   std::uint16_t drops_ = 0;
 };
 
-}  // namespace replay
+}  // namespace hal_replay
 }  // namespace rins
