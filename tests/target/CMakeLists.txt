@@ -8,11 +8,12 @@
 #                                  path with the self-calibration, navigation): QEMU vs host
 #                                  (tolerance from a control host build, see compare_results.py), the
 #                                  mode machine against the timeline, and truth
-#   target_m7_replay_bad_frame     2 s with one corrupted frame: counted and bridged identically
+#   target_m7_replay_bad_frame     12 s (coarse alignment, 2 s of fine) with one corrupted frame:
+#                                  counted and bridged identically, the alignment agrees
 #   target_m7_replay_emu_recording the emulator's recording of scenarios/short-static.toml (240 s:
 #                                  coarse, fine alignment, navigation)
 #   target_host_replay             host build only (no cross tools; label fast, runs under ASan):
-#                                  2 s with a corrupted frame, deterministic, truth checks
+#                                  12 s with a corrupted frame, deterministic, truth checks
 # All need arm-none-eabi-gcc and qemu-system-arm (scripts/deps.sh). Label "target"; the build takes
 # a few minutes, so they are also "slow" (Release CI pass only).
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
@@ -82,7 +83,7 @@ add_test(NAME target_m7_replay_bad_frame
          COMMAND ${_py} ${_d}/run_replay_compare.py $<TARGET_FILE:rins-target-scenario>
                  $<TARGET_FILE:rins-replay-host> $<TARGET_FILE:rins-replay-host-simd>
                  ${RINS_M7_DIR}/bin/rins-m7-replay.elf
-                 ${CMAKE_CURRENT_BINARY_DIR}/replay_bad 2 1234)
+                 ${CMAKE_CURRENT_BINARY_DIR}/replay_bad 12 1234)
 set_tests_properties(target_m7_replay_bad_frame PROPERTIES FIXTURES_REQUIRED m7_images
                      LABELS "target;slow" TIMEOUT 300)
 
@@ -102,7 +103,7 @@ endif()
 
 add_test(NAME target_host_replay
          COMMAND ${_py} ${_d}/run_replay_compare.py $<TARGET_FILE:rins-target-scenario>
-                 $<TARGET_FILE:rins-replay-host> - - ${CMAKE_CURRENT_BINARY_DIR}/replay_host 2 1234)
+                 $<TARGET_FILE:rins-replay-host> - - ${CMAKE_CURRENT_BINARY_DIR}/replay_host 12 1234)
 set_tests_properties(target_host_replay PROPERTIES LABELS "fast;target" TIMEOUT 120)
 
 # Control build for the agreement test: the replay application linked against the ordinary host

@@ -32,7 +32,7 @@ from HOST only in legal floating-point rounding (SSE2 Eigen: another summation o
    path's end, each within three cycles); with the whole path recorded: every stage acknowledged and
    completed, no path fault, the self-calibration completed and its result stored once;
    |v| < 1e-3 m/s and horizontal position error < 0.05 m (static base), attitude error < 1e-2 rad
-   at the last cycle; every calibrated parameter within 5 sigma of the truth, and the excited ones
+   (once coarse alignment has solved) at the last cycle; every calibrated parameter within 5 sigma of the truth, and the excited ones
    (gyro.scale.x by the outer-axis turn, accel.scale.z by gravity) within 3 sigma with sigma < 5 ppm.
 """
 import math
@@ -250,7 +250,7 @@ def main(argv):
               "error %.3e m" % (last[4], q_err, v, pos))
         if abs(last[4] - truth["t_s"][0]) > 1e-9:
             fails.append("last cycle time %.9f != truth time %.9f" % (last[4], truth["t_s"][0]))
-        if not q_err < 1e-2:
+        if last[1] >= MODE_FINE and not q_err < 1e-2:  # no attitude before the coarse solution
             fails.append("attitude error %.3e rad >= 1e-2" % q_err)
         if not v < 1e-3:
             fails.append("|v| %.3e m/s >= 1e-3" % v)
