@@ -91,7 +91,10 @@ class ReplayClock final : public hal::CycleCounter {
   explicit ReplayClock(const ReplayBoardConfig& cfg) : cfg_(cfg) {}
   std::uint32_t cycles() override { return static_cast<std::uint32_t>(now64()); }
   std::uint32_t cycles_per_second() override { return cfg_.cycles_per_second; }
-  std::uint64_t uptime_us() override { return now64() / (cfg_.cycles_per_second / 1000000u); }
+  std::uint64_t uptime_us() override {
+    const std::uint32_t per_us = cfg_.cycles_per_second / 1000000u;
+    return per_us > 0u ? now64() / per_us : 0u;
+  }
   // The 200 Hz edge: one period of data time later than the previous one.
   void edge();
 
