@@ -17,7 +17,7 @@
 #     hal/mps2/check_image.cmake after every link).
 set(CMAKE_SYSTEM_NAME Generic)
 set(CMAKE_SYSTEM_PROCESSOR arm)
-set(RINS_TARGET_CPU cortex-m7 CACHE INTERNAL "rins target CPU (selects the hal/mps2 images)")
+set(RINS_TARGET_CPU cortex-m7 CACHE INTERNAL "rins target CPU (selects hal/mps2 and the targets/m7 images)")
 
 find_program(RINS_ARM_GCC arm-none-eabi-gcc REQUIRED)
 find_program(RINS_ARM_GXX arm-none-eabi-g++ REQUIRED)

@@ -1,6 +1,7 @@
 # Toolchain: TI C6000 code generation tools (cl6x) for the navigation DSP, TI TMS320C6748 (C674x core,
-# 456 MHz). Builds firmware/ and hal/c6748 only; the TI compiler is not installed on the project's
-# development and CI machines, so this file is exercised only where it is (see docs/target.md).
+# 456 MHz). Builds firmware/, hal/c6748 and the image targets/c6748 (rins-c6748); the TI compiler is
+# not installed on the project's development and CI machines, so this file is exercised only where it
+# is (see docs/target.md).
 #
 #   cmake -S . -B build-c6748 --toolchain toolchains/ti-c6000.cmake -DTI_CGT_C6000=/opt/ti/c6000_8.3.x \
 #         -DRINS_BUILD_HOST_TOOLS=OFF -DRINS_BUILD_TESTS=OFF -DCMAKE_BUILD_TYPE=Release

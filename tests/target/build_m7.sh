@@ -13,8 +13,8 @@ fi
 cmake -S "$src" -B "$bin" --preset cortex-m7 "$@" >"$bin.configure.log" 2>&1 ||
   { cat "$bin.configure.log" >&2; exit 1; }
 # Everything under firmware/ must compile for the target (its own Makefile directory), then the
-# images (each links its libraries; post-link size + forbidden-symbol checks). hal/ ports other than
-# mps2 are not built here (hal/emu is host code).
+# targets/m7 images (each links the firmware libraries, hal/replay and hal/mps2; post-link size +
+# forbidden-symbol checks). hal/emu is host code and not configured here.
 make -C "$bin/firmware" -j 2 --no-print-directory
 cmake --build "$bin" -j 2 --target rins-m7-selftest rins-m7-replay rins-m7-replay-slowed \
   rins-m7-replay-slowed-growth
