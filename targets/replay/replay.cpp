@@ -114,7 +114,6 @@ class Recorder final : public hal_replay::BoardObserver, public app::StageProbe 
  public:
   Recorder(const Io& io, SummaryRecord* sum) : io_(io), sum_(sum) {}
   void set_firmware(app::Firmware* fw) { fw_ = fw; }
-  bool write_failed() const { return write_failed_; }
 
   void isr_begin() override {
     const int m = static_cast<int>(fw_->mode());
