@@ -66,6 +66,44 @@ double Rng::normal() {
   return u * f;
 }
 
+NormalStream::NormalStream(Rng rng) : rng_(rng), th_([this] { work(); }) {}
+
+NormalStream::~NormalStream() {
+  {
+    std::lock_guard<std::mutex> g(m_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  th_.join();
+}
+
+void NormalStream::work() {
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> g(m_);
+      cv_.wait(g, [this] { return stop_ || ready_.size() < kAhead; });
+      if (stop_) return;
+    }
+    std::vector<double> b(kBlock);
+    for (double& x : b) x = rng_.normal();
+    {
+      std::lock_guard<std::mutex> g(m_);
+      ready_.push_back(std::move(b));
+    }
+    cv_.notify_all();
+  }
+}
+
+void NormalStream::refill() {
+  std::unique_lock<std::mutex> g(m_);
+  cv_.wait(g, [this] { return !ready_.empty(); });
+  cur_ = std::move(ready_.front());
+  ready_.pop_front();
+  i_ = 0;
+  g.unlock();
+  cv_.notify_all();
+}
+
 // ---------------------------------------------------------------------------------------------
 constexpr double FlickerBias3::kCorrTimes_s[FlickerBias3::kTerms];
 
@@ -166,7 +204,7 @@ FogTriad::FogTriad(const Scenario& s, std::uint64_t seed)
       fir_(s.board.fog_delay_s * s.board.frame_rate_hz, s.board.fog_cutoff_hz / s.board.frame_rate_hz),
       flicker_(s.noise.gyro_bias_instability_dph * units::kDph_radps, 1.0 / s.board.nav_rate_hz,
                Rng(seed, kStreamFogBias)),
-      rng_(seed, kStreamFogWhite) {
+      white_(arw_sd_ > 0.0 ? std::make_unique<NormalStream>(Rng(seed, kStreamFogWhite)) : nullptr) {
   // Only the lower triangle of S_g exists (b is defined by the gyro triad).
   M_(0, 1) = M_(0, 2) = M_(1, 2) = 0.0;
   b_dt_ = s.truth.b_g_radps * ts_;
@@ -178,9 +216,9 @@ FogTriad::FogTriad(const Scenario& s, std::uint64_t seed)
 Vec3 FogTriad::apply_errors(const Vec3& dth) {
   Vec3 x = M_ * dth + b_dt_ + flicker_.value() * ts_;
   if (arw_sd_ > 0.0) {
-    x[0] += arw_sd_ * rng_.normal();
-    x[1] += arw_sd_ * rng_.normal();
-    x[2] += arw_sd_ * rng_.normal();
+    x[0] += arw_sd_ * white_->next();
+    x[1] += arw_sd_ * white_->next();
+    x[2] += arw_sd_ * white_->next();
   }
   return x;
 }
@@ -225,7 +263,7 @@ PigaTriad::PigaTriad(const Scenario& s, std::uint64_t seed)
                                             : static_cast<std::uint32_t>((1ull << s.board.piga_counter_bits) - 1u)),
       flicker_(s.noise.accel_bias_instability_ug * units::kUg_mps2, 1.0 / s.board.nav_rate_hz,
                Rng(seed, kStreamPigaBias)),
-      rng_(seed, kStreamPigaWhite) {
+      white_(vrw_sd_ > 0.0 ? std::make_unique<NormalStream>(Rng(seed, kStreamPigaWhite)) : nullptr) {
   b_dt_ = s.truth.b_a_mps2 * ts_;
   k2_ = s.truth.K2_mps2 / (units::kG0_mps2 * units::kG0_mps2);
   kw_ = s.truth.Kw_mps2_per_radps;
@@ -238,9 +276,9 @@ PigaTriad::PigaTriad(const Scenario& s, std::uint64_t seed)
 void PigaTriad::step(const Vec3& dv, const Vec3& f2, const Vec3& dth, std::uint32_t counters[3]) {
   Vec3 u = M_ * dv + b_dt_ + flicker_.value() * ts_ + k2_.cwiseProduct(f2) + kw_.cwiseProduct(dth);
   if (vrw_sd_ > 0.0) {
-    u[0] += vrw_sd_ * rng_.normal();
-    u[1] += vrw_sd_ * rng_.normal();
-    u[2] += vrw_sd_ * rng_.normal();
+    u[0] += vrw_sd_ * white_->next();
+    u[1] += vrw_sd_ * white_->next();
+    u[2] += vrw_sd_ * white_->next();
   }
   last_u_ = u;
   for (int a = 0; a < 3; ++a) {

@@ -196,7 +196,7 @@ void EmuBoard::set_motion_sink(MotionSink* sink) {
 void EmuBoard::start() {
   if (started_) return;
   started_ = true;
-  clock_.schedule_at(cfg_.latch_period_ns, [this]() { on_latch(); });
+  clock_.schedule_timer_at(cfg_.latch_period_ns, &EmuBoard::latch_trampoline, this);
   for (const auto& g : faults_.uart_garbage) {
     const std::vector<std::uint8_t> bytes = g.second;
     clock_.schedule_at(g.first, [this, bytes]() { reply_to_dsp(bytes.data(), bytes.size()); });
@@ -213,13 +213,15 @@ void EmuBoard::stop_at(std::uint64_t t_ns) {
   clock_.schedule_at(t_ns, [this]() { shut_down_ = true; });
 }
 
+void EmuBoard::latch_trampoline(void* self) { static_cast<EmuBoard*>(self)->on_latch(); }
+
 void EmuBoard::on_latch() {
   if (shut_down_) return;
   const bool more = fpga_.latch();
   ++latch_index_;
   if (latch_index_ % static_cast<std::uint64_t>(cfg_.frames_per_cycle) == 0u)
     clock_.schedule_in(cfg_.edge_delay_ns, [this]() { on_edge(); });
-  if (more) clock_.schedule_in(cfg_.latch_period_ns, [this]() { on_latch(); });
+  if (more) clock_.schedule_timer_in(cfg_.latch_period_ns, &EmuBoard::latch_trampoline, this);
   else shut_down_ = shut_down_ || fpga_.level() == 0;  // source exhausted and drained
   if (!more) {
     // Keep edges coming until the FIFO is drained by the firmware, then shut down.

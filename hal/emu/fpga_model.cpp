@@ -70,14 +70,16 @@ void FpgaModel::push(const Entry& e) {
   const bool touched = modify(e.index, x.bytes);
   fifo_.push_back(x);
   ++c_.pushed;
-  if (src_intact_ && !touched) {  // an intact source frame, unchanged: no check needed
-    parse_frame(x.bytes, &last_);
+  if (src_intact_ && !touched) {  // an intact source frame, unchanged: parsed when asked for
+    std::memcpy(last_bytes_, x.bytes, kFrameBytes);
+    last_pending_ = true;
     have_last_ = true;
     return;
   }
   FpgaFrame f;
   if (decode_frame(x.bytes, &f) == FrameDecode::kOk) {
     last_ = f;
+    last_pending_ = false;
     have_last_ = true;
   }
 }
@@ -181,7 +183,17 @@ void FpgaModel::read_window(int first_w, std::uint16_t* out, int n) {
     for (int i = 0; i < n; ++i) out[i] = 0;
     return;
   }
-  for (int i = 0; i < n; ++i) out[i] = window_word(first_w + i);
+  if (n <= 0) return;
+  out[0] = window_word(first_w);  // the read pass and the head frame's faults
+  if (fault_torn_ || fault_flip_) {
+    for (int i = 1; i < n; ++i) out[i] = window_word(first_w + i);
+    return;
+  }
+  const std::uint8_t* b = fifo_.front().bytes;
+  for (int i = 1; i < n; ++i) {
+    const int w = first_w + i;
+    out[i] = static_cast<std::uint16_t>(b[2 * w] | (b[2 * w + 1] << 8));
+  }
 }
 
 void FpgaModel::write16(std::uint16_t addr, std::uint16_t value) {

@@ -31,6 +31,36 @@ TEST(VirtualClock, RunsEventsInTimeThenSchedulingOrderAndJumps) {
   EXPECT_FALSE(c.run_next());
 }
 
+// The timer slot (the 4 kHz latch) is ordered with the queue by time, then by scheduling order.
+TEST(VirtualClock, TimerSlotRunsInTimeThenSchedulingOrderWithTheQueue) {
+  hal_emu::VirtualClock c;
+  std::vector<int> order;
+  struct Ctx {
+    std::vector<int>* order;
+    hal_emu::VirtualClock* c;
+    int fired = 0;
+  } ctx{&order, &c};
+  auto tick = [](void* p) {
+    Ctx* x = static_cast<Ctx*>(p);
+    x->order->push_back(100 + x->fired);
+    if (++x->fired < 3) x->c->schedule_timer_in(100, +[](void* q) {
+      Ctx* y = static_cast<Ctx*>(q);
+      y->order->push_back(100 + y->fired);
+      ++y->fired;
+    }, p);
+  };
+  c.schedule_at(100, [&] { order.push_back(1); });   // before the timer at 100: scheduled first
+  c.schedule_timer_at(100, tick, &ctx);
+  c.schedule_at(100, [&] { order.push_back(2); });   // after it at the same time
+  c.schedule_at(150, [&] { order.push_back(3); });
+  EXPECT_EQ(c.next_event_ns(), 100u);
+  c.run_until(1000);
+  EXPECT_EQ(order, (std::vector<int>{1, 100, 2, 3, 101}));
+  EXPECT_EQ(c.now_ns(), 1000u);
+  EXPECT_TRUE(c.empty());
+  EXPECT_EQ(c.next_event_ns(), UINT64_MAX);
+}
+
 struct Counting final : hal_emu::FrameSource {
   test::SynthFrames s{test::SynthConfig(), test::static_level_imu(0.5)};
   bool next(std::uint8_t out[kFrameBytes]) override { return s.next(out); }

@@ -17,7 +17,12 @@
 #pragma once
 
 #include <array>
+#include <condition_variable>
 #include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <thread>
 #include <vector>
 
 #include "common/types.h"
@@ -36,6 +41,35 @@ class Rng {
   std::uint64_t s_[4];
   double spare_ = 0.0;
   bool has_spare_ = false;
+};
+
+// The N(0,1) values of one Rng in exactly the order rng.normal() returns them, made ahead in blocks
+// on a worker thread (the white noise of a sensor triad: 3 values per 4 kHz sample). Deterministic:
+// the same sequence as calling normal() in place, whatever the thread timing.
+class NormalStream {
+ public:
+  explicit NormalStream(Rng rng);
+  ~NormalStream();
+  NormalStream(const NormalStream&) = delete;
+  NormalStream& operator=(const NormalStream&) = delete;
+  double next() {
+    if (i_ == cur_.size()) refill();
+    return cur_[i_++];
+  }
+
+ private:
+  static constexpr std::size_t kBlock = 3 * 4096;
+  static constexpr std::size_t kAhead = 4;  // blocks made ahead at most
+  void refill();
+  void work();
+  Rng rng_;  // used by the worker only
+  std::vector<double> cur_;
+  std::size_t i_ = 0;
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::deque<std::vector<double>> ready_;
+  bool stop_ = false;
+  std::thread th_;
 };
 
 // Flicker-noise approximation: sum of kTerms Gauss-Markov processes per axis.
@@ -107,7 +141,7 @@ class FogTriad {
   std::size_t pos_ = 0;
   PulseQuantizer q_[3];
   FlickerBias3 flicker_;
-  Rng rng_;
+  std::unique_ptr<NormalStream> white_;  // ARW, only when arw_sd_ > 0
   Vec3 last_x_ = Vec3::Zero();
 };
 
@@ -132,7 +166,7 @@ class PigaTriad {
   std::int64_t pulses_[3] = {0, 0, 0};
   PulseQuantizer q_[3];
   FlickerBias3 flicker_;
-  Rng rng_;
+  std::unique_ptr<NormalStream> white_;  // VRW, only when vrw_sd_ > 0
   Vec3 last_u_ = Vec3::Zero();
 };
 

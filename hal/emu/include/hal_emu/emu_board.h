@@ -101,6 +101,7 @@ class EmuBoard {
   class Impl;
   friend class Impl;
   void charge_events(std::uint64_t target_ns);
+  static void latch_trampoline(void* self);
   void on_latch();
   void on_edge();
   void dispatch_irq();

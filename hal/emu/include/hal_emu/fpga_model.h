@@ -80,7 +80,13 @@ class FpgaModel final : public hal::FpgaEmif {
   std::size_t level() const { return fifo_.size(); }
   const FpgaCounters& counters() const { return c_; }
   // Latest frame that entered the FIFO (what the motion controller's encoders look like).
-  const FpgaFrame& last_frame() const { return last_; }
+  const FpgaFrame& last_frame() const {
+    if (last_pending_) {
+      parse_frame(last_bytes_, &last_);
+      last_pending_ = false;
+    }
+    return last_;
+  }
   bool have_last_frame() const { return have_last_; }
 
   std::uint16_t read16(std::uint16_t addr) override;
@@ -115,7 +121,9 @@ class FpgaModel final : public hal::FpgaEmif {
   bool fault_torn_ = false, fault_flip_ = false;
   bool have_frozen_enc_ = false;
   std::uint32_t frozen_outer_ = 0, frozen_inner_ = 0, frozen_time_us_ = 0;
-  FpgaFrame last_{};
+  mutable FpgaFrame last_{};
+  mutable bool last_pending_ = false;  // last_bytes_ (an intact frame) not parsed into last_ yet
+  std::uint8_t last_bytes_[kFrameBytes] = {};
   bool have_last_ = false;
   FpgaCounters c_;
 };
