@@ -26,8 +26,8 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
-from firmware_montecarlo import normalized_errors  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "calib"))
+from calibration_files import normalized_errors  # noqa: E402
 
 emu, scenario, work = sys.argv[1:4]
 text = open(scenario).read()

@@ -9,8 +9,8 @@ if(TARGET rins-emu)
   add_test(NAME calib_montecarlo_matches_calibrate
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/montecarlo_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_montecarlo_matches_calibrate PROPERTIES LABELS slow TIMEOUT 300)
-  # The reference attitude of the Jacobians keeps gyro.scale.x consistent (and the check can fail:
-  # with the strapdown attitude it must come out overconfident). ~45 s on 2 cores.
+  # The reference-attitude rule of a calibrated start, and gyro.scale.x / accel.scale.y consistent
+  # with the Jacobians at the reference and at the strapdown attitude. ~2 min on 2 cores.
   add_test(NAME calib_reference_attitude_consistency
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/reference_attitude_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2-stable-bias.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_reference_attitude_consistency PROPERTIES LABELS slow TIMEOUT 600)

@@ -12,8 +12,8 @@ import re
 import subprocess
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
-from firmware_montecarlo import normalized_errors  # noqa: E402
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from calibration_files import normalized_errors  # noqa: E402
 
 FAR_PPM = {"gyro.scale.x": 1000.0, "gyro.scale.y": -1000.0, "gyro.scale.z": 1000.0,
            "accel.scale.x": -1000.0, "accel.scale.y": 1000.0, "accel.scale.z": -1000.0}

@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
-"""The reference attitude of the Jacobians (calib::ReferenceAttitude, calibration-results.md section
-2e) is what makes the gyro x scale factor consistent. Laboratory copy of the stable-bias scenario:
-prior = truth (a calibrated start, the situation of a second pass) and accelerometer white noise
-4 ug/sqrt(Hz) (the systematic grows with the noise); `rins-emu montecarlo --passes 1` over 10 seeds,
-once as the runner decides by default (a pass that starts from a calibrated set, here the non-zero
-[prior], uses the reference attitude from its start) and once with the Jacobians at the strapdown
-attitude (a copy of the lab scenario with [filter] reference_attitude_tau_s = 0). With the default RMS(error/sigma) of gyro.scale.x must be consistent
-(< 2; measured 1.0 over 10 runs), without the reference the filter is overconfident (> 3; measured
-5.9), so the check fails if the reference, or the rule that turns it on for a calibrated start, is lost.
-Both runs are the firmware's self-calibration on the emulated board (rins-emu montecarlo).
+"""The reference attitude of the Jacobians (calib::ReferenceAttitude, calibration-model.md section
+5) in the firmware's self-calibration. Laboratory copy of the stable-bias scenario: prior = truth (a
+calibrated start, the situation of a second boot) and accelerometer white noise 4 ug/sqrt(Hz) (the
+noise-driven systematic of F/H at a noisy attitude grows with it); `rins-emu montecarlo --passes 1`
+over 10 seeds, once as the firmware decides (a boot that starts from a calibrated set, here the
+non-zero [prior], uses the reference attitude from its start) and once with the Jacobians at the
+strapdown attitude ([filter] reference_attitude_tau_s = 0). Asserted: the rule (calibration.json of
+one run each: reference_attitude_from_pass 1 and 0), and RMS(error/sigma) of gyro.scale.x and
+accel.scale.y below 2 in both (measured 0.92 / 0.91 with the reference, 1.03 / 0.94 without: with
+the encoder regressors the firmware's filter stays consistent at the strapdown attitude too, where
+the earlier host pipeline reached 5.9).
 Usage: reference_attitude_check.py RINS_EMU STABLE_BIAS_SCENARIO WORKDIR"""
 import json
 import os
@@ -41,9 +42,20 @@ def rms_scale_factors(path, tag):
     return p["gyro.scale.x"]["rms_normalized_error"], p["accel.scale.y"]["rms_normalized_error"]
 
 
+def reference_from_pass(path, tag):
+    out = os.path.join(work, f"cal_{tag}")
+    subprocess.run([emu, "calibrate", "--scenario", path, "--out", out, "--quiet"], check=True)
+    f = json.load(open(os.path.join(out, "calibration.json")))["filter"]
+    return f["reference_attitude_from_pass"], f["start"]
+
+
+rule_ref = reference_from_pass(lab_path, "ref")
+rule_noref = reference_from_pass(noref_path, "noref")
 with_ref = rms_scale_factors(lab_path, "ref")
 without = rms_scale_factors(noref_path, "noref")
+print(f"reference_attitude_from_pass / start: default {rule_ref}, tau 0 {rule_noref}")
 print(f"gyro.scale.x / accel.scale.y RMS(e/s): reference attitude {with_ref[0]:.2f} / {with_ref[1]:.2f}, "
       f"strapdown attitude {without[0]:.2f} / {without[1]:.2f}")
-ok = with_ref[0] < 2.0 and with_ref[1] < 2.0 and without[0] > 3.0
+ok = (rule_ref == (1, "calibrated") and rule_noref == (0, "calibrated") and max(with_ref) < 2.0 and
+      max(without) < 2.0)
 sys.exit(0 if ok else 1)
