@@ -1,6 +1,7 @@
 file(GLOB RINS_EMU_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 add_executable(rins-emu main.cpp ${RINS_EMU_COMMANDS})
 rins_project_warnings(rins-emu)
+target_compile_definitions(rins-emu PRIVATE RINS_VERSION="${PROJECT_VERSION}")
 # Libraries the subcommands use; a module's library appears here once it exists.
 foreach(lib rins_harness rins_emulator rins_hal_emu rins_app rins_calib rins_nav rins_io rins_link rins_fw_common)
   if(TARGET ${lib})

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <exception>
+#include <string>
 
 #include "commands.h"
 
@@ -15,6 +16,7 @@ std::vector<CommandEntry>& command_registry() {
 int main(int argc, char** argv) {
   using namespace rins::emu::cli;
   CLI::App app{"rins-emu: emulated rotational INS board (emulator, firmware on the emulated HAL)"};
+  app.set_version_flag("--version", std::string("rins-emu ") + RINS_VERSION);
   app.require_subcommand(1);
   auto& reg = command_registry();
   std::sort(reg.begin(), reg.end(),

@@ -13,7 +13,10 @@
 #include <cstdio>
 #include <string>
 
+#include <unistd.h>
+
 #include "common/units.h"
+#include "emu/frame_generator.h"
 #include "emu/harness.h"
 
 using namespace rins;
@@ -90,4 +93,75 @@ TEST(CalibEndToEnd, NoiseFreeTable2TruthIsRecoveredWithinHalfSigma) {
   for (int a = 0; a < 3; ++a)
     EXPECT_LT(std::fabs(r.lever_sum_m[a] - sum_true[a]), 0.5 * r.lever_sum_sigma_m[a]) << a;
   std::printf("noise-free Table 2: worst |error/sigma| %.3f\n", worst);
+}
+
+// An increment log through the firmware's cycle processor (rins-emu calibrate --imu-csv): the exact
+// increments of the Table 2 path (emu::TruthIncrementStream, 4 kHz summed to 200 Hz rows) with
+// sensor errors applied in the forward sense of interfaces.md section 3 (bias, scale, misalignment
+// of both triads; no Kw, K2, lever arms or lag), no noise. The scenario's [path] is not used: the
+// end of the data closes the rotation path. 2 boots; every error within 3 sigma, scale factors
+// within 1 ppm, misalignments within 2 arcsec.
+TEST(CalibEndToEnd, IncrementLogThroughTheCycleProcessorRecoversTheSensorErrors) {
+  Scenario s = table2_scenario();
+  ImuParams truth;
+  truth.S_g = s.truth.S_g;
+  truth.b_g_radps = s.truth.b_g_radps;
+  truth.S_a = s.truth.S_a;
+  truth.b_a_mps2 = s.truth.b_a_mps2;
+  s.truth = ImuParams();  // the log is made from exact increments; the errors are applied below
+  s.truth.lever_outer_m.setZero();
+  const std::string csv = ::testing::TempDir() + "rins_imu_log_" + std::to_string(::getpid()) + ".csv";
+  {
+    std::FILE* f = std::fopen(csv.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fprintf(f, "t_s,dtheta_x_rad,dtheta_y_rad,dtheta_z_rad,dv_x_mps,dv_y_mps,dv_z_mps\n");
+    TruthIncrementStream src(s);
+    TruthSample ts;
+    Vec3 th = Vec3::Zero(), dv = Vec3::Zero();
+    int k = 0;
+    const double T = 20.0 / s.board.frame_rate_hz;  // 200 Hz rows
+    Mat3 Mg = Mat3::Identity() + truth.S_g;
+    Mg(0, 1) = Mg(0, 2) = Mg(1, 2) = 0.0;  // the gyro S is lower triangular
+    const Mat3 Ma = Mat3::Identity() + truth.S_a;
+    while (src.next(&ts)) {
+      th += ts.dtheta_rad;
+      dv += ts.dv_mps;
+      if (++k < 20) continue;
+      const Vec3 a = Mg * th + truth.b_g_radps * T, b = Ma * dv + truth.b_a_mps2 * T;
+      std::fprintf(f, "%.6f,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", ts.t_s, a.x(), a.y(), a.z(), b.x(), b.y(), b.z());
+      th.setZero();
+      dv.setZero();
+      k = 0;
+    }
+    ASSERT_EQ(std::fclose(f), 0);
+  }
+  s.path.stages.clear();  // not used with a log: the data end the path
+  s.filter.gyro_arw_dpsh = 1e-4;
+  s.filter.accel_vrw_ugpsHz = 2.0;
+  HarnessOptions o;
+  o.imu_csv = csv;
+  o.passes = 2;
+  o.convergence = false;
+  const RunResult r = run_calibration(s, o);
+  std::remove(csv.c_str());
+  EXPECT_EQ(r.input, "imu-csv");
+  EXPECT_EQ(r.passes, 2);
+  EXPECT_NEAR(r.path_s, table2_scenario().path_duration_s(), 0.01);  // the data end the path
+  EXPECT_EQ(r.diag.gated, 0u);
+  double worst = 0.0;
+  for (int i = 0; i < kNumImuParams; ++i) {
+    const std::string n = imu_param_info(i).name;
+    if (n.rfind("lever.", 0) == 0) continue;  // the split: prior-proportional
+    const double e = imu_param_si(r.estimate, i) - imu_param_si(truth, i);
+    EXPECT_LT(std::fabs(e), 3.0 * r.sigma_si[i]) << n;
+    worst = std::max(worst, std::fabs(e) / r.sigma_si[i]);
+    const double e_unit = std::fabs(e) / imu_param_info(i).si_per_unit;
+    if (n.find(".scale.") != std::string::npos) {
+      EXPECT_LT(e_unit, 1.0) << n;
+    }
+    if (n.find(".misalign.") != std::string::npos) {
+      EXPECT_LT(e_unit, 2.0) << n;
+    }
+  }
+  std::printf("increment log, 2 boots: worst |error/sigma| %.3f\n", worst);
 }

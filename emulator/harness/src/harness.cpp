@@ -136,7 +136,18 @@ struct Harness::LogBoot {
   std::unique_ptr<app::ParamStore> store;
   bool path_started = false, done = false;
   double path_t0 = 0.0, last_t = 0.0;
-  Vec3 dth[app::IncrementCycle::kMaxSamples], dv[app::IncrementCycle::kMaxSamples];
+  // The cycle to process and the one after it (read ahead: the end of the data ends the path).
+  struct Cycle {
+    Vec3 dth[app::IncrementCycle::kMaxSamples], dv[app::IncrementCycle::kMaxSamples];
+    double t_last = 0.0;
+  };
+  Cycle cur, ahead;
+  bool have_ahead = false;
+  bool fill(Cycle* c) {
+    for (int k = 0; k < n_per_cycle; ++k)
+      if (!next(&c->t_last, &c->dth[k], &c->dv[k])) return false;  // a partial last cycle is dropped
+    return true;
+  }
 
   [[noreturn]] void bad(const std::string& what) const {
     throw HarnessInputError(path + ":" + std::to_string(lineno) + ": " + what);
@@ -237,7 +248,7 @@ void Harness::boot() {
   fl_n_ = 0;
   next_conv_t_ = -1.0;
   conv_.clear();
-  const bool selfcal = opt_.selfcal && !s_.path.stages.empty();
+  const bool selfcal = opt_.selfcal && (!s_.path.stages.empty() || !opt_.imu_csv.empty());
   if (!opt_.imu_csv.empty()) {
     lb_ = std::make_unique<LogBoot>();
     LogBoot& L = *lb_;
@@ -263,6 +274,7 @@ void Harness::boot() {
     sc.filter.cycles_per_step = std::max(1, static_cast<int>(std::lround(sc_cfg_.filter.cycles_per_step * 0.005 / Tc)));
     sc.encoders = false;
     app::ProcessorConfig pc = app::processor_config(fw_cfg_);
+    pc.rotation_path = true;  // the data after fine alignment are the path; their end closes it
     pc.output_decimation = static_cast<std::uint32_t>(std::max(1.0, std::round(1.0 / (opt_.rate_hz * Tc))));
     if (selfcal) {
       L.plugin = std::make_unique<app::SelfCalibration>();
@@ -274,6 +286,7 @@ void Harness::boot() {
     const bool loaded = L.store->load(&sp) == app::StoreStatus::kOk;
     if (loaded) p = sp.params;
     L.proc.start(p, loaded, loaded ? sp.meta.run_count : 0u);
+    L.have_ahead = L.fill(&L.ahead);
     return;
   }
   bb_ = std::make_unique<BoardBoot>();
@@ -356,23 +369,22 @@ bool Harness::step() {
   if (!lb_) return false;
   LogBoot& L = *lb_;
   if (L.done) return false;
-  int k = 0;
-  double t_last = 0.0;
-  for (; k < L.n_per_cycle; ++k)
-    if (!L.next(&t_last, &L.dth[k], &L.dv[k])) break;
-  if (k < L.n_per_cycle) {  // end of the log (a partial last cycle is dropped)
+  if (!L.have_ahead) {  // end of the log
     L.done = true;
     return false;
   }
+  std::swap(L.cur, L.ahead);
+  L.have_ahead = L.fill(&L.ahead);
   app::IncrementCycle ic;
-  ic.dtheta_rad = L.dth;
-  ic.dv_mps = L.dv;
+  ic.dtheta_rad = L.cur.dth;
+  ic.dv_mps = L.cur.dv;
   ic.n = L.n_per_cycle;
   ic.dt_s = L.dt;
-  ic.t_s = t_last - L.t0;
+  ic.t_s = L.cur.t_last - L.t0;
   ic.flags = io::kCycleEncoderStale;  // an increment log carries no gimbal angles
+  const bool last = !L.have_ahead || (opt_.duration_s > 0.0 && ic.t_s >= opt_.duration_s - 1e-9);
   app::PathStatus ps;
-  ps.finished = L.path_started && ic.t_s >= L.path_t0 + s_.path_duration_s() - 1e-9;
+  ps.finished = L.path_started && last;  // the data (or --duration) end the rotation path
   L.proc.process(ic, ps);
   L.last_t = ic.t_s;
   if (L.plugin) L.plugin->background_slice(fw_cfg_.background_budget_us);
@@ -384,7 +396,7 @@ bool Harness::step() {
   ImuParams p;
   app::ParamMeta m;
   if (L.proc.take_save(&p, &m)) L.store->save(p, m);
-  if (ic.t_s >= duration_s_ - 1e-9) L.done = true;
+  if (last) L.done = true;
   sample(ic.t_s);
   return !L.done;
 }
@@ -448,12 +460,12 @@ void Harness::run(HarnessObserver* obs) {
 
 void Harness::require_result() const {
   if (have_result_ && completed_ >= opt_.passes) return;
-  const double need = s_.total_duration_s();
+  const double need = s_.path_start_s();
   const double got = last_time_s_;
-  if (!opt_.imu_csv.empty() && got < need)
+  if (!opt_.imu_csv.empty() && got <= need)
     throw HarnessInputError(opt_.imu_csv + ": input too short: data end at t = " + std::to_string(got) +
-                            " s, the scenario's timeline (coarse + fine alignment + rotation path) needs " +
-                            std::to_string(need) + " s");
+                            " s, before the end of fine alignment at " + std::to_string(need) +
+                            " s ([timeline] coarse_alignment_s + fine_alignment_s: shorten them, or give a longer log)");
   throw std::runtime_error("the self-calibration did not complete (" + std::to_string(completed_) + " of " +
                            std::to_string(opt_.passes) + " boots)");
 }

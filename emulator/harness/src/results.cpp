@@ -34,7 +34,7 @@ AttitudeResult attitude_of(const Quat& q, const Mat3& P_phi) {
 
 RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcessor& proc) {
   RunResult r;
-  const calib::CalibrationFilter& f = sc.filter();
+  const auto& f = sc.filter();  // the firmware's filter, read after the path
   r.model = f.config().model == calib::CalibModel::kPaper ? "paper" : "traditional";
   r.estimate = f.estimate_total();
   for (int i = 0; i < kNumImuParams; ++i) r.sigma_si[i] = f.param_sigma(i);
