@@ -37,6 +37,14 @@ struct CalCycle {
   bool gimbal_moving = false;
 };
 
+// The plug-in's current (or, after end(), final) estimates for reports (the board link).
+struct CalEstimates {
+  ImuParams estimate;                 // total estimates, SI
+  double sigma_si[kNumImuParams] = {};
+  double t_s = 0.0;                   // time of the last filter cycle
+  std::uint8_t model = 0;             // 0 paper, 1 traditional
+};
+
 struct NavCorrection {
   Vec3 phi_n_rad = Vec3::Zero();
   Vec3 dv_n_mps = Vec3::Zero();
@@ -52,6 +60,11 @@ class CalibrationPlugin {
   // Returns true while work is pending.
   virtual bool background_slice(std::uint32_t budget_us) = 0;
   virtual bool end(bool path_completed, ImuParams* final_params) = 0;
+  // Current estimates while active, the final ones after a completed end(); false when none.
+  virtual bool estimates(CalEstimates* out) const {
+    (void)out;
+    return false;
+  }
 
  protected:
   ~CalibrationPlugin() = default;

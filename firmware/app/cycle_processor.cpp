@@ -32,6 +32,19 @@ void CycleProcessor::configure(const ProcessorConfig& cfg, CalibrationPlugin* pl
   fine_.set_config(cfg.fine);
   coarse_.set_config(cfg.coarse);
   coarse_.reset();
+  path_armed_ = cfg.rotation_path && cfg.path_after_alignment;
+}
+
+bool CycleProcessor::arm_path(bool armed) {
+  if (mode_ != Mode::kBoot && mode_ != Mode::kCoarseAlign && mode_ != Mode::kFineAlign) return false;
+  path_armed_ = armed && cfg_.rotation_path;
+  return path_armed_ == armed;
+}
+
+bool CycleProcessor::request_path() {
+  if (mode_ != Mode::kNavigation || !cfg_.rotation_path || !nav_.initialised()) return false;
+  path_req_ = true;
+  return true;
 }
 
 void CycleProcessor::set_mode(Mode m) {
@@ -142,7 +155,13 @@ void CycleProcessor::process(const IncrementCycle& cyc, const PathStatus& path) 
       if (nav_.update(dth_, dv_, n, Ts) != nav::UpdateStatus::kOk) ++c_.nav_rejected;
       mark(Stage::kModeWork);
       work_marked = true;
-      if (mode_ == Mode::kSelfCal) selfcal_cycle(cyc, path);  // marks kSelfCal
+      if (mode_ == Mode::kSelfCal) {
+        selfcal_cycle(cyc, path);  // marks kSelfCal
+      } else if (path_req_) {
+        path_req_ = false;
+        const nav::NavState s = nav_.state();
+        begin_path(s);
+      }
       break;
     }
   }
@@ -162,21 +181,24 @@ void CycleProcessor::end_of_fine_alignment() {
   s.lat_rad = cfg_.lat_rad;
   s.lon_rad = cfg_.lon_rad;
   s.h_m = cfg_.h_m;
-  const bool selfcal = cfg_.rotation_path;
-  bool plugin_active = false;
-  if (selfcal) {
-    path_start_t_s_ = t_s_;
-    path_start_req_ = true;
-    params_before_selfcal_ = comp_.params();
-    if (plugin_ != nullptr) plugin_active = plugin_->begin(s, t_s_, comp_.params());
-  }
+  const bool selfcal = cfg_.rotation_path && path_armed_;
+  if (selfcal) begin_path(s);  // sets the height mode the strapdown starts with
+  else nav_.set_height_mode(cfg_.strapdown.height_mode, cfg_.h_m);
+  nav_.init(s, t_s_);
+  nav_start_s_ = t_s_;
+  set_mode(selfcal ? Mode::kSelfCal : Mode::kNavigation);
+}
+
+void CycleProcessor::begin_path(const nav::NavState& s) {
+  path_start_t_s_ = t_s_;
+  path_start_req_ = true;
+  params_before_selfcal_ = comp_.params();
+  const bool plugin_active = plugin_ != nullptr && plugin_->begin(s, t_s_, comp_.params());
   // An active self-calibration filter measures the height every epoch and models its error: the
   // vertical channel runs free on the path (the configured mode again afterwards). Without one (no
   // plug-in, or it stays inactive) the configured mode holds it.
   nav_.set_height_mode(plugin_active ? nav::HeightMode::kFree : cfg_.strapdown.height_mode, cfg_.h_m);
-  nav_.init(s, t_s_);
-  nav_start_s_ = t_s_;
-  set_mode(selfcal ? Mode::kSelfCal : Mode::kNavigation);
+  set_mode(Mode::kSelfCal);
 }
 
 void CycleProcessor::selfcal_cycle(const IncrementCycle& cyc, const PathStatus& path) {

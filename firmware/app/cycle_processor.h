@@ -57,7 +57,9 @@ struct ProcessorConfig {
   double lat_rad = 0.0, lon_rad = 0.0, h_m = 0.0;  // site (static base)
   double coarse_s = 120.0;       // coarse alignment ends at this time (s, cycle time axis)
   double fine_s = 180.0;         // fine alignment length after it (s)
-  bool rotation_path = false;    // a rotation path (and self-calibration) follows fine alignment
+  bool rotation_path = false;    // a rotation path (and self-calibration) is configured
+  // The path follows fine alignment without a request (false: only when armed, arm_path()).
+  bool path_after_alignment = true;
   bool save_after_selfcal = true;
   // Test/bench entry: skip alignment, start navigating at the first full cycle from this state.
   bool start_in_navigation = false;
@@ -134,6 +136,16 @@ class CycleProcessor {
   // A completed self-calibration's parameters to store; true once per result.
   bool take_save(ImuParams* params, ParamMeta* meta);
 
+  // Requests from the board link (background, under the IRQ lock). During boot and alignment:
+  // arm (or disarm) the path after fine alignment; false once alignment has ended.
+  bool arm_path(bool armed);
+  bool path_armed() const { return path_armed_; }
+  // In navigation: a new rotation path with self-calibration from the current navigation state,
+  // started at the next cycle. False in any other mode or without a configured path.
+  bool request_path();
+  // A new compensation set (the host's parameter write); false (nothing changed) if refused.
+  bool set_params(const ImuParams& p) { return comp_.set(p); }
+
   bool pop_output(NavRecord* out);
   Mode mode() const { return mode_; }
   double time_s() const { return t_s_; }
@@ -156,6 +168,7 @@ class CycleProcessor {
   void set_mode(Mode m);
   void emit_record();
   void end_of_fine_alignment();
+  void begin_path(const nav::NavState& s);
   void selfcal_cycle(const IncrementCycle& cyc, const PathStatus& path);
   void mark(Stage s) {
     if (probe_ != nullptr) probe_->mark(s);
@@ -179,6 +192,8 @@ class CycleProcessor {
   bool enc_stale_ = false;
   // requests to the caller's background work
   bool path_start_req_ = false;
+  bool path_armed_ = false;
+  bool path_req_ = false;          // a path from navigation, requested
   bool save_req_ = false;
   double path_start_t_s_ = 0.0;
   ImuParams params_to_save_;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "app/link_service.h"
 #include "nav/attitude.h"
 
 namespace rins {
@@ -15,6 +16,7 @@ ProcessorConfig processor_config(const FirmwareConfig& cfg) {
   p.coarse_s = cfg.coarse_s;
   p.fine_s = cfg.fine_s;
   p.rotation_path = cfg.path.n_stages > 0;
+  p.path_after_alignment = cfg.path_after_alignment;
   p.save_after_selfcal = cfg.save_after_selfcal;
   p.start_in_navigation = cfg.start_in_navigation;
   p.initial_state = cfg.initial_state;
@@ -98,6 +100,7 @@ void Firmware::background() {
     if (st == StoreStatus::kOk) ++c_.param_saves;
     else ++c_.param_save_failures;
   }
+  if (link_ != nullptr) link_->background();
 }
 
 void Firmware::on_cycle_irq() {

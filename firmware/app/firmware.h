@@ -29,12 +29,15 @@
 namespace rins {
 namespace app {
 
+class LinkService;
+
 struct FirmwareConfig {
   io::FrontEndConfig front_end;
   double lat_rad = 0.0, lon_rad = 0.0, h_m = 0.0;  // site (static base)
   double coarse_s = 120.0;
   double fine_s = 180.0;
   RotationPath path;             // n_stages = 0: no rotation, navigation after fine alignment
+  bool path_after_alignment = true;  // false: the path runs only on a request (link CAL_START)
   SchedulerConfig scheduler;
   ImuParams prior;               // compensation used when the store is empty (or use_store false)
   bool use_store = true;         // load the stored parameters at boot
@@ -110,6 +113,8 @@ class Firmware {
   const Quat& aligned_attitude() const { return proc_.aligned_attitude(); }
   const CycleProcessor& processor() const { return proc_; }
   void set_stage_probe(StageProbe* p) { proc_.set_probe(p); }
+  // The board link (app/link_service.h), served from background(); attach before boot().
+  void attach_link(LinkService* l) { link_ = l; }
   bool stored_params_loaded() const { return loaded_params_; }
   PathFault path_fault() const { return sched_.fault(); }
   // Base attitude C_t_n from the IMU attitude and the gimbal angles (docs/conventions.md):
@@ -119,12 +124,14 @@ class Firmware {
   }
 
  private:
+  friend class LinkService;  // serves link requests on the processor, scheduler and store
   static void isr_trampoline(void* ctx);
   void process_cycle(const io::Slot slots[io::kSamplesPerCycle], std::uint16_t take_flags);
 
   hal::Board& b_;
   FirmwareConfig cfg_;
   CalibrationPlugin* plugin_;
+  LinkService* link_ = nullptr;
   io::EmifLatchReader reader_;
   io::FrontEnd front_;
   ParamStore store_;

@@ -34,7 +34,7 @@ struct RotationPath {
   double duration_s = 0.0;  // path length (end of the last stage period)
 };
 
-enum class PathFault : std::uint8_t { kNone, kNoAck, kRefused, kStalled, kTimeout, kEncoderStale };
+enum class PathFault : std::uint8_t { kNone, kNoAck, kRefused, kStalled, kTimeout, kEncoderStale, kAborted };
 
 struct SchedulerConfig {
   double ack_timeout_s = 0.2;
@@ -59,6 +59,10 @@ class RotationScheduler {
   void start(const RotationPath& path, double t_path_start_s);
   // t_s: current time; enc_*: latest encoder angles (rad, wrapped); enc_stale: this cycle's flag.
   void update(double t_s, double enc_outer_rad, double enc_inner_rad, bool enc_stale);
+  // Stops an active path on request (the host's CAL_ABORT): H to the controller, fault kAborted.
+  void abort() {
+    if (active_) fail(PathFault::kAborted);
+  }
   bool active() const { return active_; }
   bool finished() const { return finished_; }  // all stages done and the path duration elapsed
   PathFault fault() const { return fault_; }

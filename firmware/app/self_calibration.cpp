@@ -215,5 +215,14 @@ bool SelfCalibration::end(bool path_completed, ImuParams* final_params) {
   return true;
 }
 
+bool SelfCalibration::estimates(CalEstimates* out) const {
+  if (!(active_ || finished_) || out == nullptr) return false;
+  out->estimate = filter_.estimate_total();
+  for (int i = 0; i < kNumImuParams; ++i) out->sigma_si[i] = filter_.param_sigma(i);
+  out->t_s = t_last_s_;
+  out->model = filter_.config().model == calib::CalibModel::kTraditional ? 1u : 0u;
+  return true;
+}
+
 }  // namespace app
 }  // namespace rins

@@ -100,6 +100,7 @@ class SelfCalibration final : public CalibrationPlugin {
   bool take_params(ImuParams* out) override;
   bool background_slice(std::uint32_t budget_us) override;
   bool end(bool path_completed, ImuParams* final_params) override;
+  bool estimates(CalEstimates* out) const override;
 
   bool active() const { return active_; }
   bool finished() const { return finished_; }      // end() ran after a completed path

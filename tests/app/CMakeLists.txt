@@ -2,6 +2,7 @@ rins_add_gtest(app_param_store_test SOURCES param_store_test.cpp LIBS rins_app r
 rins_add_gtest(app_firmware_test SOURCES firmware_test.cpp LIBS rins_app rins_hal_emu rins_nav)
 rins_add_gtest(app_no_heap_test SOURCES no_heap_test.cpp LIBS rins_app)
 rins_add_gtest(app_self_calibration_test SOURCES self_calibration_test.cpp LIBS rins_app rins_nav)
+rins_add_gtest(app_boot_slots_test SOURCES boot_slots_test.cpp LIBS rins_app rins_hal_emu rins_link)
 # The firmware libraries must not reference the heap: no malloc/calloc/realloc/free, no operator
 # new/delete among their undefined symbols.
 add_test(NAME app_no_heap_symbols
