@@ -1,7 +1,8 @@
 // Calibration results -> the firmware's parameter store (firmware/app/param_store.h) in a flash image
 // file, for `rins-emu calibrate --flash FILE` (docs/calibration-results.md "Storing the results").
 // The image has the geometry of the emulated board `rins-emu run` boots (hal_emu::BoardConfig
-// defaults: 16 sectors of 4096 bytes, 256-byte pages; the store uses sectors 0 and 1), so the same
+// defaults: 64 sectors of 4096 bytes, 256-byte pages; the store uses sectors 0 and 1; an image of
+// the first 16-sector board is extended with erased sectors), so the same
 // FILE is interchangeable between the two commands. Header-only, used by cmd_calibrate.cpp and
 // tests/app/calibrate_store_test.cpp (power cuts at every flash operation of this save path).
 #pragma once
@@ -63,6 +64,8 @@ inline bool load_flash_file(const std::string& path, hal_emu::EmuFlash& fl) {
   if (!in) throw cli::InputError("--flash " + path + ": cannot open for reading");
   std::vector<std::uint8_t> img((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw cli::InputError("--flash " + path + ": read error");
+  const std::size_t v1 = static_cast<std::size_t>(hal_emu::kFlashSectorsV1) * fl.sector_size();
+  if (img.size() == v1 && v1 < fl.raw().size()) img.resize(fl.raw().size(), 0xFF);  // first layout: extend
   if (!fl.load_image(img))
     throw cli::InputError("--flash " + path + ": size " + std::to_string(img.size()) +
                           " bytes is not the board's flash size " + std::to_string(fl.raw().size()) + " bytes");

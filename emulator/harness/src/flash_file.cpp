@@ -28,6 +28,9 @@ std::vector<std::uint8_t> load_flash_file(const std::string& path) {
   std::vector<std::uint8_t> img((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw HarnessInputError("--flash " + path + ": read error");
   const std::size_t want = make_board_flash().raw().size();
+  const hal_emu::BoardConfig bc;
+  const std::size_t v1 = static_cast<std::size_t>(hal_emu::kFlashSectorsV1) * bc.flash_sector_size;
+  if (img.size() == v1 && v1 < want) img.resize(want, 0xFF);  // the first board's layout: extended
   if (img.size() != want)
     throw HarnessInputError("--flash " + path + ": size " + std::to_string(img.size()) +
                             " bytes is not the board's flash size " + std::to_string(want) + " bytes");

@@ -114,6 +114,7 @@ struct Harness::BoardBoot {
   std::unique_ptr<TruthSink> sink;
   std::unique_ptr<app::SelfCalibration> plugin;
   std::unique_ptr<app::Firmware> fw;
+  std::unique_ptr<app::LinkService> link;
   bool done = false;
 };
 
@@ -208,6 +209,7 @@ Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
   if (o.imu_csv.empty() && (std::fabs(s.board.frame_rate_hz / s.board.nav_rate_hz - io::kSamplesPerCycle) > 1e-9 ||
                             s.board.frame_rate_hz != 4000.0))
     throw HarnessInputError(s.source + ": [board] the firmware runs 4000 Hz frames and 200 Hz cycles");
+  if (o.endless && !o.imu_csv.empty()) throw HarnessInputError("an increment log has an end: no endless boot");
   flash_ = o.flash;
   if (!flash_.empty() && flash_.size() != make_board_flash().raw().size())
     throw HarnessInputError("flash image: size " + std::to_string(flash_.size()) + " is not the board's " +
@@ -223,6 +225,7 @@ Harness::~Harness() = default;
 
 app::Firmware* Harness::firmware() { return bb_ ? bb_->fw.get() : nullptr; }
 hal_emu::EmuBoard* Harness::board() { return bb_ ? bb_->board.get() : nullptr; }
+app::LinkService* Harness::link() { return bb_ ? bb_->link.get() : nullptr; }
 const app::CycleProcessor& Harness::processor() const { return bb_ ? bb_->fw->processor() : lb_->proc; }
 const app::SelfCalibration* Harness::selfcal() const {
   return bb_ ? bb_->plugin.get() : (lb_ ? lb_->plugin.get() : nullptr);
@@ -296,7 +299,7 @@ void Harness::boot() {
   } else {
     GeneratorOptions go;
     go.motion = MotionSource::kCommands;
-    go.duration_s = duration_s_ + 0.1;
+    go.duration_s = opt_.endless ? 1e9 : duration_s_ + 0.1;  // endless: ~30 years of board time
     go.fill_truth_state = false;
     B.gen = std::make_unique<FrameGenerator>(s_, opt_.seed, go);
     B.sink = std::make_unique<TruthSink>(B.gen->truth());
@@ -310,8 +313,13 @@ void Harness::boot() {
     B.plugin = std::make_unique<app::SelfCalibration>();
     B.plugin->configure(sc_cfg_);
   }
+  cfg.path_after_alignment = opt_.path_after_alignment;
   B.fw = std::make_unique<app::Firmware>(B.board->hal(), cfg, B.plugin.get());
-  B.board->stop_at(static_cast<std::uint64_t>(std::llround(duration_s_ * 1e9)));
+  if (opt_.link) {
+    B.link = std::make_unique<app::LinkService>(*B.fw, opt_.link_cfg);
+    B.fw->attach_link(B.link.get());
+  }
+  if (!opt_.endless) B.board->stop_at(static_cast<std::uint64_t>(std::llround(duration_s_ * 1e9)));
   B.board->start();
   if (!B.fw->boot()) throw std::runtime_error("firmware boot failed: front-end configuration or FPGA probe");
 }

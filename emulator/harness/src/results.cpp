@@ -6,29 +6,22 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "app/link_service.h"
 #include "common/units.h"
 #include "nav/attitude.h"
 
 namespace rins::emu {
 
 AttitudeResult attitude_of(const Quat& q, const Mat3& P_phi) {
+  // The firmware's projection (the board link reports the same numbers).
+  const app::AttitudeSigma s = app::attitude_sigma(q, P_phi);
   AttitudeResult a;
-  const nav::Euler e = nav::euler_from_quat(q);
-  a.roll_rad = e.roll_rad;
-  a.pitch_rad = e.pitch_rad;
-  a.heading_rad = e.heading_rad;
-  // phi (n frame) -> Euler: for a near-level body, pitch ~ rotation about the body x axis, roll about
-  // body y, heading = -phi_U. The covariance projected on the horizontal body axes.
-  const Mat3 C = nav::dcm_from_quat(q);
-  Vec3 xh = C.col(0);
-  xh.z() = 0;
-  Vec3 yh = C.col(1);
-  yh.z() = 0;
-  if (xh.norm() > 1e-6) xh.normalize();
-  if (yh.norm() > 1e-6) yh.normalize();
-  a.pitch_sigma_rad = std::sqrt(std::max(0.0, double(xh.transpose() * P_phi * xh)));
-  a.roll_sigma_rad = std::sqrt(std::max(0.0, double(yh.transpose() * P_phi * yh)));
-  a.heading_sigma_rad = std::sqrt(std::max(0.0, P_phi(2, 2)));
+  a.roll_rad = s.roll_rad;
+  a.pitch_rad = s.pitch_rad;
+  a.heading_rad = s.heading_rad;
+  a.roll_sigma_rad = s.roll_sigma_rad;
+  a.pitch_sigma_rad = s.pitch_sigma_rad;
+  a.heading_sigma_rad = s.heading_sigma_rad;
   return a;
 }
 

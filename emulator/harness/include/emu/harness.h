@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "app/firmware.h"
+#include "app/link_service.h"
 #include "app/self_calibration.h"
 #include "emu/results.h"
 #include "emu/scenario.h"
@@ -42,6 +43,14 @@ struct HarnessOptions {
   double rate_hz = 1.0;      // navigation records per second (nav.csv)
   hal_emu::FrameFaults faults;          // injected into every boot's FPGA
   std::vector<std::uint8_t> flash;      // initial flash image (empty: erased)
+  // rins-emu hil: a boot has no end time (the board runs on in navigation until rebooted or the
+  // tool stops; generator input only), the firmware serves the board link (app::LinkService) on
+  // the board's host link, and the path after fine alignment self-calibrates only when armed
+  // (CAL_START) unless path_after_alignment.
+  bool endless = false;
+  bool link = false;
+  app::LinkConfig link_cfg;
+  bool path_after_alignment = true;
 };
 
 // Flash geometry of the emulated board (hal_emu::BoardConfig defaults).
@@ -73,12 +82,18 @@ class Harness {
   void boot();
   bool step();
   void end_boot();
+  // A reboot of the board: this boot ends (its flash kept), the next one starts.
+  void reboot() {
+    end_boot();
+    boot();
+  }
 
   int boots_started() const { return boots_; }
   bool board_mode() const { return opt_.imu_csv.empty(); }
   // The current boot's firmware (board input only) and board.
   app::Firmware* firmware();
   hal_emu::EmuBoard* board();
+  app::LinkService* link();  // the current boot's link service (options.link), else null
   // The current boot's cycle processor and self-calibration (every input).
   const app::CycleProcessor& processor() const;
   const app::SelfCalibration* selfcal() const;

@@ -37,10 +37,16 @@ struct BoardConfig {
   std::size_t uart_rx_fifo = 256;
   std::size_t uart_tx_fifo = 64;
   std::uint32_t flash_sector_size = 4096;
-  std::uint32_t flash_sectors = 16;
+  // 64 x 4 KiB: parameter store, replay counter, boot state, two firmware image slots
+  // (app::flash_layout, docs/firmware.md "Flash layout").
+  std::uint32_t flash_sectors = 64;
   std::uint32_t flash_page = 256;
   MotionControllerConfig motion;
 };
+
+// Flash images of the first emulated board (16 sectors, parameter store only) are still accepted by
+// the tools: extended with erased sectors, nothing stored is lost.
+constexpr std::uint32_t kFlashSectorsV1 = 16;
 
 struct BoardFaults {
   std::set<std::uint64_t> lost_edges;                  // edge index k never reaches the CPU
