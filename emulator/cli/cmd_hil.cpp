@@ -1,12 +1,14 @@
-// rins-emu hil: the emulated board behind a TCP link, for `rins --link tcp://HOST:PORT` (docs/host-tools.md).
+// rins-emu hil: the emulated board behind a TCP link, for `rins --link tcp://HOST:PORT`
+// (docs/host-tools.md). The board is emu::Harness - the emulated board, the frame generator with the
+// gimbal driven by the firmware's commands, and app::Firmware with its self-calibration and its link
+// service (app::LinkService on hal::Board::host_link). This tool only moves bytes between one TCP
+// client at a time and EmuBoard::host_send/host_receive, reboots the board when the firmware asks for
+// it (end_boot + boot, the flash kept) and keeps the flash in --flash FILE.
 //
-// The board: the same chain `rins-emu calibrate` runs (calibrate_runner.h: FrameGenerator -> FPGA frame
-// decode -> io::FrontEnd -> compensation -> coarse/fine alignment -> 43-state filter), stepped one 200 Hz
-// navigation cycle at a time on board time, with the link endpoint (firmware/link LinkServer) serviced
-// between cycles. So `rins calibrate --wait` + `rins results --json` give exactly what the offline
-// `rins-emu calibrate` gives for the same scenario and seed. Board time runs as fast as the host allows
-// (emulated time) or paced to the wall clock (--realtime). One host connection at a time; the board
-// keeps running when the host disconnects.
+// Board time: emulated (as fast as the PC allows) while a host is connected, from its first byte on,
+// and standing still otherwise, so a host's first command always lands at the same point of a boot
+// (a fresh boot is at t = 0 when the first request arrives); --realtime paces it to the wall clock,
+// connected or not. Each boot runs without an end: after a calibration the board navigates on.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -14,6 +16,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <chrono>
 #include <csignal>
@@ -23,12 +26,12 @@
 #include <iterator>
 #include <memory>
 #include <string>
-#include <thread>
 #include <vector>
 
-#include "calibrate_runner.h"
 #include "commands.h"
-#include "link/server.h"
+#include "emu/flash_file.h"
+#include "emu/harness.h"
+#include "emu/scenario.h"
 #include "link/sha256.h"
 
 namespace {
@@ -39,191 +42,11 @@ using namespace rins::emu;
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
-constexpr std::uint32_t kHilFwVersion = (0u << 16) | (1u << 8) | 0u;  // 0.1.0
-constexpr std::uint32_t kHilTargetId = 1;                              // board type of the emulated board
-
 struct HilArgs {
-  std::string scenario, listen = "127.0.0.1:5760", key_file, model = "paper";
+  std::string scenario, listen = "127.0.0.1:5760", key_file, model, flash_file;
   std::uint64_t seed = 0;
   bool have_seed = false, realtime = false, autostart = false;
   std::uint32_t board_id = 0xE0B0A4D1u;
-};
-
-class HilBoard final : public link::LinkHandler {
- public:
-  HilBoard(const Scenario& s, const calrun::RunOptions& o) : scn_(s), opt_(o) {
-    for (int i = 0; i < kNumImuParams; ++i) store_.value[i] = imu_param_si(s.prior, i) / imu_param_info(i).si_per_unit;
-  }
-  // Board time advances by one 5 ms cycle; returns true while a calibration runs (work to do).
-  bool cycle() {
-    uptime_us_ += 5000;
-    if (!run_ || state_ != link::CalState::kRunning) return false;
-    bool more = false;
-    try {
-      more = run_->step();
-    } catch (const std::exception& e) {  // e.g. coarse alignment impossible: the procedure fails
-      state_ = link::CalState::kFailed;
-      results_.cal_state = static_cast<std::uint8_t>(state_);
-      std::fprintf(stderr, "hil: calibration failed: %s\n", e.what());
-      return false;
-    }
-    if (!more) {
-      const calrun::RunResult& r = run_->result();
-      results_.cal_state = static_cast<std::uint8_t>(link::CalState::kDone);
-      results_.model = r.model == "traditional" ? 1 : 0;
-      results_.duration_s = r.duration_s;
-      for (int i = 0; i < kNumImuParams; ++i) {
-        const ImuParamInfo& info = imu_param_info(i);
-        results_.params[i].value = imu_param_si(r.estimate, i) / info.si_per_unit;
-        results_.params[i].sigma = r.sigma_si[i] / info.si_per_unit;
-        store_.value[i] = results_.params[i].value;  // the firmware stores the new set after self-cal
-      }
-      results_.roll_deg = {r.alignment.roll_rad / units::kDeg_rad, r.alignment.roll_sigma_rad / units::kDeg_rad};
-      results_.pitch_deg = {r.alignment.pitch_rad / units::kDeg_rad, r.alignment.pitch_sigma_rad / units::kDeg_rad};
-      results_.heading_deg = {r.alignment.heading_rad / units::kDeg_rad,
-                              r.alignment.heading_sigma_rad / units::kDeg_rad};
-      state_ = link::CalState::kDone;
-      std::fprintf(stderr, "hil: calibration done at board time %.1f s\n", r.duration_s);
-      return false;
-    }
-    return true;
-  }
-  std::uint64_t uptime_us() const { return uptime_us_; }
-  bool calibrating() const { return state_ == link::CalState::kRunning; }
-
-  // ---- LinkHandler --------------------------------------------------------------------------------
-  void fill_status(link::StatusInfo* s) override {
-    s->fw_version = fw_version_;
-    s->mode = static_cast<std::uint8_t>(mode());
-    s->cal_state = static_cast<std::uint8_t>(state_);
-    s->uptime_ms = static_cast<std::uint32_t>(uptime_us_ / 1000u);
-    if (run_) {
-      s->cal_elapsed_s = static_cast<float>(run_->t_s());
-      s->cal_total_s = static_cast<float>(run_->total_s());
-      s->cal_progress = state_ == link::CalState::kDone ? 1.0f : static_cast<float>(run_->t_s() / run_->total_s());
-    } else {
-      s->cal_total_s = static_cast<float>(scn_.total_duration_s());
-    }
-  }
-  void fill_telemetry(link::Telemetry* t) override {
-    t->t_s = run_ ? run_->t_s() : uptime_us_ * 1e-6;
-    t->mode = static_cast<std::uint8_t>(mode());
-    t->cal_state = static_cast<std::uint8_t>(state_);
-    t->cal_progress = run_ ? static_cast<float>(std::min(1.0, run_->t_s() / run_->total_s())) : 0.0f;
-    // The base is static: the navigation position is the site's (the filter's nav state is internal).
-    t->lat_rad = scn_.site.lat_deg * units::kDeg_rad;
-    t->lon_rad = scn_.site.lon_deg * units::kDeg_rad;
-    t->height_m = static_cast<float>(scn_.site.height_m);
-    const bool have_filter = run_ && run_->path_started() && !run_->done();
-    for (int i = 0; i < kNumImuParams; ++i) {
-      const double k = imu_param_info(i).si_per_unit;
-      if (have_filter) {
-        t->est[i] = static_cast<float>(imu_param_si(run_->pipeline().filter().estimate(), i) / k);
-        t->sigma[i] = static_cast<float>(run_->pipeline().filter().param_sigma(i) / k);
-      } else if (state_ == link::CalState::kDone) {
-        t->est[i] = static_cast<float>(results_.params[i].value);
-        t->sigma[i] = static_cast<float>(results_.params[i].sigma);
-      } else {
-        t->est[i] = static_cast<float>(store_.value[i]);
-        t->sigma[i] = NAN;
-      }
-    }
-    if (state_ == link::CalState::kDone) {
-      t->roll_deg = static_cast<float>(results_.roll_deg.value);
-      t->pitch_deg = static_cast<float>(results_.pitch_deg.value);
-      t->heading_deg = static_cast<float>(results_.heading_deg.value);
-    } else {
-      t->roll_deg = t->pitch_deg = t->heading_deg = NAN;
-    }
-  }
-  link::AckCode start_calibration() override {
-    if (state_ == link::CalState::kRunning) return link::AckCode::kWrongState;
-    Scenario s = scn_;
-    for (int i = 0; i < kNumImuParams; ++i) imu_param_si(s.prior, i) = store_.value[i] * imu_param_info(i).si_per_unit;
-    try {
-      run_ = std::make_unique<calrun::SyntheticRun>(s, opt_);
-    } catch (const calrun::CalibInputError& e) {
-      throw cli::InputError(e.what());
-    }
-    state_ = link::CalState::kRunning;
-    results_ = link::Results();
-    results_.cal_state = static_cast<std::uint8_t>(state_);
-    std::fprintf(stderr, "hil: calibration started\n");
-    return link::AckCode::kOk;
-  }
-  link::AckCode abort_calibration() override {
-    if (state_ != link::CalState::kRunning) return link::AckCode::kWrongState;
-    state_ = link::CalState::kAborted;
-    results_.cal_state = static_cast<std::uint8_t>(state_);
-    std::fprintf(stderr, "hil: calibration aborted\n");
-    return link::AckCode::kOk;
-  }
-  link::AckCode reboot() override {
-    reboot_pending_ = true;
-    return link::AckCode::kOk;
-  }
-  void do_reboot() {
-    reboot_pending_ = false;
-    if (state_ == link::CalState::kRunning) state_ = link::CalState::kAborted;
-    run_.reset();
-    uptime_us_ = 0;
-    if (staged_ok_) fw_version_ = staged_.fw_version;  // the committed image boots
-    staged_ok_ = false;
-    std::fprintf(stderr, "hil: reboot (firmware %u.%u.%u)\n", fw_version_ >> 16, (fw_version_ >> 8) & 0xFF,
-                 fw_version_ & 0xFF);
-  }
-  bool reboot_pending() const { return reboot_pending_; }
-  void fill_results(link::Results* r) override { *r = results_; }
-  void read_params(link::ParamValues* p) override { *p = store_; }
-  link::AckCode write_params(const link::ParamWrite& w) override {
-    if (state_ == link::CalState::kRunning) return link::AckCode::kWrongState;
-    for (int i = 0; i < w.count; ++i) store_.value[w.index[i]] = w.value[i];
-    return link::AckCode::kOk;
-  }
-  link::AckCode fw_begin(const link::ImageHeader& h) override {
-    if (h.target_id != kHilTargetId || h.image_bytes == 0 || h.image_bytes > (8u << 20))
-      return link::AckCode::kRejected;
-    if (state_ == link::CalState::kRunning) return link::AckCode::kWrongState;
-    staging_.assign(h.image_bytes, 0xFF);
-    staged_ok_ = false;
-    return link::AckCode::kOk;
-  }
-  link::AckCode fw_write(std::uint32_t offset, const std::uint8_t* data, std::size_t n) override {
-    if (offset + n > staging_.size()) return link::AckCode::kRejected;
-    std::memcpy(staging_.data() + offset, data, n);
-    return link::AckCode::kOk;
-  }
-  link::AckCode fw_commit(const link::ImageHeader& h) override {
-    staged_ = h;
-    staged_ok_ = true;
-    std::fprintf(stderr, "hil: firmware image %u bytes committed, active after reboot\n", h.image_bytes);
-    return link::AckCode::kOk;
-  }
-  std::uint64_t load_auth_counter() override { return auth_counter_; }
-  void store_auth_counter(std::uint64_t c) override { auth_counter_ = c; }
-
- private:
-  link::LinkMode mode() const {
-    if (state_ == link::CalState::kFailed) return link::LinkMode::kFault;
-    if (state_ != link::CalState::kRunning || !run_)
-      return state_ == link::CalState::kDone ? link::LinkMode::kNavigating : link::LinkMode::kIdle;
-    const double t = run_->t_s();
-    if (t <= scn_.timeline.coarse_alignment_s) return link::LinkMode::kCoarseAlign;
-    if (!run_->path_started()) return link::LinkMode::kFineAlign;
-    return link::LinkMode::kCalibrating;
-  }
-  Scenario scn_;
-  calrun::RunOptions opt_;
-  std::unique_ptr<calrun::SyntheticRun> run_;
-  link::CalState state_ = link::CalState::kNone;
-  link::Results results_;
-  link::ParamValues store_;
-  std::uint64_t uptime_us_ = 0;
-  std::uint64_t auth_counter_ = 0;
-  std::uint32_t fw_version_ = kHilFwVersion;
-  std::vector<std::uint8_t> staging_;
-  link::ImageHeader staged_;
-  bool staged_ok_ = false, reboot_pending_ = false;
 };
 
 std::vector<std::uint8_t> load_key(const std::string& path) {
@@ -283,6 +106,68 @@ int listen_on(const std::string& spec, int* port_out) {
   return fd;
 }
 
+std::string version_text(std::uint32_t v) {
+  return std::to_string(v >> 16) + "." + std::to_string((v >> 8) & 0xFFu) + "." + std::to_string(v & 0xFFu);
+}
+
+// The board side of the bridge: the harness, its flash file, the messages a board's console would show.
+class Bridge {
+ public:
+  Bridge(Harness& h, std::string flash_file) : h_(h), flash_file_(std::move(flash_file)) {}
+  void boot() {
+    h_.boot();
+    reported_boot_ = false;
+    last_cal_ = link::CalState::kNone;
+  }
+  void reboot() {
+    h_.end_boot();
+    save(h_.flash());
+    std::fprintf(stderr, "hil: reboot\n");
+    boot();
+  }
+  // One main-loop pass; false when the board has shut down.
+  bool step() {
+    if (!h_.step()) return false;
+    app::LinkService* l = h_.link();
+    if (!reported_boot_ && l->booted()) {
+      reported_boot_ = true;
+      std::fprintf(stderr, "hil: boot %d: firmware %s (%s)\n", h_.boots_started(),
+                   version_text(l->slots().running_version()).c_str(), app::boot_outcome_name(l->boot_outcome()));
+    }
+    if (l->cal_state() != last_cal_) {
+      last_cal_ = l->cal_state();
+      std::fprintf(stderr, "hil: calibration %s at board time %.1f s\n", link::cal_state_name(static_cast<std::uint8_t>(last_cal_)),
+                   h_.processor().time_s());
+    }
+    return true;
+  }
+  double board_time_s() { return static_cast<double>(h_.board()->clock().now_ns()) * 1e-9; }
+  // Writes the flash file when the flash changed (at most every 0.5 s of wall time unless forced).
+  void save_if_changed(bool force) {
+    if (flash_file_.empty()) return;
+    const std::uint64_t ops = h_.board()->flash().operations();
+    if (ops == saved_ops_ && h_.boots_started() == saved_boot_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (!force && now - last_save_ < std::chrono::milliseconds(500)) return;
+    save(h_.board()->flash().raw());
+    saved_ops_ = ops;
+    saved_boot_ = h_.boots_started();
+    last_save_ = now;
+  }
+
+ private:
+  void save(const std::vector<std::uint8_t>& img) {
+    if (!flash_file_.empty()) save_flash_file(flash_file_, img);
+  }
+  Harness& h_;
+  std::string flash_file_;
+  bool reported_boot_ = false;
+  link::CalState last_cal_ = link::CalState::kNone;
+  std::uint64_t saved_ops_ = 0;
+  int saved_boot_ = 0;
+  std::chrono::steady_clock::time_point last_save_{};
+};
+
 void run(const HilArgs& a) {
   Scenario s;
   try {
@@ -290,43 +175,61 @@ void run(const HilArgs& a) {
   } catch (const ScenarioError& e) {
     throw cli::InputError(e.what());
   }
-  calrun::RunOptions o;
-  if (a.model == "paper") o.model = calib::CalibModel::kPaper;
-  else if (a.model == "traditional") o.model = calib::CalibModel::kTraditional;
-  else throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
+  if (!a.model.empty()) {
+    if (a.model != "paper" && a.model != "traditional")
+      throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
+    s.filter.model = a.model;
+  }
+  HarnessOptions o;
   o.seed = a.have_seed ? a.seed : s.seed;
-  o.convergence = true;
+  o.convergence = false;
+  o.endless = true;
+  o.link = true;
+  o.path_after_alignment = a.autostart;
   const std::vector<std::uint8_t> key = load_key(a.key_file);
-  HilBoard board(s, o);
-  auto server = std::make_unique<link::LinkServer>(board, key.data(), key.size(), a.board_id);
+  std::memcpy(o.link_cfg.key, key.data(), key.size());
+  o.link_cfg.key_len = key.size();
+  o.link_cfg.board_id = a.board_id;
+  std::unique_ptr<Harness> h;
+  try {
+    if (!a.flash_file.empty()) o.flash = load_flash_file(a.flash_file);
+    h = std::make_unique<Harness>(s, o);
+  } catch (const HarnessInputError& e) {
+    throw cli::InputError(e.what());
+  }
   int port = 0;
   const int lfd = listen_on(a.listen, &port);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::signal(SIGPIPE, SIG_IGN);
+  Bridge board(*h, a.flash_file);
+  board.boot();  // the board boots when the tool starts
   std::printf("hil: listening on %s:%d (%s time, scenario %s, seed %llu)\n",
               a.listen.substr(0, a.listen.rfind(':')).c_str(), port, a.realtime ? "real" : "emulated",
               s.source.c_str(), static_cast<unsigned long long>(o.seed));
   std::fflush(stdout);
-  if (a.autostart) board.start_calibration();
 
   int cfd = -1;
+  bool host_spoke = false;  // the connected host has sent bytes (emulated time runs from then on)
+  std::vector<std::uint8_t> out;  // board -> host, not yet accepted by the socket
   std::uint8_t buf[4096];
-  const auto wall0 = std::chrono::steady_clock::now();
-  const std::uint64_t board0_us = board.uptime_us();
-  while (!g_stop) {
-    // Link service: accept, receive, hand bytes to the server, send what it queued.
-    const bool busy = board.calibrating();
-    pollfd p[2] = {{lfd, POLLIN, 0}, {cfd, POLLIN, 0}};
-    const int timeout_ms = (busy && !a.realtime) ? 0 : 1;
+  auto wall0 = std::chrono::steady_clock::now();  // --realtime: board time since wall0 follows the clock
+  double board0_s = board.board_time_s();
+  bool alive = true;
+  while (!g_stop && alive) {
+    const bool run_board = a.realtime || (cfd >= 0 && host_spoke);
+    pollfd p[2] = {{lfd, POLLIN, 0}, {cfd, static_cast<short>(POLLIN | (out.empty() ? 0 : POLLOUT)), 0}};
     const int nfds = cfd >= 0 ? 2 : 1;
+    const int timeout_ms = run_board && !a.realtime ? 0 : (a.realtime ? 1 : 20);
     if (::poll(p, static_cast<nfds_t>(nfds), timeout_ms) > 0) {
       if ((p[0].revents & POLLIN) && cfd < 0) {
         cfd = ::accept(lfd, nullptr, nullptr);
         if (cfd >= 0) {
           const int one = 1;
           ::setsockopt(cfd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-          server = std::make_unique<link::LinkServer>(board, key.data(), key.size(), a.board_id);  // fresh session
+          host_spoke = false;
+          out.clear();
+          h->board()->host_receive();  // what was meant for the previous host
         }
       }
       if (cfd >= 0 && (p[1].revents & (POLLIN | POLLHUP | POLLERR))) {
@@ -335,41 +238,53 @@ void run(const HilArgs& a) {
           ::close(cfd);
           cfd = -1;
         } else {
-          server->on_rx(buf, static_cast<std::size_t>(n));
+          h->board()->host_send(buf, static_cast<std::size_t>(n));
+          host_spoke = true;
         }
       }
     }
-    // Board time: in emulated time a burst of cycles per pass while calibrating; otherwise (idle, or
-    // --realtime) cycles follow the wall clock.
-    int cycles = 0;
-    if (busy && !a.realtime) {
-      cycles = 20;
-    } else {
-      const double wall_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - wall0).count();
-      const double due_us = wall_us - static_cast<double>(board.uptime_us() - board0_us);
-      cycles = due_us > 0 ? static_cast<int>(std::min(200.0, due_us / 5000.0)) : 0;
-    }
-    for (int i = 0; i < cycles; ++i) {
-      board.cycle();
-      server->tick(board.uptime_us());
-    }
-    if (board.reboot_pending() && server->tx_pending() == 0) board.do_reboot();
-    if (cfd >= 0) {
-      while (server->tx_pending() > 0) {
-        const ssize_t w = ::send(cfd, server->tx_data(), server->tx_pending(), MSG_NOSIGNAL | MSG_DONTWAIT);
-        if (w > 0) {
-          server->consume_tx(static_cast<std::size_t>(w));
-          continue;
+    // Board passes: emulated time in bursts of up to 20 ms wall time; real time as the clock allows.
+    if (a.realtime || (cfd >= 0 && host_spoke)) {
+      const auto burst0 = std::chrono::steady_clock::now();
+      for (int i = 0; i < 4000 && alive; ++i) {
+        if (a.realtime) {
+          const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+          if (board.board_time_s() - board0_s >= wall_s) break;
+        } else if (std::chrono::steady_clock::now() - burst0 > std::chrono::milliseconds(20)) {
+          break;
         }
-        if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
+        alive = board.step();
+        const std::vector<std::uint8_t> tx = h->board()->host_receive();
+        if (cfd >= 0) out.insert(out.end(), tx.begin(), tx.end());
+        app::LinkService* l = h->link();
+        if (alive && l->reboot_requested() && l->tx_idle()) {
+          // The ack is out (collected above); the board restarts with its flash.
+          if (cfd >= 0 && !out.empty()) {
+            const ssize_t w = ::send(cfd, out.data(), out.size(), MSG_NOSIGNAL);
+            if (w > 0) out.erase(out.begin(), out.begin() + w);
+          }
+          board.reboot();
+          wall0 = std::chrono::steady_clock::now();
+          board0_s = board.board_time_s();
+          break;
+        }
+        if (!out.empty() && i % 16 == 15) break;  // answers go out promptly
+      }
+    }
+    if (cfd >= 0 && !out.empty()) {
+      const ssize_t w = ::send(cfd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (w > 0) {
+        out.erase(out.begin(), out.begin() + w);
+      } else if (w < 0 && errno != EAGAIN && errno != EWOULDBLOCK) {
         ::close(cfd);
         cfd = -1;
-        break;
+        out.clear();
       }
-    } else {
-      server->consume_tx(server->tx_pending());  // nobody listening
     }
+    board.save_if_changed(false);
   }
+  if (!alive) std::fprintf(stderr, "hil: the board has shut down (end of its input)\n");
+  board.save_if_changed(true);
   if (cfd >= 0) ::close(cfd);
   ::close(lfd);
   std::fprintf(stderr, "hil: stopped\n");
@@ -383,14 +298,20 @@ void setup(CLI::App& sub) {
       ->each([a](const std::string&) { a->have_seed = true; });
   sub.add_option("--listen", a->listen, "HOST:PORT to listen on (IPv4; port 0 = any free port, printed)")
       ->capture_default_str();
-  sub.add_flag("--realtime", a->realtime, "pace board time to the wall clock (default: emulated time, as fast as possible)");
+  sub.add_option("--flash", a->flash_file,
+                 "flash image file (parameter store, replay counter, image slots): loaded at start if it exists, "
+                 "written when the flash changes, at each reboot and at exit");
+  sub.add_flag("--realtime", a->realtime,
+               "pace board time to the wall clock, connected or not (default: emulated time, as fast as possible "
+               "while a host is connected, standing still otherwise)");
   sub.add_option("--key", a->key_file, "MAC key file (32-64 raw bytes or hex); default: the development key");
-  sub.add_option("--model", a->model, "paper | traditional [paper]");
-  sub.add_option("--board-id", a->board_id, "board id the MAC tags are bound to");
-  sub.add_flag("--autostart", a->autostart, "start the calibration at power-on, without a host command");
+  sub.add_option("--model", a->model, "paper | traditional: overrides the scenario's [filter] model");
+  sub.add_option("--board-id", a->board_id, "board id the MAC tags are bound to")->capture_default_str();
+  sub.add_flag("--autostart", a->autostart,
+               "self-calibrate after fine alignment at every boot without a CAL_START (as rins-emu run does)");
   sub.callback([a] { run(*a); });
 }
 
-cli::RegisterCommand reg("hil", "Emulated board behind a TCP link for the rins host tool (HIL on a PC)", &setup);
+cli::RegisterCommand reg("hil", "Emulated board (the firmware with its link) behind a TCP link for the rins host tool", &setup);
 
 }  // namespace

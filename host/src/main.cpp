@@ -223,8 +223,10 @@ int main(int argc, char** argv) {
     LinkClient c = connect(g);
     c.write_params(values);
     const link::ParamValues back = c.read_params();
+    // The board stores SI doubles: a value reads back exactly or within 1 ulp (a unit that is not a
+    // power of two has no exact SI preimage for every value).
     for (const auto& [i, v] : values)
-      if (back.value[i] != v)
+      if (std::fabs(back.value[i] - v) > std::fabs(std::nextafter(v, 2.0 * v) - v))
         throw std::runtime_error(std::string("parameter ") + imu_param_info(i).name + " reads back differently");
     std::printf("%zu parameters written and verified\n", values.size());
   });

@@ -1,5 +1,5 @@
 // build/bin/rins as users run it: every failure is one line and a non-zero status (2 bad usage/input,
-// 1 other), against nothing, a foreign URL, and a live `rins-emu hil` (idle board): status, params
+// 1 other), against nothing, a foreign URL, and a live `rins-emu hil` (fresh boot): status, params
 // get/set with the right and a wrong key, flash with progress, report on a directory.
 #include <gtest/gtest.h>
 
@@ -62,7 +62,7 @@ TEST(RinsCli, LiveHilBoardParamsAuthAndFlash) {
   const std::string rins = kRins + " --link " + hil.link() + " ";
   ProcResult r = run(rins + "status");
   ASSERT_EQ(r.status, 0) << r.out;
-  EXPECT_NE(r.out.find("mode          idle"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mode          coarse-align"), std::string::npos) << r.out;  // booted at start
 
   r = run(rins + "params get " + (d / "p.json").string());
   ASSERT_EQ(r.status, 0) << r.out;
@@ -85,8 +85,8 @@ TEST(RinsCli, LiveHilBoardParamsAuthAndFlash) {
   r = run(kRins + " --key " + (d / "board.key").string() + " --link " + hil.link() + " params set " +
           (d / "p2.json").string());
   EXPECT_EQ(r.status, 0) << r.out;
-  r = run(rins + "params get -");
-  EXPECT_EQ(nlohmann::json::parse(r.out)["parameters"]["gyro.bias.x"]["value"].get<double>(), 0.0125);
+  r = run(rins + "params get -");  // SI doubles in the board's store: 0.0125 deg/h within an ulp
+  EXPECT_DOUBLE_EQ(nlohmann::json::parse(r.out)["parameters"]["gyro.bias.x"]["value"].get<double>(), 0.0125);
   // a typo in a parameter name is bad input (2) naming the field
   std::ofstream(d / "typo.json") << R"({"parameters": {"gyro.bias.q": 1.0}})";
   r = run(rins + "params set " + (d / "typo.json").string());
