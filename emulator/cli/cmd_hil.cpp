@@ -5,9 +5,9 @@
 // client at a time and EmuBoard::host_send/host_receive, reboots the board when the firmware asks for
 // it (end_boot + boot, the flash kept) and keeps the flash in --flash FILE.
 //
-// Board time: emulated (as fast as the PC allows) while a host is connected, from its first byte on,
-// and standing still otherwise, so a host's first command always lands at the same point of a boot
-// (a fresh boot is at t = 0 when the first request arrives); --realtime paces it to the wall clock,
+// Board time: emulated (as fast as the PC allows) while a host is connected, from its first byte on
+// (after a reboot: from the next byte), and standing still otherwise, so a host's first command
+// always lands at the same point of a boot (a fresh boot is at t = 0 when the first request arrives); --realtime paces it to the wall clock,
 // connected or not. Each boot runs without an end: after a calibration the board navigates on.
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -264,6 +264,7 @@ void run(const HilArgs& a) {
             if (w > 0) out.erase(out.begin(), out.begin() + w);
           }
           board.reboot();
+          host_spoke = false;  // the new boot's time starts with the next request
           wall0 = std::chrono::steady_clock::now();
           board0_s = board.board_time_s();
           break;
