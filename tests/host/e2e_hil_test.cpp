@@ -1,6 +1,8 @@
-// Must-show 1: end to end over TCP. `rins-emu hil` (the emulated board) + `rins calibrate --wait` +
-// `rins results --json` give the same 34 parameters, sigmas and alignment, bit for bit, as the offline
-// `rins-emu calibrate` on the same scenario and seed. Then `rins report` renders the offline directory.
+// Must-show 1: end to end over TCP. `rins-emu hil` (the firmware with its link service on the
+// emulated board) + `rins calibrate --wait` (CAL_START in coarse alignment arms the path after fine
+// alignment) + `rins results --json` give the same 34 parameters, sigmas and alignment, bit for bit,
+// as the offline `rins-emu calibrate` on the same scenario and seed (one boot each; two boots:
+// hil_link_test.cpp). Then `rins report` renders the offline directory.
 #include <gtest/gtest.h>
 
 #include <filesystem>

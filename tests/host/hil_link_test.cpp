@@ -220,3 +220,48 @@ TEST(HilLink, CalibrationThroughTheLinkEqualsCalibrateAndRunBitForBit) {
   EXPECT_EQ(c["model"], h["model"]);
   fs::remove_all(d);
 }
+
+TEST(HilLink, AbortRestoresTheStartingSetAndNavigationStartsANewPath) {
+  const fs::path d = tmpdir("abort");
+  HilProcess hil(kEmu, "--scenario " + kScenario, (d / "hil.log").string());
+  ASSERT_GT(hil.port, 0);
+  const std::string L = " --link " + hil.link() + " ";
+  // Alignment: CAL_START arms the path, CAL_ABORT disarms it; fine alignment then goes to navigation.
+  ASSERT_EQ(run(kRins + L + "calibrate").status, 0);
+  EXPECT_NE(status(hil.link()).find("calibration   running"), std::string::npos);
+  ProcResult r = run(kRins + L + "calibrate --abort");
+  ASSERT_EQ(r.status, 0) << r.out;
+  ASSERT_EQ(run(kRins + L + "watch --rate 1 --count 130").status, 0);  // past coarse 60 s + fine 60 s
+  std::string st = status(hil.link());
+  EXPECT_NE(st.find("mode          navigating"), std::string::npos) << st;
+  EXPECT_NE(st.find("calibration   aborted"), std::string::npos) << st;
+  // Navigation: a new path from the navigation state; aborted on the way, the compensation is the
+  // starting set again (the filter fed its intermediate estimates to it during the path).
+  ASSERT_EQ(run(kRins + L + "calibrate").status, 0);
+  ASSERT_EQ(run(kRins + L + "watch --rate 1 --count 40").status, 0);
+  st = status(hil.link());
+  EXPECT_NE(st.find("mode          calibrating"), std::string::npos) << st;
+  r = run(kRins + L + "watch --rate 1 --count 1 --all");
+  EXPECT_EQ(r.out.find("nan"), std::string::npos) << r.out;  // estimates and sigmas on the path
+  const nlohmann::json during = params_get(hil.link());
+  int fed = 0;
+  for (const auto& [name, v] : during.items()) fed += v["value"].get<double>() != 0.0;
+  EXPECT_GT(fed, 0);
+  ASSERT_EQ(run(kRins + L + "calibrate --abort").status, 0);
+  ASSERT_EQ(run(kRins + L + "watch --rate 1 --count 2").status, 0);
+  st = status(hil.link());
+  EXPECT_NE(st.find("mode          navigating"), std::string::npos) << st;
+  EXPECT_NE(st.find("calibration   aborted"), std::string::npos) << st;
+  const nlohmann::json after = params_get(hil.link());
+  for (const auto& [name, v] : after.items()) EXPECT_EQ(v["value"].get<double>(), 0.0) << name;
+  r = run(kRins + L + "calibrate --abort");  // nothing running
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("not allowed in the current state"), std::string::npos) << r.out;
+  // And a new path from navigation runs to the end.
+  r = run(kRins + L + "calibrate --wait");
+  EXPECT_EQ(r.status, 0) << r.out;
+  r = run(kRins + L + "results --json");
+  EXPECT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("\"cal_state\": \"done\""), std::string::npos) << r.out;
+  fs::remove_all(d);
+}
