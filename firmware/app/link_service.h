@@ -64,11 +64,14 @@ struct LinkServiceCounters {
 
 class LinkService final : public link::LinkHandler {
  public:
-  static constexpr std::size_t kRxBytesPerPass = 1024;
+  // Bytes taken from the host link per pass: a frame of up to 1038 bytes arrives over several passes
+  // (the decoder keeps the partial frame), and at most two parameter writes (a flash save each,
+  // ~21 ms on the emulated part) fit into one pass, far inside the 100 ms watchdog.
+  static constexpr std::size_t kRxBytesPerPass = 128;
 
   LinkService(Firmware& fw, const LinkConfig& cfg);
   // One bounded pass (Firmware::background): boot decision at the first pass, receive up to
-  // kRxBytesPerPass bytes, serve them, telemetry, send, calibration state.
+  // kRxBytesPerPass bytes, serve the frames completed by them, telemetry, send, calibration state.
   void background();
   bool reboot_requested() const { return server_.reboot_requested(); }
   bool tx_idle() const { return server_.tx_pending() == 0; }
