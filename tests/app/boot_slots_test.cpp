@@ -200,7 +200,7 @@ TEST(BootSlots, RefusesOversizeAndIncompleteUpdates) {
   EXPECT_EQ(app::flash_layout(8).slot_sectors, 0u);
 }
 
-TEST(LinkService, WrittenParametersReadBackWithinOneUlp) {
+TEST(ParamUnits, WrittenParametersReadBackWithinOneUlp) {
   // The store holds SI doubles; a value written in reporting units is stored as v * si_per_unit and
   // reads back as si / si_per_unit: exact, or for a unit that is not a power of two (deg/h, ug, ...)
   // possibly the neighbouring double - no SI double converts back to every reporting value.
