@@ -7,7 +7,7 @@ rins_mps2_image(rins-m7-selftest SOURCES selftest.cpp LIBS rins_fw_common)
 # used by the QEMU-vs-host agreement test and the timing budget (tests/target, tests/timing). The
 # application source is compiled per image (its slowdown define); the firmware comes as libraries.
 set(_src ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cpp ${PROJECT_SOURCE_DIR}/targets/replay/replay.cpp)
-set(_libs rins_hal_replay rins_app rins_calib rins_nav rins_io rins_fw_common)
+set(_libs rins_hal_replay rins_app rins_link rins_calib rins_nav rins_io rins_fw_common)
 set(_defs "")
 if(RINS_TIMING_SLOWDOWN)
   set(_defs RINS_TIMING_SLOWDOWN=200000)

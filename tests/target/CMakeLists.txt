@@ -25,7 +25,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 # compiled again here (not linked from rins_app & co.) so that no Eigen code of different
 # vectorization is mixed in one program.
 set(_ref_src ${PROJECT_SOURCE_DIR}/targets/replay/replay.cpp)
-foreach(lib rins_hal_replay rins_app rins_calib rins_io rins_nav rins_fw_common)
+foreach(lib rins_hal_replay rins_app rins_link rins_calib rins_io rins_nav rins_fw_common)
   get_target_property(_src ${lib} SOURCES)
   get_target_property(_dir ${lib} SOURCE_DIR)
   foreach(s IN LISTS _src)
