@@ -4,8 +4,8 @@
 //
 // Per navigation cycle (ISR context, bounded): the gimbal motion from the encoders (GimbalTracker:
 // body rotation relative to the turntable base, its rate and angular acceleration), the regressors
-// of F and H from it plus the earth rate (noise-free like the emulator pipeline's commanded profile:
-// F/H built from noisy gyro rates are not consistent, calibration-results.md), the noise-free
+// of F and H from it plus the earth rate (noise-free up to the encoder quantisation: F/H built from
+// noisy gyro rates are not consistent, docs/calibration-model.md section 8), the noise-free
 // specific forces of the stationary base (calib::stationary_base_forces), F integration, the epoch
 // latch and the closed-loop feedback (nav correction, new compensation set). Background (main loop,
 // one bounded slice per pass): covariance propagation and the measurement update, time-sliced.
@@ -14,7 +14,7 @@
 // all-zero set: stored parameters of an earlier calibration) evaluates F and H at the reference
 // attitude (calib::ReferenceAttitude: encoders carried by the low-passed base attitude); a pass from
 // nominal parameters uses the strapdown attitude, whose real mrad errors F/H must follow at once
-// (calibration-results.md section 2f). The Kw term of the compensation uses the compensated gyro rate
+// (the git history of docs/calibration-results.md). The Kw term of the compensation uses the compensated gyro rate
 // (app::Compensation), so F keeps the Kw x gyro-error coupling (kw_rate_independent = false).
 //
 // Firmware code: C++14, no heap, no exceptions; the object is ~60 kB (the filter): static or member.

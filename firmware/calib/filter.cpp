@@ -30,7 +30,7 @@ CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_
   // Bias instability (flicker) in a Markov filter (docs/calibration-model.md section 5): its fast
   // part as extra white noise, its slow part as a bias random walk, an upper bound of the flicker's
   // Allan variance (FlickerBound). Chosen by 30-run Monte Carlos on the Table 2 scenario, seeds 1-30
-  // and 101-130 (docs/calibration-results.md sections 2d, 2e).
+  // and 101-130 (the development measurements in the git history of docs/calibration-results.md).
   const double fg = 0.664 * gyro_bi_radps, fa = 0.664 * accel_bi_mps2;
   c.gyro_arw_rad_per_sqrt_s = std::sqrt(gyro_arw * gyro_arw + flicker_white_var_s(gyro_bound) * fg * fg);
   c.accel_vrw_mps_per_sqrt_s =

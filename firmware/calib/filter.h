@@ -64,7 +64,7 @@ struct CalibConfig {
   // scale y -11 sigma), and with sensor noise the velocity rows made gyro scale x inconsistent even
   // without the remainder (10 runs, RMS(e/s): 2.1-3.0 with it, 3.7-3.9 without; position rows 0.97).
   // The position rows carry the same kinematics integrated, which averages the remainder out:
-  // position-only is consistent (docs/calibration-results.md section 2c).
+  // position-only is consistent (the git history of docs/calibration-results.md).
   bool use_velocity_measurement = false;
   double pos_meas_sigma_m = 1e-4;
   double innovation_gate_sigma = 30.0;  // reject a scalar innovation beyond this many sigma
@@ -93,16 +93,15 @@ struct CalibConfig {
   // default: the second-order error it was introduced for (noise-free Table 2, accel scale y
   // -11 sigma) was the PIGA remainder in the velocity rows, not linearisation (without the remainder,
   // or with position rows only, the applied set gives max 0.2 sigma in 2 passes), and with noise
-  // the estimate-dependent Jacobians made the filter less consistent (docs/calibration-results.md 2c).
+  // the estimate-dependent Jacobians made the filter less consistent (the git history of docs/calibration-results.md).
   bool midpoint_linearisation = false;
   bool feed_back_lever_arms = true;  // false: lever-arm residuals stay in the state (diagnostics)
   // Time constant (s) of the reference attitude F and H are evaluated at (calib::ReferenceAttitude,
   // built by the caller from the gimbal attitude; the filter takes the attitude of ErrorModelPoint and
   // MeasurementPoint::C_b_n_lin as given). 300 s: long against the epoch-to-epoch corrections, short
-  // against the path (30 s: gyro.scale.x RMS(e/s) 1.87, 300 s: 1.01, strapdown attitude: 5.87;
-  // calibration-results.md section 2e). <= 0: the strapdown attitude. The emulator pipeline and
-  // app::SelfCalibration use it in a pass that starts from a calibrated set (a pass from nominal
-  // parameters has real mrad attitude errors; calibration-results.md section 2f).
+  // against the path. <= 0: the strapdown attitude. app::SelfCalibration uses it in a boot that
+  // starts from a calibrated set (a boot from nominal parameters has real mrad attitude errors);
+  // docs/calibration-model.md section 5.
   double reference_attitude_tau_s = 300.0;
 };
 
@@ -119,7 +118,7 @@ struct FlickerBound {
 // Both: the tightest bound, touching the floor at 100 s (about one stage of the path). With F/H at the
 // strapdown attitude the accelerometers needed twice the floor at 50 s to cover the noise-driven
 // gyro.scale.x systematic; with the reference attitude (reference_attitude_tau_s) they do not
-// (docs/calibration-results.md sections 2d, 2e).
+// (the development measurements in the git history of docs/calibration-results.md).
 constexpr FlickerBound kGyroFlickerBound = {100.0, 1.0};
 constexpr FlickerBound kAccelFlickerBound = {100.0, 1.0};
 // White-noise N^2 and random-walk q (per s) of a bound, in units of f^2.

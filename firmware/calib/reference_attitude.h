@@ -4,7 +4,7 @@
 // estimate is the strapdown's, C_b_n C_b_t^T, low-passed on SO(3) with a time constant tau_s, so
 // that the noise-driven attitude corrections of every epoch do not move F and H (they made the
 // filter read information into weakly observable directions: gyro.scale.x RMS(e/s) 5.9 -> 1.0,
-// calibration-results.md section 2e), while the real convergence of the attitude (mrad in heading
+// the git history of docs/calibration-results.md), while the real convergence of the attitude (mrad in heading
 // in the first stages) is followed. The base is stationary, so its true attitude is constant.
 // Firmware code: C++14, no heap, bounded.
 #pragma once

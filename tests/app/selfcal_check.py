@@ -5,7 +5,7 @@ the 200 Hz loop, gimbal kinematics from the encoders) on the emulated board, `ri
 A. Consistency from a stored set. The Table 2 scenario with a [prior] = truth + run-to-run
    repeatability offsets (10 ppm scale, 5 arcsec, 0.01 deg/h, 20 ug, Kw 0.01, ...: what the board
    has stored from an earlier calibration), seeds 1-10, one pass each: every parameter's RMS(e/s)
-   <= 1.6 (a single pass from nominal parameters reaches 5.2: calibration-results.md section 2f),
+   <= 1.6 (a single pass from nominal parameters reaches 5.2: the git history of docs/calibration-results.md),
    the mean of the 28 RMS(e/s) in [0.7, 1.2] (measured 0.89; 30 seeds: all 28 in 0.70-1.20), every
    single |e/s| < 4 (measured 2.4); the lever-arm sums likewise; calibration.json says start
    "calibrated", reference_attitude_from_pass 1; the parameter store was written.

@@ -68,7 +68,7 @@ TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
 // The model against exact truth: the same Table 2 scenario with noise-free sensors (the PIGA pulse
 // remainder and the FOG/encoder quantisation stay), the filter with paper-grade ARW/VRW, 2 passes.
 // With the position rows (default) every parameter ends within 0.5 of its sigma (measured max 0.07);
-// with the velocity rows the pulse remainder alone gave 11 sigma (docs/calibration-results.md 2c).
+// with the velocity rows the pulse remainder alone gave 11 sigma (the git history of docs/calibration-results.md).
 TEST(CalibEndToEnd, NoiseFreeTable2TruthIsRecoveredWithinHalfSigma) {
   Scenario s = table2_scenario();
   s.noise.gyro_arw_dpsh = 0.0;
