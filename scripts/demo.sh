@@ -17,7 +17,7 @@ import json, sys
 d = sys.argv[1]
 cal = json.load(open(d + "/calibration.json"))
 tru = json.load(open(d + "/truth.json"))
-# Zhang et al. (Sensors 2022, 22, 8136) Table 2: |proposed - reference| (shared/notes/paper-notes.md)
+# Zhang et al. (Sensors 2022, 22, 8136) Table 2: |proposed - reference| (Zhang et al., Sensors 2022, 22, 8136)
 paper = {
   "gyro.bias.x": 0.0013, "gyro.bias.y": 0.0003, "gyro.bias.z": 0.0009,
   "gyro.scale.x": 3.4, "gyro.scale.y": 4.7, "gyro.scale.z": 6.6,

@@ -4,7 +4,7 @@
 //   static rins::emu::cli::RegisterCommand reg("generate", "Synthesize a recording", &setup);
 //   // setup(CLI::App& sub) adds options and sets sub.callback(...)
 //
-// Error contract (shared/spec/interfaces.md section 1): throw InputError for bad usage or bad input
+// Error contract (docs/interfaces.md section 1): throw InputError for bad usage or bad input
 // (exit status 2, one line naming the file/line/field), any other std::exception is a failure (1).
 #pragma once
 

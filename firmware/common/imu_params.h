@@ -1,4 +1,4 @@
-// The calibration parameters of shared/spec/interfaces.md section 3, in SI, in the forward (error)
+// The calibration parameters of docs/interfaces.md section 3, in SI, in the forward (error)
 // sense the emulator applies to true quantities:
 //     w_meas = (I + S_g) w_true + b_g + noise                       S_g lower triangular
 //     f_meas = (I + S_a) f_true + b_a + K2 .* (f_true/g0)^2 + Kw .* w_true + noise

@@ -1,5 +1,5 @@
 // Unit conversions. Internal computations are SI (rad, m, s, m/s, m/s^2); the reporting units of
-// shared/spec/interfaces.md (deg/h, ppm, arcsec, ug, mm, ms) appear only at the I/O boundary.
+// docs/interfaces.md (deg/h, ppm, arcsec, ug, mm, ms) appear only at the I/O boundary.
 #pragma once
 
 namespace rins {

@@ -1,6 +1,6 @@
 // Link messages (docs/protocol.md section 3): ids, payload structs and their little-endian codecs.
 // Every payload layout has a version (FrameHeader::payload_ver); decoders refuse other versions and
-// malformed lengths. Parameter values travel in the reporting units of shared/spec/interfaces.md
+// malformed lengths. Parameter values travel in the reporting units of docs/interfaces.md
 // section 3 (deg/h, ppm, arcsec, ug, ...), in the order of firmware/common/imu_params.h.
 #pragma once
 

@@ -1,5 +1,5 @@
 // JSON forms of what the board reports: calibration results in the calibration.json schema of
-// shared/spec/interfaces.md section 4 ("rins-calibration/1"), and parameter-store files
+// docs/interfaces.md section 4 ("rins-calibration/1"), and parameter-store files
 // ("rins-params/1": {"parameters": {"NAME": {"value": V, "unit": U}}}). Input errors throw InputError
 // with the file, field and what is wrong.
 #pragma once

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <fstream>
 #include <iostream>
 #include <iterator>
@@ -93,6 +94,7 @@ bool cal_finished(std::uint8_t s) {
 
 int main(int argc, char** argv) {
   CLI::App app{"rins: talk to the rotational-INS navigation board (or rins-emu hil) over TCP, USB or CAN"};
+  app.set_version_flag("--version", std::string("rins ") + RINS_VERSION);
   app.require_subcommand(1);
   Globals g;
   app.add_option("--link", g.link, "tcp://HOST:PORT | usb[://VID:PID] | can://IFACE[?tx=ID&rx=ID]")

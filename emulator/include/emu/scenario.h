@@ -1,4 +1,4 @@
-// Scenario: everything the emulator needs to synthesize a run (shared/spec/interfaces.md section 4,
+// Scenario: everything the emulator needs to synthesize a run (docs/interfaces.md section 4,
 // extended with [board]). Loaded from TOML with strict checking: unknown keys, wrong types and
 // out-of-range values throw ScenarioError("FILE:LINE:COL: what is wrong"); a typo never falls back
 // to a default. docs/emulator.md lists every key, unit and default.
