@@ -43,6 +43,12 @@ struct CalEstimates {
   double sigma_si[kNumImuParams] = {};
   double t_s = 0.0;                   // time of the last filter cycle
   std::uint8_t model = 0;             // 0 paper, 1 traditional
+  // lever.outer + lever.inner (the combination the data determine) and its sigma, m
+  Vec3 lever_sum_m = Vec3::Zero(), lever_sum_sigma_m = Vec3::Zero();
+  double path_s = 0.0;                // rotation-path time with the filter
+  std::uint32_t epochs = 0, scalar_updates = 0, gated = 0, recoveries = 0, covariance_resets = 0;
+  bool calibrated_start = false;      // began from a calibrated set
+  bool reference_attitude = false;    // F/H at the reference attitude
 };
 
 struct NavCorrection {

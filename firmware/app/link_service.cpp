@@ -126,6 +126,19 @@ void LinkService::snapshot_results() {
       r.params[i].value = imu_param_si(e.estimate, i) / k;
       r.params[i].sigma = e.sigma_si[i] / k;
     }
+    r.have_filter = true;
+    for (int i = 0; i < 3; ++i) {
+      r.lever_total_mm[i].value = e.lever_sum_m[i] / units::kMm_m;
+      r.lever_total_mm[i].sigma = e.lever_sum_sigma_m[i] / units::kMm_m;
+    }
+    r.path_s = e.path_s;
+    r.epochs = e.epochs;
+    r.scalar_updates = e.scalar_updates;
+    r.gated = e.gated;
+    r.recoveries = e.recoveries;
+    r.covariance_resets = e.covariance_resets;
+    r.calibrated_start = e.calibrated_start ? 1u : 0u;
+    r.reference_attitude = e.reference_attitude ? 1u : 0u;
   }
   const AttitudeSigma a = attitude_sigma(q, P);
   r.roll_deg.value = a.roll_rad / units::kDeg_rad;

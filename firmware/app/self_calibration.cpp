@@ -215,12 +215,33 @@ bool SelfCalibration::end(bool path_completed, ImuParams* final_params) {
   return true;
 }
 
+void SelfCalibration::lever_sum(Vec3* value_m, Vec3* sigma_m) const {
+  const ImuParams est = filter_.estimate_total();
+  const calib::CovMat& P = filter_.covariance();
+  for (int i = 0; i < 3; ++i) {
+    const int a = calib::kLox + i, b = calib::kRix + i;
+    (*value_m)[i] = est.lever_outer_m[i] + est.lever_inner_m[i];
+    const double v = P(a, a) + P(b, b) + 2.0 * P(a, b);
+    (*sigma_m)[i] = v > 0.0 ? std::sqrt(v) : 0.0;
+  }
+}
+
 bool SelfCalibration::estimates(CalEstimates* out) const {
   if (!(active_ || finished_) || out == nullptr) return false;
   out->estimate = filter_.estimate_total();
   for (int i = 0; i < kNumImuParams; ++i) out->sigma_si[i] = filter_.param_sigma(i);
   out->t_s = t_last_s_;
   out->model = filter_.config().model == calib::CalibModel::kTraditional ? 1u : 0u;
+  lever_sum(&out->lever_sum_m, &out->lever_sum_sigma_m);
+  out->path_s = t_last_s_ - t_begin_s_;
+  const calib::CalibDiagnostics& d = filter_.diagnostics();
+  out->epochs = d.epochs;
+  out->scalar_updates = d.updates;
+  out->gated = d.gated;
+  out->recoveries = d.recoveries;
+  out->covariance_resets = d.covariance_resets;
+  out->calibrated_start = calibrated_start_;
+  out->reference_attitude = use_reference_;
   return true;
 }
 

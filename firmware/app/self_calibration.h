@@ -111,6 +111,8 @@ class SelfCalibration final : public CalibrationPlugin {
   const calib::CalibrationFilter& filter() const { return filter_; }
   const GimbalTracker& gimbal() const { return gimbal_; }
   const SelfCalCounters& counters() const { return c_; }
+  // lever.outer + lever.inner of the total estimates and its sigma from the covariance, m.
+  void lever_sum(Vec3* value_m, Vec3* sigma_m) const;
 
  private:
   SelfCalConfig cfg_;

@@ -143,10 +143,22 @@ std::size_t encode(const Results& m, std::uint8_t* out, std::size_t cap) {
     w.f64(att[i]->value);
     w.f64(att[i]->sigma);
   }
+  for (int i = 0; i < 3; ++i) {  // v2
+    w.f64(m.lever_total_mm[i].value);
+    w.f64(m.lever_total_mm[i].sigma);
+  }
+  w.f64(m.path_s);
+  w.u32(m.epochs);
+  w.u32(m.scalar_updates);
+  w.u32(m.gated);
+  w.u32(m.recoveries);
+  w.u32(m.covariance_resets);
+  w.u8(m.calibrated_start);
+  w.u8(m.reference_attitude);
   return finish(w);
 }
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Results* m) {
-  if (ver != 1) return false;
+  if (ver != 1 && ver != 2) return false;
   Reader r(p, n);
   m->cal_state = r.u8();
   m->model = r.u8();
@@ -160,6 +172,21 @@ bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Results* m) 
   for (int i = 0; i < 3; ++i) {
     att[i]->value = r.f64();
     att[i]->sigma = r.f64();
+  }
+  m->have_filter = ver >= 2;
+  if (ver >= 2) {
+    for (int i = 0; i < 3; ++i) {
+      m->lever_total_mm[i].value = r.f64();
+      m->lever_total_mm[i].sigma = r.f64();
+    }
+    m->path_s = r.f64();
+    m->epochs = r.u32();
+    m->scalar_updates = r.u32();
+    m->gated = r.u32();
+    m->recoveries = r.u32();
+    m->covariance_resets = r.u32();
+    m->calibrated_start = r.u8();
+    m->reference_attitude = r.u8();
   }
   return r.done();
 }

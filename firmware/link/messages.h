@@ -109,13 +109,21 @@ struct ValueSigma {
   double sigma = 0.0;
 };
 
-struct Results {                         // kResults v1
+struct Results {                         // kResults v2 (v1: without the filter block)
   std::uint8_t cal_state = 0;            // CalState; parameters meaningful when kDone
   std::uint8_t model = 0;                // 0 paper, 1 traditional
   double duration_s = 0.0;
   ValueSigma params[kNumParams];         // reporting units
   ValueSigma roll_deg, pitch_deg, heading_deg;  // attitude at the end of fine alignment
+  // v2: the lever-arm sums and the filter's summary (have_filter false when decoded from v1)
+  bool have_filter = false;
+  ValueSigma lever_total_mm[3];          // lever.outer + lever.inner, mm
+  double path_s = 0.0;                   // rotation-path time with the filter
+  std::uint32_t epochs = 0, scalar_updates = 0, gated = 0, recoveries = 0, covariance_resets = 0;
+  std::uint8_t calibrated_start = 0;     // 1: the self-calibration began from a calibrated set
+  std::uint8_t reference_attitude = 0;   // 1: F/H at the reference attitude
 };
+constexpr std::uint8_t kResultsVersion = 2;
 
 struct ParamValues {                     // kParams v1: the board's parameter store (compensation)
   double value[kNumParams] = {};         // reporting units

@@ -70,10 +70,10 @@ void LinkServer::consume_tx(std::size_t n) {
 }
 
 void LinkServer::send(std::uint8_t msg_id, std::uint8_t flags, std::uint16_t seq, const std::uint8_t* p,
-                      std::size_t n) {
+                      std::size_t n, std::uint8_t payload_ver) {
   FrameHeader hdr;
   hdr.msg_id = msg_id;
-  hdr.payload_ver = 1;
+  hdr.payload_ver = payload_ver;
   hdr.flags = flags;
   hdr.seq = seq;
   const std::size_t len = encode_frame(hdr, p, n, scratch_, sizeof scratch_);
@@ -172,7 +172,7 @@ void LinkServer::handle(const Frame& f) {
       Results r;
       h_.fill_results(&r);
       const std::size_t n = encode(r, payload_, sizeof payload_);
-      send(static_cast<std::uint8_t>(MsgId::kResults), kFlagResponse, seq, payload_, n);
+      send(static_cast<std::uint8_t>(MsgId::kResults), kFlagResponse, seq, payload_, n, kResultsVersion);
       return;
     }
     case MsgId::kParamRead: {

@@ -75,7 +75,8 @@ class LinkServer {
 
  private:
   void handle(const Frame& f);
-  void send(std::uint8_t msg_id, std::uint8_t flags, std::uint16_t seq, const std::uint8_t* p, std::size_t n);
+  void send(std::uint8_t msg_id, std::uint8_t flags, std::uint16_t seq, const std::uint8_t* p, std::size_t n,
+            std::uint8_t payload_ver = 1);
   void ack(const Frame& f, AckCode c, std::uint32_t detail = 0);
   void handle_auth(const Frame& f, const std::uint8_t* body, std::size_t n);
 

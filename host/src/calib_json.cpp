@@ -36,6 +36,22 @@ ordered_json results_to_json(const link::Results& r) {
   j["alignment"] = {{"roll_deg", {{"value", r.roll_deg.value}, {"sigma", r.roll_deg.sigma}, {"unit", "deg"}}},
                     {"pitch_deg", {{"value", r.pitch_deg.value}, {"sigma", r.pitch_deg.sigma}, {"unit", "deg"}}},
                     {"heading_deg", {{"value", r.heading_deg.value}, {"sigma", r.heading_deg.sigma}, {"unit", "deg"}}}};
+  if (r.have_filter) {  // a board that sends Results v2
+    const char* ax[3] = {"x", "y", "z"};
+    ordered_json d = ordered_json::object();
+    for (int i = 0; i < 3; ++i)
+      d[std::string("lever.total.") + ax[i]] = {
+          {"value", r.lever_total_mm[i].value}, {"sigma", r.lever_total_mm[i].sigma}, {"unit", "mm"}};
+    j["derived"] = d;
+    j["filter"] = {{"epochs", r.epochs},
+                   {"scalar_updates", r.scalar_updates},
+                   {"gated", r.gated},
+                   {"recoveries", r.recoveries},
+                   {"covariance_resets", r.covariance_resets},
+                   {"path_s", r.path_s},
+                   {"start", r.calibrated_start ? "calibrated" : "nominal"},
+                   {"reference_attitude", r.reference_attitude != 0}};
+  }
   return j;
 }
 

@@ -218,6 +218,17 @@ TEST(HilLink, CalibrationThroughTheLinkEqualsCalibrateAndRunBitForBit) {
   }
   EXPECT_EQ(c["duration_s"].get<double>(), h["duration_s"].get<double>());
   EXPECT_EQ(c["model"], h["model"]);
+  // The lever-arm sums and the filter summary come over the link too (Results v2).
+  ASSERT_TRUE(h.contains("derived"));
+  for (const char* k : {"lever.total.x", "lever.total.y", "lever.total.z"}) {
+    EXPECT_EQ(c["derived"][k]["value"].get<double>(), h["derived"][k]["value"].get<double>()) << k;
+    EXPECT_EQ(c["derived"][k]["sigma"].get<double>(), h["derived"][k]["sigma"].get<double>()) << k;
+  }
+  for (const char* k : {"epochs", "scalar_updates", "gated", "recoveries", "covariance_resets"})
+    EXPECT_EQ(c["filter"][k].get<std::uint32_t>(), h["filter"][k].get<std::uint32_t>()) << k;
+  EXPECT_EQ(c["filter"]["path_s"].get<double>(), h["filter"]["path_s"].get<double>());
+  EXPECT_EQ(h["filter"]["start"], "calibrated");
+  EXPECT_EQ(h1["filter"]["start"], "nominal");
   fs::remove_all(d);
 }
 

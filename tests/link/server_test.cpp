@@ -140,9 +140,18 @@ TEST(LinkServer, ResultsAndParamsRoundTripExactly) {
   r.h.results.cal_state = static_cast<std::uint8_t>(CalState::kDone);
   r.h.results.duration_s = 2100.0;
   r.h.results.heading_deg = {123.456789012345, 0.01};
+  r.h.results.lever_total_mm[2] = {42.5, 0.18};
+  r.h.results.epochs = 18000;
+  r.h.results.calibrated_start = 1;
   auto rep = r.request(MsgId::kGetResults);
+  EXPECT_EQ(rep.hdr.payload_ver, kResultsVersion);
   Results res;
-  ASSERT_TRUE(decode(rep.payload.data(), rep.payload.size(), 1, &res));
+  ASSERT_TRUE(decode(rep.payload.data(), rep.payload.size(), rep.hdr.payload_ver, &res));
+  EXPECT_TRUE(res.have_filter);
+  EXPECT_EQ(res.lever_total_mm[2].value, 42.5);
+  EXPECT_EQ(res.lever_total_mm[2].sigma, 0.18);
+  EXPECT_EQ(res.epochs, 18000u);
+  EXPECT_EQ(res.calibrated_start, 1u);
   for (int i = 0; i < kNumParams; ++i) {
     EXPECT_EQ(res.params[i].value, r.h.results.params[i].value);  // bit-exact doubles
     EXPECT_EQ(res.params[i].sigma, r.h.results.params[i].sigma);
@@ -341,17 +350,22 @@ TEST(Messages, PayloadSizesMatchDocsProtocolMd) {
   std::uint8_t buf[kMaxPayload];
   EXPECT_EQ(encode(StatusInfo(), buf, sizeof buf), 55u);
   EXPECT_EQ(encode(Telemetry(), buf, sizeof buf), 331u);
-  EXPECT_EQ(encode(Results(), buf, sizeof buf), 603u);
+  EXPECT_EQ(encode(Results(), buf, sizeof buf), 681u);  // v2; the v1 layout is its first 603 bytes
   EXPECT_EQ(encode(ParamValues(), buf, sizeof buf), 273u);
   EXPECT_EQ(encode(ImageHeader(), buf, sizeof buf), 48u);
   EXPECT_EQ(encode(Ack(), buf, sizeof buf), 6u);
   EXPECT_EQ(encode(AuthInfo(), buf, sizeof buf), 12u);
   // too small a buffer: nothing written, 0 returned
-  EXPECT_EQ(encode(Results(), buf, 602), 0u);
-  // a truncated or over-long payload never decodes
+  EXPECT_EQ(encode(Results(), buf, 680), 0u);
+  // a truncated or over-long payload never decodes; a v1 board's 603 bytes still do
   Results r;
   const std::size_t n = encode(Results(), buf, sizeof buf);
-  EXPECT_FALSE(decode(buf, n - 1, 1, &r));
-  EXPECT_FALSE(decode(buf, n + 1, 1, &r));
-  EXPECT_TRUE(decode(buf, n, 1, &r));
+  EXPECT_FALSE(decode(buf, n - 1, 2, &r));
+  EXPECT_FALSE(decode(buf, n + 1, 2, &r));
+  EXPECT_TRUE(decode(buf, n, 2, &r));
+  EXPECT_TRUE(r.have_filter);
+  EXPECT_FALSE(decode(buf, n, 1, &r));
+  EXPECT_TRUE(decode(buf, 603, 1, &r));
+  EXPECT_FALSE(r.have_filter);
+  EXPECT_FALSE(decode(buf, n, 3, &r));
 }

@@ -31,12 +31,7 @@ RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcess
   r.model = f.config().model == calib::CalibModel::kPaper ? "paper" : "traditional";
   r.estimate = f.estimate_total();
   for (int i = 0; i < kNumImuParams; ++i) r.sigma_si[i] = f.param_sigma(i);
-  const calib::CovMat& P = f.covariance();
-  for (int i = 0; i < 3; ++i) {
-    r.lever_sum_m[i] = r.estimate.lever_outer_m[i] + r.estimate.lever_inner_m[i];
-    const int a = calib::kLox + i, b = calib::kRix + i;
-    r.lever_sum_sigma_m[i] = std::sqrt(std::max(0.0, P(a, a) + P(b, b) + 2 * P(a, b)));
-  }
+  sc.lever_sum(&r.lever_sum_m, &r.lever_sum_sigma_m);
   r.alignment = attitude_of(proc.aligned_attitude(), proc.fine_alignment().attitude_covariance());
   r.duration_s = sc.last_time_s();
   r.path_s = sc.last_time_s() - sc.start_time_s();
