@@ -57,12 +57,11 @@ void MotionController::handle(const m::Message& msg) {
   switch (msg.type) {
     case 'M': {
       ++c_.commands;
-      const bool syntax = msg.n_fields == 4 && (msg.letter[0] == 'O' || msg.letter[0] == 'I') &&
-                          msg.letter[1] == 0 && msg.letter[2] == 0 && msg.letter[3] == 0 &&
-                          msg.value[3] >= 0 && msg.value[3] <= 0xFFFF;
-      const std::uint16_t id = syntax ? static_cast<std::uint16_t>(msg.value[3]) : 0;
-      const double angle = syntax ? static_cast<double>(msg.value[1]) * kUdeg_rad : 0.0;
-      const double rate = syntax ? static_cast<double>(msg.value[2]) * kUdeg_rad : 0.0;
+      const m::MoveCommand mc = m::parse_move(msg);
+      const bool syntax = mc.syntax_ok;
+      const std::uint16_t id = mc.id;
+      const double angle = mc.angle_rad;
+      const double rate = mc.rate_radps;
       m::LineWriter w('N');
       w.field(static_cast<std::int64_t>(id));
       if (!syntax || !(rate > 0.0) || rate > cfg_.max_rate_radps || std::fabs(angle) > cfg_.max_angle_rad) {
@@ -71,7 +70,7 @@ void MotionController::handle(const m::Message& msg) {
         reply(out, w.finish(out, sizeof out));
         return;
       }
-      const m::AxisId ax = msg.letter[0] == 'O' ? m::AxisId::kOuter : m::AxisId::kInner;
+      const m::AxisId ax = mc.axis;
       Axis& a = axis_[static_cast<int>(ax)];
       if (a.active && a.id == id) {  // a resend of the move in progress (its ack was lost): re-ack
         m::LineWriter ack('A');

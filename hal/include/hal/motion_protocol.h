@@ -42,6 +42,27 @@ struct Message {
   std::int64_t value[kMaxFields] = {0, 0, 0, 0};  // the integer when it is a number
 };
 
+// A move command 'M,<axis letter>,<angle udeg>,<rate udeg/s>,<id>' as the controller reads it.
+struct MoveCommand {
+  bool syntax_ok = false;   // four fields, an axis letter, an id in 0..65535
+  AxisId axis = AxisId::kOuter;
+  double angle_rad = 0.0;   // signed rotation
+  double rate_radps = 0.0;  // cruise rate (the controller checks it is > 0 and within its limit)
+  std::uint16_t id = 0;     // 0 when the syntax is wrong
+};
+inline MoveCommand parse_move(const Message& msg) {
+  constexpr double kUdeg_rad = 3.14159265358979323846 / 180.0 * 1e-6;
+  MoveCommand c;
+  c.syntax_ok = msg.n_fields == 4 && (msg.letter[0] == 'O' || msg.letter[0] == 'I') && msg.letter[1] == 0 &&
+                msg.letter[2] == 0 && msg.letter[3] == 0 && msg.value[3] >= 0 && msg.value[3] <= 0xFFFF;
+  c.axis = msg.letter[0] == 'O' ? AxisId::kOuter : AxisId::kInner;
+  if (!c.syntax_ok) return c;
+  c.id = static_cast<std::uint16_t>(msg.value[3]);
+  c.angle_rad = static_cast<double>(msg.value[1]) * kUdeg_rad;
+  c.rate_radps = static_cast<double>(msg.value[2]) * kUdeg_rad;
+  return c;
+}
+
 // ---- encoder -------------------------------------------------------------------------------------
 class LineWriter {
  public:
