@@ -95,7 +95,8 @@ void run(const CalibrateArgs& a) {
 }
 
 void setup(CLI::App& sub) {
-  auto* a = new CalibrateArgs();  // lives as long as the app (one per process)
+  static CalibrateArgs args;  // one per process, outlives the app
+  CalibrateArgs* a = &args;
   sub.add_option("--passes", a->passes,
                  "boots of the board, the flash kept: boot k+1 self-calibrates from the set boot k stored; "
                  "2 from an uncalibrated prior (1..5) [1]");

@@ -3,6 +3,7 @@
 // sigma and the RMS / mean of the normalised error (error / sigma), as a table on stdout and JSON
 // (--json FILE, default montecarlo.json in the working directory).
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <mutex>
@@ -26,6 +27,7 @@ struct McArgs {
   std::uint64_t seed = 0;
   bool have_seed = false;
   int passes = 1;
+  bool quiet = false;
 };
 
 void run(const McArgs& a) {
@@ -51,6 +53,8 @@ void run(const McArgs& a) {
   std::atomic<int> next{0};
   std::mutex err_m;
   std::string err;
+  int finished = 0;
+  const auto t0 = std::chrono::steady_clock::now();
   auto worker = [&] {
     for (;;) {
       const int i = next++;
@@ -59,6 +63,12 @@ void run(const McArgs& a) {
       oi.seed = seed0 + static_cast<std::uint64_t>(i);
       try {
         res[static_cast<std::size_t>(i)] = run_calibration(s, oi);
+        std::lock_guard<std::mutex> g(err_m);
+        ++finished;
+        if (!a.quiet)
+          std::fprintf(stderr, "montecarlo: %d of %d runs done (seed %llu, %.0f s)\n", finished, a.runs,
+                       static_cast<unsigned long long>(oi.seed),
+                       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> g(err_m);
         if (err.empty()) err = "seed " + std::to_string(oi.seed) + ": " + e.what();
@@ -132,7 +142,8 @@ void run(const McArgs& a) {
 }
 
 void setup(CLI::App& sub) {
-  auto* a = new McArgs();  // lives as long as the app
+  static McArgs args;  // one per process, outlives the app
+  McArgs* a = &args;
   sub.add_option("--passes", a->passes,
                  "boots per run, the flash kept (boot k+1 starts from the set boot k stored); 2 from an uncalibrated prior [1]");
   sub.add_option("--scenario", a->scenario, "scenario TOML file")->required();
@@ -140,6 +151,7 @@ void setup(CLI::App& sub) {
   sub.add_option("--jobs", a->jobs, "parallel runs [1]");
   sub.add_option("--model", a->model, "paper | traditional [scenario [filter] model, paper]");
   sub.add_option("--json", a->json, "JSON output file [montecarlo.json]");
+  sub.add_flag("--quiet", a->quiet, "no progress line per finished run (stderr)");
   sub.add_option("--seed", a->seed, "first noise seed, overrides the scenario's seed")
       ->each([a](const std::string&) { a->have_seed = true; });
   sub.callback([a] { run(*a); });

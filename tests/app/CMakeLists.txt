@@ -22,10 +22,8 @@ if(TARGET rins-emu)
              cmp $d/a/nav.csv $d/b/nav.csv >/dev/null || cut -d, -f1-17 $d/a/nav.csv | cmp - $d/b/nav.csv; \
              rc=0; $<TARGET_FILE:rins-emu> run --scenario $d/none.toml --out $d/c 2>/dev/null || rc=$?; test $rc -eq 2; \
              rm -rf $d")
-  # detect_leaks=0: other subcommands allocate their option structs with new in setup() (one per
-  # process, reported as leaks by LSan); the firmware and board code are leak-checked by the gtests.
   set_tests_properties(app_run_cli PROPERTIES LABELS fast TIMEOUT 120
-                       ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+                       ENVIRONMENT "ASAN_OPTIONS=abort_on_error=1")
 endif()
 # The firmware calibrates itself (app::SelfCalibration in app::Firmware, rins-emu run): consistent
 # over 10 seeds from a stored set; a new board's second run from its first run's stored set; board
@@ -34,7 +32,7 @@ if(TARGET rins-emu)
   add_test(NAME app_selfcal_consistency
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/selfcal_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(app_selfcal_consistency PROPERTIES LABELS slow TIMEOUT 900
-                       ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+                       ENVIRONMENT "ASAN_OPTIONS=abort_on_error=1")
 endif()
 # One compensation implementation: app::Compensation == calib::SensorCompensation, bit for bit.
 rins_add_gtest(app_compensation_equivalence_test SOURCES compensation_equivalence_test.cpp LIBS rins_app rins_calib)

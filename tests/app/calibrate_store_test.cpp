@@ -62,8 +62,7 @@ std::string slurp(const std::string& p) {
 }
 CmdResult run(const std::string& args) {
   const std::string o = tmpdir() + "/cmd.out", e = tmpdir() + "/cmd.err";
-  // detect_leaks=0: other subcommands' setup() allocate their option structs once per process.
-  const int rc = std::system(("ASAN_OPTIONS=detect_leaks=0 " + kBin + " " + args + " > " + o + " 2> " + e).c_str());
+  const int rc = std::system((kBin + " " + args + " > " + o + " 2> " + e).c_str());
   return CmdResult{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(o), slurp(e)};
 }
 

@@ -24,10 +24,8 @@ struct CmdResult {
 };
 CmdResult run(const std::string& args) {
   const std::string outf = kTmp + ".out";
-  // Leak checking is off in the child: under ASan, LeakSanitizer turns the exit status of every run
-  // into 1 because other subcommands' setup() functions leak their option structs (reported to the
-  // lead); this test is about exit statuses and messages. Everything else is still sanitized.
-  const int rc = std::system(("ASAN_OPTIONS=detect_leaks=0 " + kBin + " " + args + " > " + outf + " 2>&1").c_str());
+  // Under ASan the child is leak-checked too: a leak turns its exit status into 1.
+  const int rc = std::system((kBin + " " + args + " > " + outf + " 2>&1").c_str());
   std::ifstream f(outf);
   CmdResult r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, std::string(std::istreambuf_iterator<char>(f), {})};
   std::remove(outf.c_str());
