@@ -33,6 +33,16 @@ class RamFifoEmif final : public hal::FpgaEmif {
   // The frame latched last (valid when level() > 0).
   const std::uint8_t* last() const { return fifo_[(head_ + level_ + kDepth - 1) % kDepth]; }
 
+  // The read window in one call (the same words as n read16 calls; other addresses word by word).
+  void read_words16(std::uint16_t first, std::uint16_t* out, std::uint16_t n) override {
+    namespace f = hal::fpga;
+    if (first < f::kRegWindow || first + n > f::kRegWindow + f::kWindowWords || level_ == 0) {
+      for (std::uint16_t i = 0; i < n; ++i) out[i] = read16(static_cast<std::uint16_t>(first + i));
+      return;
+    }
+    const std::uint8_t* p = fifo_[head_] + 2 * (first - f::kRegWindow);
+    for (std::uint16_t i = 0; i < n; ++i) out[i] = static_cast<std::uint16_t>(p[2 * i] | (p[2 * i + 1] << 8));
+  }
   std::uint16_t read16(std::uint16_t a) override {
     namespace f = hal::fpga;
     if (a >= f::kRegWindow && a < f::kRegWindow + f::kWindowWords) {
