@@ -136,7 +136,6 @@ struct Harness::LogBoot {
   hal_emu::EmuFlash flash = make_board_flash();
   std::unique_ptr<app::ParamStore> store;
   bool path_started = false, done = false;
-  double path_t0 = 0.0, last_t = 0.0;
   // The cycle to process and the one after it (read ahead: the end of the data ends the path).
   struct Cycle {
     Vec3 dth[app::IncrementCycle::kMaxSamples], dv[app::IncrementCycle::kMaxSamples];
@@ -394,13 +393,8 @@ bool Harness::step() {
   app::PathStatus ps;
   ps.finished = L.path_started && last;  // the data (or --duration) end the rotation path
   L.proc.process(ic, ps);
-  L.last_t = ic.t_s;
   if (L.plugin) L.plugin->background_slice(fw_cfg_.background_budget_us);
-  double t0 = 0.0;
-  if (L.proc.take_path_start(&t0)) {
-    L.path_started = true;
-    L.path_t0 = t0;
-  }
+  if (L.proc.take_path_start(nullptr)) L.path_started = true;
   ImuParams p;
   app::ParamMeta m;
   if (L.proc.take_save(&p, &m)) L.store->save(p, m);
