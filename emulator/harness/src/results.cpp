@@ -12,19 +12,6 @@
 
 namespace rins::emu {
 
-AttitudeResult attitude_of(const Quat& q, const Mat3& P_phi) {
-  // The firmware's projection (the board link reports the same numbers).
-  const app::AttitudeSigma s = app::attitude_sigma(q, P_phi);
-  AttitudeResult a;
-  a.roll_rad = s.roll_rad;
-  a.pitch_rad = s.pitch_rad;
-  a.heading_rad = s.heading_rad;
-  a.roll_sigma_rad = s.roll_sigma_rad;
-  a.pitch_sigma_rad = s.pitch_sigma_rad;
-  a.heading_sigma_rad = s.heading_sigma_rad;
-  return a;
-}
-
 RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcessor& proc) {
   RunResult r;
   const auto& f = sc.filter();  // the firmware's filter, read after the path
@@ -32,7 +19,7 @@ RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcess
   r.estimate = f.estimate_total();
   for (int i = 0; i < kNumImuParams; ++i) r.sigma_si[i] = f.param_sigma(i);
   sc.lever_sum(&r.lever_sum_m, &r.lever_sum_sigma_m);
-  r.alignment = attitude_of(proc.aligned_attitude(), proc.fine_alignment().attitude_covariance());
+  r.alignment = app::attitude_sigma(proc.aligned_attitude(), proc.fine_alignment().attitude_covariance());
   r.duration_s = sc.last_time_s();
   r.path_s = sc.last_time_s() - sc.start_time_s();
   r.diag = f.diagnostics();
@@ -54,7 +41,7 @@ void fill_truth(const Scenario& s, const TruthModel& truth, double t_align, cons
   r->bias_instability_accel_mps2 = flicker_a_mean_mps2;
   r->truth.b_g_radps += flicker_g_mean_radps;
   r->truth.b_a_mps2 += flicker_a_mean_mps2;
-  r->alignment_truth = attitude_of(Quat(truth.C_b_n(t_align)), Mat3::Zero());
+  r->alignment_truth = app::attitude_sigma(Quat(truth.C_b_n(t_align)), Mat3::Zero());
 }
 
 namespace {

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/firmware.h"
+#include "app/link_service.h"
 #include "app/self_calibration.h"
 #include "calib/filter.h"
 #include "common/imu_params.h"
@@ -19,10 +20,8 @@
 
 namespace rins::emu {
 
-struct AttitudeResult {
-  double roll_rad = 0, pitch_rad = 0, heading_rad = 0;
-  double roll_sigma_rad = 0, pitch_sigma_rad = 0, heading_sigma_rad = 0;
-};
+// Euler angles and their sigmas: the firmware's own projection (the board link reports the same).
+using AttitudeResult = app::AttitudeSigma;
 
 // Truth of the biases: the scenario constant plus the mean of the emulated bias instability over
 // the last kBiasTruthWindow_s of the timeline (the bias the sensors had when the calibration ended).
@@ -54,8 +53,6 @@ struct RunResult {
   FilterOptions filter;           // the [filter] options the run used (echoed)
 };
 
-// Euler angles and their sigmas of an attitude with the n-frame attitude-error covariance P_phi.
-AttitudeResult attitude_of(const Quat& q_b_n, const Mat3& P_phi);
 // The estimates, sigmas, lever sums and diagnostics of a finished self-calibration.
 RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcessor& proc);
 // Truth of the run from the scenario and the emulator's truth model (t_align_s: end of fine alignment).
