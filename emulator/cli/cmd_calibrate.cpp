@@ -26,7 +26,7 @@ struct CalibrateArgs {
   std::string scenario, out, model, imu_csv, recording, flash;
   std::uint64_t seed = 0;
   bool have_seed = false;
-  int passes = 1;
+  std::string passes = "auto";
   bool quiet = false;
 };
 
@@ -37,7 +37,6 @@ void run(const CalibrateArgs& a) {
   } catch (const ScenarioError& e) {
     throw cli::InputError(e.what());
   }
-  if (a.passes < 1 || a.passes > 5) throw cli::InputError("--passes: must be 1..5");
   if (!a.model.empty()) {
     if (a.model != "paper" && a.model != "traditional")
       throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
@@ -47,7 +46,7 @@ void run(const CalibrateArgs& a) {
   o.seed = a.have_seed ? a.seed : s.seed;
   o.imu_csv = a.imu_csv;
   o.recording = a.recording;
-  o.passes = a.passes;
+  o.passes = cli::parse_passes(a.passes);
   std::vector<std::uint8_t> flash_out;
   RunResult r;
   const auto t0 = std::chrono::steady_clock::now();
@@ -88,18 +87,13 @@ void run(const CalibrateArgs& a) {
                 r.model.c_str(), r.passes, r.passes == 1 ? "" : "s", r.duration_s, r.path_s, r.diag.epochs,
                 r.diag.gated, r.diag.recoveries, a.out.c_str(), r.has_truth ? ",truth.json" : "",
                 a.flash.empty() ? "" : (" and " + a.flash).c_str(), wall);
-  if (!a.quiet && r.passes == 1 && !r.calibrated_start)
-    std::printf("calibrate: note: one pass from nominal parameters: the linearisation about the "
-                "uncalibrated start leaves some estimates several sigma off (docs/calibration-results.md); "
-                "use --passes 2, or calibrate again from the stored set (--flash)\n");
+  if (r.passes == 1 && !r.calibrated_start) std::fprintf(stderr, "calibrate: warning: %s\n", kNominalStartWarning);
 }
 
 void setup(CLI::App& sub) {
   static CalibrateArgs args;  // one per process, outlives the app
   CalibrateArgs* a = &args;
-  sub.add_option("--passes", a->passes,
-                 "boots of the board, the flash kept: boot k+1 self-calibrates from the set boot k stored; "
-                 "2 from an uncalibrated prior (1..5) [1]");
+  sub.add_option("--passes", a->passes, cli::kPassesHelp);
   sub.add_option("--scenario", a->scenario, "scenario TOML file (docs/emulator.md)")->required();
   sub.add_option("--out", a->out, "output directory")->required();
   sub.add_option("--model", a->model, "paper (43 states) | traditional (no Kw states) [scenario [filter] model, paper]");

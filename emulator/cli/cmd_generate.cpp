@@ -6,6 +6,7 @@
 
 #include "commands.h"
 #include "emu/frame_generator.h"
+#include "emu/harness.h"
 #include "emu/recording.h"
 #include "emu/scenario.h"
 
@@ -32,7 +33,7 @@ void run(const GenerateArgs& a) {
     throw cli::InputError("--duration-s: must be a positive number of seconds");
   const std::uint64_t seed = a.have_seed ? a.seed : s.seed;
   GeneratorOptions opt;
-  opt.duration_s = a.duration_s;
+  opt.duration_s = a.duration_s > 0.0 ? a.duration_s : default_boot_duration_s(s, true);
   opt.fill_truth_state = false;
   FrameGenerator gen(s, seed, opt);
   const auto t0 = std::chrono::steady_clock::now();
@@ -56,7 +57,7 @@ void setup(CLI::App& sub) {
   GenerateArgs* a = &args;
   sub.add_option("--scenario", a->scenario, "scenario TOML file (docs/emulator.md)")->required();
   sub.add_option("--out", a->out, "recording file to write (docs/recording-format.md)")->required();
-  sub.add_option("--duration-s", a->duration_s, "emulated duration, s [scenario total: coarse + fine + path]");
+  sub.add_option("--duration-s", a->duration_s, "emulated duration, s [the scenario total, + 1 s with a rotation path: the length rins-emu run needs]");
   sub.add_option("--seed", a->seed, "noise seed, overrides the scenario's seed")->each([a](const std::string&) {
     a->have_seed = true;
   });

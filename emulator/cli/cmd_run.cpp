@@ -40,7 +40,7 @@ struct RunArgs {
   std::uint64_t seed = 0;
   bool have_seed = false, quiet = false, no_selfcal = false;
   int fifo_depth = 64;
-  int passes = 1;
+  std::string passes = "auto";
 };
 
 // --inject SPEC: board faults keyed by time, comma-separated KIND@T_S[+N] (N consecutive frames from
@@ -178,11 +178,11 @@ class RunFiles final : public HarnessObserver {
     std::fprintf(nav_, "t_s,mode,flags,lat_deg,lon_deg,h_m,vE_mps,vN_mps,vU_mps,roll_deg,pitch_deg,heading_deg,"
                        "base_roll_deg,base_pitch_deg,base_heading_deg,enc_outer_deg,enc_inner_deg%s\n",
                  h_.truth() ? ",truth_roll_deg,truth_pitch_deg,truth_heading_deg" : "");
-    std::fprintf(log_, "rins-emu run: scenario %s, %s, seed %llu, duration up to %.3f s, boot %d of %d\n",
+    std::fprintf(log_, "rins-emu run: scenario %s, %s, seed %llu, duration up to %.3f s, boot %d (--passes %s)\n",
                  a_.scenario.c_str(),
                  a_.recording.empty() ? "frames in-process (gimbal commanded by the firmware)"
                                       : ("recording " + a_.recording).c_str(),
-                 static_cast<unsigned long long>(seed_), h_.boot_duration_s(), boot, a_.passes);
+                 static_cast<unsigned long long>(seed_), h_.boot_duration_s(), boot, a_.passes.c_str());
     app::Firmware& fw = *h_.firmware();
     std::fprintf(log_, "boot: stored parameters %s\n", fw.stored_params_loaded() ? "loaded" : "absent, prior in use");
     last_mode_ = fw.mode();
@@ -268,11 +268,10 @@ void run(const RunArgs& a) {
   if (!(a.duration_s >= 0.0) || !std::isfinite(a.duration_s)) throw cli::InputError("--duration-s: must be >= 0 seconds");
   if (!(a.rate_hz > 0.0) || a.rate_hz > 200.0) throw cli::InputError("--rate-hz: must be in (0, 200]");
   if (a.fifo_depth < 20 || a.fifo_depth > 64) throw cli::InputError("--fifo-depth: must be 20..64 frames");
-  if (a.passes < 1 || a.passes > 5) throw cli::InputError("--passes: must be 1..5");
   HarnessOptions o;
   o.seed = a.have_seed ? a.seed : s.seed;
   o.recording = a.recording;
-  o.passes = a.passes;
+  o.passes = cli::parse_passes(a.passes);
   o.duration_s = a.duration_s;
   o.selfcal = !a.no_selfcal;
   o.fifo_depth = a.fifo_depth;
@@ -306,6 +305,10 @@ void run(const RunArgs& a) {
   } catch (const RecordingError& e) {
     throw cli::InputError(a.recording + ": " + e.what() + " (offset " + std::to_string(e.offset()) + ")");
   }
+  // With the default duration a run must complete its self-calibration (exit 1 otherwise, its files kept).
+  const bool selfcal_due = o.selfcal && !s.path.stages.empty() && a.duration_s == 0.0;
+  if (!a.flash_file.empty()) save_flash_file(a.flash_file, h->flash());
+  if (!h->have_result() && selfcal_due) h->require_result();
   if (h->have_result()) {
     const RunResult& r = h->result();
     write_text((fs::path(a.out) / "calibration.json").string(), calibration_json(r).dump(2) + "\n");
@@ -314,8 +317,8 @@ void run(const RunArgs& a) {
     if (!a.quiet)
       std::printf("%s: wrote calibration.json%s, convergence.csv (boot %d, %u epochs, %u gated)\n", a.out.c_str(),
                   r.has_truth ? ", truth.json" : "", r.passes, r.diag.epochs, r.diag.gated);
+    if (r.passes == 1 && !r.calibrated_start) std::fprintf(stderr, "rins-emu run: warning: %s\n", kNominalStartWarning);
   }
-  if (!a.flash_file.empty()) save_flash_file(a.flash_file, h->flash());
 }
 
 void setup(CLI::App& sub) {
@@ -325,14 +328,16 @@ void setup(CLI::App& sub) {
   sub.add_option("--recording", a->recording, "replay this recording instead of synthesizing frames");
   sub.add_option("--out", a->out, "output directory: nav.csv, counters.json, log.txt (+ calibration.json, truth.json)")
       ->required();
-  sub.add_option("--duration-s", a->duration_s, "emulated duration, s [scenario total, + 1 s with self-calibration]");
+  sub.add_option("--duration-s", a->duration_s,
+                 "emulated duration per boot, s [a recording's length; else the scenario total, + 1 s with "
+                 "self-calibration, as rins-emu generate writes]");
   sub.add_option("--seed", a->seed, "noise seed, overrides the scenario's seed")->each([a](const std::string&) {
     a->have_seed = true;
   });
   sub.add_option("--rate-hz", a->rate_hz, "navigation output rate in nav.csv, Hz (0 < r <= 200) [1]");
   sub.add_option("--fifo-depth", a->fifo_depth, "FPGA latch FIFO depth, frames (20..64) [64]");
   sub.add_option("--flash", a->flash_file, "flash image file: loaded at boot if it exists, written at the end");
-  sub.add_option("--passes", a->passes, "boots of the board, the flash kept: boot k+1 self-calibrates from the set boot k stored (1..5) [1]");
+  sub.add_option("--passes", a->passes, cli::kPassesHelp);
   sub.add_flag("--quiet", a->quiet, "no summary line");
   sub.add_flag("--no-selfcal", a->no_selfcal, "run the rotation path without the self-calibration filter");
   sub.add_option("--inject", a->inject,

@@ -30,6 +30,25 @@ struct CommandEntry {
 
 std::vector<CommandEntry>& command_registry();
 
+// --passes N|auto (calibrate, run, montecarlo): boots of the board with the flash kept. auto (the
+// default, the recommended procedure) = 2 when the first boot self-calibrates from nominal parameters,
+// else 1. Returns HarnessOptions::passes (0 = auto).
+inline constexpr const char* kPassesHelp =
+    "boots of the board, the flash kept: boot k+1 self-calibrates from the set boot k stored (1..5 | auto; "
+    "auto = 2 from nominal parameters, 1 from a stored calibrated set) [auto]";
+inline int parse_passes(const std::string& v) {
+  if (v == "auto") return 0;
+  std::size_t end = 0;
+  int n = -1;
+  try {
+    n = std::stoi(v, &end);
+  } catch (const std::exception&) {
+    end = 0;
+  }
+  if (end != v.size() || n < 1 || n > 5) throw InputError("--passes: '" + v + "' is not 1..5 or auto");
+  return n;
+}
+
 struct RegisterCommand {
   RegisterCommand(const char* name, const char* help, SetupFn setup) {
     command_registry().push_back({name, help, setup});

@@ -104,6 +104,15 @@ RecordingReader::~RecordingReader() {
   if (f_) std::fclose(f_);
 }
 
+std::uint64_t RecordingReader::frames_in_file() const {
+  if (size_ <= rec::kFileHeaderBytes) return 0;
+  const std::uint64_t per = hdr_.max_frames_per_block;
+  const std::uint64_t block = rec::kBlockHeaderBytes + per * hdr_.frame_bytes;
+  const std::uint64_t body = size_ - rec::kFileHeaderBytes;
+  const std::uint64_t rest = body % block;
+  return body / block * per + (rest > rec::kBlockHeaderBytes ? (rest - rec::kBlockHeaderBytes) / hdr_.frame_bytes : 0);
+}
+
 bool RecordingReader::next(std::uint8_t frame[kFrameBytes]) {
   while (pos_ >= in_block_) {
     if (end_) return false;

@@ -11,10 +11,10 @@ namespace app {
 const char* mode_name(Mode m) {
   switch (m) {
     case Mode::kBoot: return "boot";
-    case Mode::kCoarseAlign: return "coarse";
-    case Mode::kFineAlign: return "fine";
-    case Mode::kSelfCal: return "selfcal";
-    case Mode::kNavigation: return "nav";
+    case Mode::kCoarseAlign: return "coarse-align";
+    case Mode::kFineAlign: return "fine-align";
+    case Mode::kSelfCal: return "calibrating";
+    case Mode::kNavigation: return "navigating";
     case Mode::kFault: return "fault";
   }
   return "?";

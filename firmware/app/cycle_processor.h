@@ -24,6 +24,8 @@ namespace rins {
 namespace app {
 
 enum class Mode : std::uint8_t { kBoot = 0, kCoarseAlign = 1, kFineAlign = 2, kSelfCal = 3, kNavigation = 4, kFault = 5 };
+// The board link's mode names (link::link_mode_name of the mode's link code): one vocabulary in
+// nav.csv, log.txt, counters.json, rins status and the telemetry CSV.
 const char* mode_name(Mode m);
 
 enum OutputFlag : std::uint32_t {

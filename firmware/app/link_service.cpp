@@ -150,8 +150,10 @@ void LinkService::snapshot_results() {
   results_ = r;
 }
 
-std::uint8_t LinkService::link_mode() const {
-  switch (fw_.proc_.mode()) {
+std::uint8_t LinkService::link_mode() const { return link_mode_of(fw_.proc_.mode()); }
+
+std::uint8_t link_mode_of(Mode m) {
+  switch (m) {
     case Mode::kBoot: return static_cast<std::uint8_t>(link::LinkMode::kBoot);
     case Mode::kCoarseAlign: return static_cast<std::uint8_t>(link::LinkMode::kCoarseAlign);
     case Mode::kFineAlign: return static_cast<std::uint8_t>(link::LinkMode::kFineAlign);

@@ -62,6 +62,9 @@ struct LinkServiceCounters {
   std::uint32_t counter_store_failures = 0;
 };
 
+// The link's mode code (link::LinkMode) of a firmware mode.
+std::uint8_t link_mode_of(Mode m);
+
 class LinkService final : public link::LinkHandler {
  public:
   // Bytes taken from the host link per pass: a frame of up to 1038 bytes arrives over several passes

@@ -46,4 +46,12 @@ double imu_param_si(const ImuParams& p, int index);
 // True when every parameter is zero: the nominal sensor model (no compensation, an uncalibrated IMU).
 bool imu_params_nominal(const ImuParams& p);
 
+// The warning every tool attaches to a result whose self-calibration began from nominal parameters
+// (a board's first calibration, one pass): its estimates and sigmas are not trustworthy
+// (docs/calibration-results.md); calibrating again from the stored set gives consistent ones.
+constexpr const char kNominalStartWarning[] =
+    "self-calibration from nominal (uncalibrated) parameters: the linearisation about the uncalibrated "
+    "start leaves some estimates several sigma off; calibrate again from the stored set (a second pass or "
+    "boot) before using these sigmas";
+
 }  // namespace rins

@@ -51,6 +51,8 @@ ordered_json results_to_json(const link::Results& r) {
                    {"path_s", r.path_s},
                    {"start", r.calibrated_start ? "calibrated" : "nominal"},
                    {"reference_attitude", r.reference_attitude != 0}};
+    j["warnings"] = ordered_json::array();
+    if (!r.calibrated_start) j["warnings"].push_back(kNominalStartWarning);
   }
   return j;
 }

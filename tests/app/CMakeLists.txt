@@ -14,11 +14,11 @@ if(TARGET rins-emu)
   add_test(NAME app_run_cli
            COMMAND sh -c "set -e; d=$(mktemp -d); \
              $<TARGET_FILE:rins-emu> run --scenario ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml --out $d/a --duration-s 130 --quiet; \
-             grep -q 'mode nav' $d/a/log.txt; grep -q '\"final_mode\": \"nav\"' $d/a/counters.json; \
+             grep -q 'mode navigating' $d/a/log.txt; grep -q '\"final_mode\": \"navigating\"' $d/a/counters.json; \
              test $(wc -l < $d/a/nav.csv) -eq 130; \
              $<TARGET_FILE:rins-emu> generate --scenario ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml --out $d/r.rrec --duration-s 130 --quiet; \
              $<TARGET_FILE:rins-emu> run --scenario ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml --recording $d/r.rrec --out $d/b --quiet; \
-             grep -q '\"final_mode\": \"nav\"' $d/b/counters.json; grep -q '\"missing\": 0,' $d/b/counters.json; \
+             grep -q '\"final_mode\": \"navigating\"' $d/b/counters.json; grep -q '\"missing\": 0,' $d/b/counters.json; \
              cmp $d/a/nav.csv $d/b/nav.csv >/dev/null || cut -d, -f1-17 $d/a/nav.csv | cmp - $d/b/nav.csv; \
              rc=0; $<TARGET_FILE:rins-emu> run --scenario $d/none.toml --out $d/c 2>/dev/null || rc=$?; test $rc -eq 2; \
              rm -rf $d")

@@ -220,3 +220,12 @@ TEST(ParamUnits, WrittenParametersReadBackWithinOneUlp) {
   }
   EXPECT_GT(exact, total * 85 / 100);  // measured: 91 %
 }
+
+// One vocabulary of mode names: nav.csv/log.txt/counters.json (app::mode_name) and the board link
+// (rins status, telemetry) name every firmware mode the same way.
+TEST(LinkService, ModeNamesAreTheLinkVocabulary) {
+  using rins::app::Mode;
+  for (Mode m : {Mode::kBoot, Mode::kCoarseAlign, Mode::kFineAlign, Mode::kSelfCal, Mode::kNavigation, Mode::kFault})
+    EXPECT_STREQ(rins::app::mode_name(m), rins::link::link_mode_name(rins::app::link_mode_of(m)));
+  EXPECT_STREQ(rins::app::mode_name(Mode::kNavigation), "navigating");
+}

@@ -52,7 +52,7 @@ open(stored_path, "w").write(stored)
 
 
 def run(scn, out, seed, flash=None, inject=None):
-    cmd = [emu, "run", "--scenario", scn, "--out", out, "--seed", str(seed), "--quiet"]
+    cmd = [emu, "run", "--scenario", scn, "--out", out, "--seed", str(seed), "--passes", "1", "--quiet"]
     if flash:
         cmd += ["--flash", flash]
     if inject:

@@ -120,6 +120,7 @@ void BM_WholeDefaultCalibration(benchmark::State& st) {
   const rins::emu::Scenario s = rins::emu::load_scenario(root + "/scenarios/paper-table2.toml");
   rins::emu::HarnessOptions o;
   o.convergence = false;
+  o.passes = 1;
   for (auto _ : st) {
     const auto r = rins::emu::run_calibration(s, o);
     benchmark::DoNotOptimize(r.estimate.b_g_radps.data());

@@ -9,6 +9,14 @@ if(TARGET rins-emu)
   add_test(NAME calib_montecarlo_matches_calibrate
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/montecarlo_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_montecarlo_matches_calibrate PROPERTIES LABELS slow TIMEOUT 300)
+  # montecarlo --shard K/N + --merge: statistics byte-identical to one unsharded run, the shards run
+  # through GNU parallel (fast) and as a Slurm job array on a one-node cluster the test starts (slow).
+  foreach(engine parallel slurm)
+    add_test(NAME calib_montecarlo_shards_${engine}
+             COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/montecarlo_shards.py ${engine} $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/tests/app/scenarios/calib-store-short.toml $d; rc=$?; rm -rf $d; exit $rc")
+  endforeach()
+  set_tests_properties(calib_montecarlo_shards_parallel PROPERTIES LABELS fast TIMEOUT 300)
+  set_tests_properties(calib_montecarlo_shards_slurm PROPERTIES LABELS slow TIMEOUT 600)
   # The reference-attitude rule of a calibrated start, and gyro.scale.x / accel.scale.y consistent
   # with the Jacobians at the reference and at the strapdown attitude. ~2 min on 2 cores.
   add_test(NAME calib_reference_attitude_consistency

@@ -213,7 +213,7 @@ struct Harness::LogBoot {
 };
 
 Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
-  if (o.passes < 1 || o.passes > 5) throw HarnessInputError("passes: must be 1..5");
+  if (o.passes < 0 || o.passes > 5) throw HarnessInputError("passes: must be 1..5 or auto");
   if (!(o.duration_s >= 0.0) || !std::isfinite(o.duration_s)) throw HarnessInputError("duration: must be >= 0 s");
   if (!o.recording.empty() && !o.imu_csv.empty()) throw HarnessInputError("a recording and an increment log: choose one");
   if (o.imu_csv.empty() && (std::fabs(s.board.frame_rate_hz / s.board.nav_rate_hz - io::kSamplesPerCycle) > 1e-9 ||
@@ -227,8 +227,23 @@ Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
   fw_cfg_ = make_firmware_config(s, s.board.fog_lsb_rad, s.board.piga_lsb_mps, s.board.piga_counter_bits,
                                  s.board.fog_delay_s, o.rate_hz);
   sc_cfg_ = make_selfcal_config(s);
-  const bool path = !s.path.stages.empty();
-  duration_s_ = o.duration_s > 0.0 ? o.duration_s : s.total_duration_s() + (path && o.selfcal ? 1.0 : 0.0);
+  duration_s_ = o.duration_s > 0.0 ? o.duration_s : default_boot_duration_s(s, o.selfcal);
+  if (o.duration_s <= 0.0 && !o.recording.empty()) {  // a recording runs to its end
+    try {
+      const RecordingReader probe(o.recording);
+      if (probe.header().frame_rate_hz != 4000)
+        throw HarnessInputError(o.recording + ": frame rate " + std::to_string(probe.header().frame_rate_hz) +
+                                " Hz in the header; the firmware runs 4000 Hz frames");
+      duration_s_ = static_cast<double>(probe.frames_in_file()) / probe.header().frame_rate_hz;
+    } catch (const RecordingError& e) {
+      throw HarnessInputError(o.recording + ": " + e.what() + " (offset " + std::to_string(e.offset()) + ")");
+    }
+    if (!(duration_s_ > 0.0)) throw HarnessInputError(o.recording + ": no frames");
+  }
+}
+
+double default_boot_duration_s(const Scenario& s, bool selfcal) {
+  return s.total_duration_s() + (!s.path.stages.empty() && selfcal ? 1.0 : 0.0);
 }
 
 Harness::~Harness() = default;
@@ -416,6 +431,7 @@ void Harness::finish_boot_result() {
     fill_truth(s_, bb_->gen->truth(), sc->start_time_s(), fl_g_ / n, fl_a_ / n, &r);
   }
   r.passes = boots_;
+  r.passes_requested = opt_.passes;
   r.calibrated_start = first_calibrated_start_;
   r.reference_attitude_from_pass = reference_from_;
   r.input = !opt_.imu_csv.empty() ? "imu-csv" : (!opt_.recording.empty() ? "recording" : "frames");
@@ -440,8 +456,14 @@ void Harness::end_boot() {
   }
 }
 
+int Harness::boots_planned() const {
+  if (opt_.passes > 0) return opt_.passes;
+  // auto: one more boot after a completed first self-calibration that began from nominal parameters
+  return boots_ >= 1 && completed_ >= 1 && !first_calibrated_start_ ? 2 : 1;
+}
+
 void Harness::run(HarnessObserver* obs) {
-  for (int k = 0; k < opt_.passes; ++k) {
+  for (int k = 0; k < boots_planned(); ++k) {
     boot();
     if (obs) obs->on_boot(boots_);
     while (step()) {
@@ -461,15 +483,20 @@ void Harness::run(HarnessObserver* obs) {
 }
 
 void Harness::require_result() const {
-  if (have_result_ && completed_ >= opt_.passes) return;
+  if (have_result_ && completed_ >= boots_planned()) return;
   const double need = s_.path_start_s();
   const double got = last_time_s_;
   if (!opt_.imu_csv.empty() && got <= need)
     throw HarnessInputError(opt_.imu_csv + ": input too short: data end at t = " + std::to_string(got) +
                             " s, before the end of fine alignment at " + std::to_string(need) +
                             " s ([timeline] coarse_alignment_s + fine_alignment_s: shorten them, or give a longer log)");
+  if (!opt_.recording.empty() && got < s_.total_duration_s() + 0.5)
+    throw std::runtime_error(opt_.recording + ": the recording ends at t = " + std::to_string(got) +
+                             " s, before the rotation path closes at " + std::to_string(s_.total_duration_s()) +
+                             " s: record at least " + std::to_string(default_boot_duration_s(s_, true)) +
+                             " s (rins-emu generate's default length)");
   throw std::runtime_error("the self-calibration did not complete (" + std::to_string(completed_) + " of " +
-                           std::to_string(opt_.passes) + " boots)");
+                           std::to_string(boots_planned()) + " boots)");
 }
 
 RunResult run_calibration(const Scenario& s, const HarnessOptions& o) {

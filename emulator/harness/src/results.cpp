@@ -92,6 +92,8 @@ nlohmann::json calibration_json(const RunResult& r) {
                                                {"sigma", r.lever_sum_sigma_m[i] / units::kMm_m},
                                                {"unit", "mm"}};
   j["derived"] = ls;
+  j["warnings"] = nlohmann::json::array();
+  if (r.passes == 1 && !r.calibrated_start) j["warnings"].push_back(kNominalStartWarning);
   const FilterOptions& o = r.filter;
   j["filter"] = {{"epochs", r.diag.epochs},
                  {"scalar_updates", r.diag.updates},
@@ -106,6 +108,7 @@ nlohmann::json calibration_json(const RunResult& r) {
                  {"encoder_fallbacks", r.encoder_fallbacks},
                  {"path_s", r.path_s},
                  {"passes", r.passes},
+                 {"passes_requested", r.passes_requested > 0 ? nlohmann::json(r.passes_requested) : nlohmann::json("auto")},
                  {"start", r.calibrated_start ? "calibrated" : "nominal"},
                  {"reference_attitude_from_pass", r.reference_attitude_from_pass},
                  {"input", r.input},

@@ -62,6 +62,8 @@ class RecordingReader {
   std::uint64_t frames_read() const { return frames_read_; }
   const std::vector<rec::Damage>& damage() const { return damage_; }
   std::uint64_t file_bytes() const { return size_; }
+  // Frames a clean file of this size holds (full blocks of max_frames_per_block, the last one shorter).
+  std::uint64_t frames_in_file() const;
  private:
   static std::size_t read_cb(void* ctx, std::uint64_t off, std::uint8_t* buf, std::size_t len);
   std::FILE* f_ = nullptr;

@@ -35,8 +35,10 @@ struct HarnessOptions {
   std::uint64_t seed = 1;
   std::string recording;     // frames from this recording instead of the generator
   std::string imu_csv;       // an increment log through the firmware's cycle processor (no board)
-  int passes = 1;            // boots (1..5), the flash kept between them
-  double duration_s = 0.0;   // per boot; 0: the timeline (+ 1 s with a rotation path, so it closes)
+  // Boots (1..5), the flash kept between them; 0 = auto, the recommended procedure: a second boot
+  // when the first one self-calibrated from nominal parameters (a new board), else one.
+  int passes = 0;
+  double duration_s = 0.0;   // per boot; 0: a recording's length, else default_boot_duration_s
   bool selfcal = true;       // the self-calibration plug-in on the rotation path
   bool convergence = true;   // keep the 1 Hz estimate history of the last boot
   int fifo_depth = 64;       // FPGA latch FIFO, frames
@@ -52,6 +54,10 @@ struct HarnessOptions {
   app::LinkConfig link_cfg;
   bool path_after_alignment = true;
 };
+
+// A boot's default length: the scenario's timeline, + 1 s with a rotation path and the
+// self-calibration so the path closes inside the boot. rins-emu generate writes recordings this long.
+double default_boot_duration_s(const Scenario& s, bool selfcal);
 
 // Flash geometry of the emulated board (hal_emu::BoardConfig defaults).
 hal_emu::EmuFlash make_board_flash();
@@ -118,6 +124,7 @@ class Harness {
   struct LogBoot;
   void sample(double t_s);
   void finish_boot_result();
+  int boots_planned() const;  // options.passes, or the auto rule given the boots so far
 
   Scenario s_;
   HarnessOptions opt_;

@@ -45,6 +45,7 @@ struct RunResult {
   calib::CalibDiagnostics diag;
   std::uint32_t invalid_cycles = 0, priming_cycles = 0, nav_rejected = 0, encoder_fallbacks = 0;
   int passes = 1;                 // boots of the board (each one self-calibration)
+  int passes_requested = 0;       // HarnessOptions::passes (0 = auto)
   bool calibrated_start = false;  // the first boot started from a calibrated set
   bool reference_attitude = false;
   int reference_attitude_from_pass = 0;  // first boot (1-based) with F/H at the reference attitude
