@@ -10,3 +10,5 @@ foreach(lib rins_harness rins_emulator rins_hal_emu rins_app rins_calib rins_nav
 endforeach()
 find_package(CLI11 REQUIRED)
 target_link_libraries(rins-emu PRIVATE CLI11::CLI11)
+# export of link captures (host/src/link_capture.h)
+target_link_libraries(rins-emu PRIVATE rins_link_capture)

@@ -15,6 +15,7 @@
 
 #include "calib_json.h"
 #include "client.h"
+#include "link_capture.h"
 #include "common/imu_params.h"
 #include "link/sha256.h"
 #include "report.h"
@@ -264,28 +265,20 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     std::size_t frames = 0;
     if (rec_csv) {
-      f << "t_s,mode,cal_state,cal_progress,lat_rad,lon_rad,height_m,vel_e_mps,vel_n_mps,vel_u_mps,roll_deg,pitch_deg,heading_deg";
-      for (int i = 0; i < link::kNumParams; ++i) f << ',' << imu_param_info(i).name << ',' << imu_param_info(i).name << ".sigma";
-      f << '\n';
-      f.precision(10);
+      f << telemetry_csv_header();
       c.on_telemetry = [&](const link::Telemetry& t) {
         ++frames;
-        f << t.t_s << ',' << int(t.mode) << ',' << int(t.cal_state) << ',' << t.cal_progress << ',' << t.lat_rad << ','
-          << t.lon_rad << ',' << t.height_m << ',' << t.vel_enu_mps[0] << ',' << t.vel_enu_mps[1] << ','
-          << t.vel_enu_mps[2] << ',' << t.roll_deg << ',' << t.pitch_deg << ',' << t.heading_deg;
-        for (int i = 0; i < link::kNumParams; ++i) f << ',' << t.est[i] << ',' << t.sigma[i];
-        f << '\n';
+        f << telemetry_csv_row(t);
       };
     } else {
-      f.write("RINSLNK1", 8);  // capture: per frame u64 host time (us since start), u32 length, frame bytes
+      f.write(kCaptureMagic, sizeof kCaptureMagic);  // the capture format: link_capture.h
       c.on_frame = [&](const RawFrame&, const std::uint8_t* raw, std::size_t len) {
         ++frames;
         const std::uint64_t us = static_cast<std::uint64_t>(
             std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count());
-        std::uint8_t hdr[12];
-        for (int i = 0; i < 8; ++i) hdr[i] = static_cast<std::uint8_t>(us >> (8 * i));
-        for (int i = 0; i < 4; ++i) hdr[8 + i] = static_cast<std::uint8_t>(len >> (8 * i));
-        f.write(reinterpret_cast<const char*>(hdr), 12);
+        std::uint8_t hdr[kCaptureRecordHeaderBytes];
+        encode_capture_record_header(us, static_cast<std::uint32_t>(len), hdr);
+        f.write(reinterpret_cast<const char*>(hdr), sizeof hdr);
         f.write(reinterpret_cast<const char*>(raw), static_cast<std::streamsize>(len));
       };
     }

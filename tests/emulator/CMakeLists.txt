@@ -1,6 +1,6 @@
 # Emulator tests (issue 3): scenario loading, truth model, sensor models, frames, recordings, CLI.
 # emulator_long_test: 30-min sums, 1-h pulse sums, Allan deviations over thousands of seconds (slow).
-set(EMU_TESTS scenario truth sensors generator recording cli long)
+set(EMU_TESTS scenario truth sensors generator recording cli export long)
 foreach(name ${EMU_TESTS})
   set(src ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.cpp)
   if(NOT EXISTS ${src})
@@ -15,6 +15,11 @@ foreach(name ${EMU_TESTS})
   target_compile_definitions(${t} PRIVATE RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(name STREQUAL "cli")
     target_compile_definitions(${t} PRIVATE RINS_EMU_BIN="$<TARGET_FILE:rins-emu>")
+    add_dependencies(${t} rins-emu)
+  endif()
+  if(name STREQUAL "export")  # rins-emu export, and link captures written with the host's format code
+    target_compile_definitions(${t} PRIVATE RINS_EMU_BIN="$<TARGET_FILE:rins-emu>")
+    target_link_libraries(${t} PRIVATE rins_link_capture)
     add_dependencies(${t} rins-emu)
   endif()
 endforeach()
