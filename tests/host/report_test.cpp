@@ -24,7 +24,8 @@ fs::path make_dir(bool truth, const std::string& tag) {
   fs::remove_all(d);
   fs::create_directories(d);
   nlohmann::json cal, tr;
-  cal["schema"] = tr["schema"] = "rins-calibration/1";
+  cal["schema"] = "rins-calibration/1";
+  tr["schema"] = "rins-truth/1";
   cal["model"] = "paper";
   cal["duration_s"] = 600.0;
   std::ofstream csv(d / "convergence.csv");

@@ -126,7 +126,7 @@ nlohmann::json calibration_json(const RunResult& r) {
 
 nlohmann::json truth_json(const RunResult& r) {
   nlohmann::json j;
-  j["schema"] = "rins-calibration/1";
+  j["schema"] = "rins-truth/1";
   j["model"] = r.model;
   j["duration_s"] = r.duration_s;
   j["parameters"] = params_json(r, true);
