@@ -10,6 +10,7 @@ pkgs=(
   clang libclang-rt-14-dev valgrind
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm
   gnuplot-nox
+  python3-jsonschema
 )
 missing=()
 for p in "${pkgs[@]}"; do
