@@ -115,6 +115,8 @@ TEST(Export, RecordingRowsAreTheFrames) {
     EXPECT_EQ(c[18], "ok");
   }
   EXPECT_GT(nonzero_fog, kFrames);  // the Earth rate moves the FOG counts: the values are not all 0
+  std::remove(rec.c_str());
+  std::remove(csv.c_str());
 }
 
 TEST(Export, DecimateAndWindow) {
@@ -252,4 +254,38 @@ TEST(Export, LinkCaptureAsTelemetryCsv) {
   r = run("export " + cap + " --out " + csv);
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_NE(r.err.find("cut inside the record"), std::string::npos) << r.err;
+}
+
+TEST(Export, EncoderAnglesWhileRotating) {
+  // calib-store-short.toml: the path starts at 120 s, the first stage (outer axis) after 10 s static.
+  const std::string rec = kTmp + "_rot.rec", csv = kTmp + "_rot.csv";
+  ASSERT_EQ(run("generate --scenario " + std::string(RINS_SOURCE_DIR) +
+                "/tests/app/scenarios/calib-store-short.toml --out " + rec + " --duration-s 132 > /dev/null")
+                .status,
+            0);
+  ASSERT_EQ(run("export " + rec + " --out " + csv + " --from-s 131 --to-s 131.25").status, 0);
+  const auto rows = read_csv(csv);
+  ASSERT_EQ(rows.size(), 1u + 1001u);  // (n + 1) / 4000 s in [131, 131.25]
+  rins::emu::RecordingReader reader(rec);
+  std::uint8_t raw[rins::kFrameBytes];
+  rins::FpgaFrame f;
+  bool more = reader.next(raw);
+  while (more && reader.frame_index() < 523999) more = reader.next(raw);  // frame 523999 ends at 131 s
+  ASSERT_TRUE(more);
+  double first = 0.0, last = 0.0;
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    ASSERT_EQ(std::stoull(rows[i][0]), reader.frame_index());
+    ASSERT_EQ(rins::decode_frame(raw, &f), rins::FrameDecode::kOk);
+    EXPECT_EQ(std::llround(std::stod(rows[i][14]) / 360.0 * 4294967296.0), f.enc_outer) << i;
+    EXPECT_EQ(std::llround(std::stod(rows[i][15]) / 360.0 * 4294967296.0), f.enc_inner) << i;
+    if (i == 1) first = std::stod(rows[i][14]);
+    last = std::stod(rows[i][14]);
+    if (i + 1 < rows.size()) {
+      ASSERT_TRUE(reader.next(raw));
+    }
+  }
+  // At the path's 20 deg/s from 131 s on (20 deg/s^2 from 130 s): 5 deg over the 0.25 s.
+  EXPECT_NEAR(std::fabs(last - first), 5.0, 0.01);
+  std::remove(rec.c_str());
+  std::remove(csv.c_str());
 }
