@@ -11,6 +11,7 @@ pkgs=(
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm
   gnuplot-nox
   parallel slurm-wlm munge
+  python3-jsonschema
 )
 missing=()
 for p in "${pkgs[@]}"; do
