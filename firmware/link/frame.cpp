@@ -27,6 +27,16 @@ std::size_t encode_frame(const FrameHeader& hdr, const std::uint8_t* payload, st
   return kHeaderBytes + len + kCrcBytes;
 }
 
+namespace {
+// The CRC of a whole frame at f with payload length plen matches.
+bool crc_good(const std::uint8_t* f, std::size_t plen) {
+  const std::uint8_t* c = f + kHeaderBytes + plen;
+  const std::uint32_t got = static_cast<std::uint32_t>(c[0]) | (static_cast<std::uint32_t>(c[1]) << 8) |
+                            (static_cast<std::uint32_t>(c[2]) << 16) | (static_cast<std::uint32_t>(c[3]) << 24);
+  return got == crc32(f + 2, kHeaderBytes - 2 + plen);
+}
+}  // namespace
+
 void FrameDecoder::drop(std::size_t n) {
   if (n >= len_) {
     len_ = 0;
@@ -34,6 +44,19 @@ void FrameDecoder::drop(std::size_t n) {
   }
   std::memmove(buf_, buf_ + n, len_ - n);
   len_ -= n;
+}
+
+std::size_t FrameDecoder::find_complete_frame() const {
+  // Bounded: at most len_ header checks and kMaxLookahead CRCs of at most kMaxFrame bytes.
+  int checked = 0;
+  for (std::size_t k = 1; k + kHeaderBytes + kCrcBytes <= len_ && checked < kMaxLookahead; ++k) {
+    if (buf_[k] != kSync0 || buf_[k + 1] != kSync1) continue;
+    const std::size_t plen = static_cast<std::size_t>(buf_[k + 8]) | (static_cast<std::size_t>(buf_[k + 9]) << 8);
+    if (plen > kMaxPayload || k + kHeaderBytes + plen + kCrcBytes > len_) continue;
+    ++checked;
+    if (crc_good(buf_ + k, plen)) return k;
+  }
+  return 0;
 }
 
 int FrameDecoder::try_parse(Frame* frame) {
@@ -48,10 +71,7 @@ int FrameDecoder::try_parse(Frame* frame) {
   }
   const std::size_t total = kHeaderBytes + plen + kCrcBytes;
   if (len_ < total) return 0;
-  const std::uint8_t* c = buf_ + kHeaderBytes + plen;
-  const std::uint32_t got = static_cast<std::uint32_t>(c[0]) | (static_cast<std::uint32_t>(c[1]) << 8) |
-                            (static_cast<std::uint32_t>(c[2]) << 16) | (static_cast<std::uint32_t>(c[3]) << 24);
-  if (got != crc32(buf_ + 2, kHeaderBytes - 2 + plen)) {
+  if (!crc_good(buf_, plen)) {
     ++stats_.crc_errors;
     return -1;
   }
@@ -85,7 +105,15 @@ std::size_t FrameDecoder::feed(const std::uint8_t* data, std::size_t n, Frame* f
         *got = true;
         return consumed;
       }
-      if (r == 0) break;
+      if (r == 0) {
+        // Unfinished candidate: a complete good frame inside it shows it was a false start.
+        const std::size_t k = len_ > kHeaderBytes ? find_complete_frame() : 0;
+        if (k == 0) break;
+        ++stats_.false_starts;
+        stats_.discarded_bytes += static_cast<std::uint32_t>(k);
+        drop(k);
+        continue;
+      }
       // Bad candidate: drop it and everything up to the next possible sync byte.
       std::size_t skip = 1;
       while (skip < len_ && buf_[skip] != kSync0) ++skip;

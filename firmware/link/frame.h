@@ -13,7 +13,11 @@
 //
 // FrameDecoder is a streaming, heap-free decoder: feed it any byte chunks; it returns whole frames and
 // resynchronises after garbage, truncated frames or bad CRCs by rescanning the bytes it already holds
-// (so a frame that follows garbage is never lost). Every discarded byte and error is counted.
+// (so a frame that follows garbage is never lost). A header is not covered by a CRC of its own, so a
+// false start (stray sync bytes, a truncated frame) claims a length that the bytes after it do not
+// fill: while such a candidate waits for more bytes, a complete good frame that starts inside it
+// (at most kMaxLookahead CRCs per search) ends the wait at once. Every discarded byte and error is
+// counted.
 #pragma once
 
 #include <cstddef>
@@ -57,10 +61,13 @@ struct DecoderStats {
   std::uint32_t length_errors = 0;    // headers with len > kMaxPayload
   std::uint32_t version_errors = 0;   // good-CRC frames of another protocol version (dropped)
   std::uint32_t discarded_bytes = 0;  // bytes skipped while hunting for sync
+  std::uint32_t false_starts = 0;     // unfinished candidates dropped for a good frame inside them
 };
 
 class FrameDecoder {
  public:
+  // Complete candidates inside an unfinished one whose CRC one search checks at most.
+  static constexpr int kMaxLookahead = 4;
   // Consumes up to n bytes from data and stops after the first complete good frame. Returns the
   // number of bytes consumed; when *got is true, *frame holds the frame. Call again with the rest.
   std::size_t feed(const std::uint8_t* data, std::size_t n, Frame* frame, bool* got);
@@ -72,6 +79,8 @@ class FrameDecoder {
  private:
   // Tries to parse a frame at buf_[0]; returns 1 = frame, 0 = need more, -1 = bad (drop 1 byte).
   int try_parse(Frame* frame);
+  // Offset > 0 of the first complete good frame inside the buffered bytes, 0 when none.
+  std::size_t find_complete_frame() const;
   void drop(std::size_t n);
   bool pending_release_ = false;
   std::size_t release_len_ = 0;

@@ -28,8 +28,17 @@ const char* ack_code_name(AckCode c) {
     case AckCode::kBadOffset: return "firmware chunk at the wrong offset";
     case AckCode::kDigestMismatch: return "firmware image digest mismatch";
     case AckCode::kProtocolVersion: return "protocol version mismatch";
+    case AckCode::kBusy: return "board busy";
   }
   return "unknown code";
+}
+
+const char* busy_state_text(std::uint32_t detail) {
+  switch (detail) {
+    case static_cast<std::uint32_t>(BusyState::kCalibration): return "calibration running (started by another client)";
+    case static_cast<std::uint32_t>(BusyState::kFirmwareUpdate): return "firmware update in progress (another client)";
+    default: return "another client holds a write in progress";
+  }
 }
 
 const char* link_mode_name(std::uint8_t mode) {
@@ -309,8 +318,34 @@ bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Ack* m) {
   m->request = r.u8();
   const std::uint8_t c = r.u8();
   m->detail = r.u32();
-  if (c > static_cast<std::uint8_t>(AckCode::kProtocolVersion)) return false;
+  if (c > static_cast<std::uint8_t>(AckCode::kBusy)) return false;
   m->code = static_cast<AckCode>(c);
+  return r.done();
+}
+
+// ---- EmuStep, EmuTime (bridge-level) -------------------------------------------------------------
+std::size_t encode(const EmuStep& m, std::uint8_t* out, std::size_t cap) {
+  Writer w(out, cap);
+  w.u32(m.cycles);
+  return finish(w);
+}
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, EmuStep* m) {
+  if (ver != 1) return false;
+  Reader r(p, n);
+  m->cycles = r.u32();
+  return r.done() && m->cycles >= 1 && m->cycles <= kEmuStepMax;
+}
+std::size_t encode(const EmuTime& m, std::uint8_t* out, std::size_t cap) {
+  Writer w(out, cap);
+  w.u64(m.cycles);
+  w.f64(m.t_s);
+  return finish(w);
+}
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, EmuTime* m) {
+  if (ver != 1) return false;
+  Reader r(p, n);
+  m->cycles = r.u64();
+  m->t_s = r.f64();
   return r.done();
 }
 

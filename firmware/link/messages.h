@@ -27,6 +27,8 @@ enum class MsgId : std::uint8_t {
   kFwBegin = 0x40,        // AUTH(ImageHeader) -> kAck
   kFwChunk = 0x41,        // AUTH(FwChunk) -> kAck (detail32 = bytes received)
   kFwCommit = 0x42,       // AUTH(empty) -> kAck after the digest check
+  // bridge-level (rins-emu hil answers them itself; a board answers kUnknownMessage)
+  kEmuStep = 0x70,        // EmuStep -> kEmuTime once the cycles have run (--clock lockstep)
   // board -> host
   kTelemetry = 0x80,      // unsolicited, at the chosen rate
   kStatus = 0x81,
@@ -34,6 +36,7 @@ enum class MsgId : std::uint8_t {
   kResults = 0x83,
   kParams = 0x84,
   kAuthInfo = 0x85,
+  kEmuTime = 0xF0,        // bridge-level answer to kEmuStep
 };
 
 // Commands that change parameters or firmware carry an AUTH trailer (auth.h) and are refused without.
@@ -51,8 +54,13 @@ enum class AckCode : std::uint8_t {
   kBadOffset = 8,           // firmware chunk not at the next offset
   kDigestMismatch = 9,      // image SHA-256 differs from the header's
   kProtocolVersion = 10,    // frame protocol version not spoken by the board
+  kBusy = 11,               // another client holds a write in progress (rins-emu hil); detail = BusyState
 };
 const char* ack_code_name(AckCode c);
+
+// What holds the board when a command is answered kBusy (Ack::detail).
+enum class BusyState : std::uint32_t { kCalibration = 1, kFirmwareUpdate = 2 };
+const char* busy_state_text(std::uint32_t detail);
 
 // Board modes as reported on the link (the app's mode machine maps onto these).
 enum class LinkMode : std::uint8_t {
@@ -161,6 +169,16 @@ struct FwChunk {                         // kFwChunk v1 body
   const std::uint8_t* data = nullptr;    // points into the received payload
 };
 
+struct EmuStep {                         // kEmuStep v1 (bridge-level)
+  std::uint32_t cycles = 0;              // 200 Hz main-loop cycles to run, 1..kEmuStepMax
+};
+constexpr std::uint32_t kEmuStepMax = 8640000;  // 12 h of board time
+
+struct EmuTime {                         // kEmuTime v1 (bridge-level)
+  std::uint64_t cycles = 0;              // main-loop cycles this boot has run
+  double t_s = 0.0;                      // board time: the firmware's cycle time, s
+};
+
 struct Ack {                             // kAck v1
   std::uint8_t request = 0;              // msg id acknowledged
   AckCode code = AckCode::kOk;
@@ -179,6 +197,8 @@ std::size_t encode(const TelemetryRate& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const ImageHeader& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const FwChunk& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const Ack& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const EmuStep& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const EmuTime& m, std::uint8_t* out, std::size_t cap);
 
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, StatusInfo* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Telemetry* m);
@@ -190,6 +210,8 @@ bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, TelemetryRat
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, ImageHeader* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, FwChunk* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Ack* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, EmuStep* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, EmuTime* m);
 
 // Image file header (64 bytes): ImageHeader, 12 reserved zero bytes, CRC-32 of the first 60 bytes.
 std::size_t encode_image_file_header(const ImageHeader& h, std::uint8_t out[kImageFileHeaderBytes]);

@@ -142,3 +142,46 @@ TEST(Frame, RandomNoiseNeverYieldsAFrameAndNeverStalls) {
   ASSERT_EQ(got.size(), 1u);
   EXPECT_EQ(got[0].id, 9);
 }
+
+TEST(Frame, StraySyncOrTruncatedHeaderDoesNotHoldTheNextFrame) {
+  // Two stray sync bytes make the next frame's seq bytes the fake header's length (seq 300 -> 300
+  // payload bytes); a truncated header claims 1000. The good frame right after either is delivered
+  // from the bytes fed so far, without waiting for the fake length to fill.
+  std::vector<std::vector<std::uint8_t>> prefixes = {{0xA5, 0x5A}};
+  auto t = make(7, 7, 1000, 0);
+  prefixes.emplace_back(t.begin(), t.begin() + 10);
+  for (const auto& pre : prefixes) {
+    for (std::uint16_t seq : {std::uint16_t{1}, std::uint16_t{300}, std::uint16_t{1000}}) {
+      std::vector<std::uint8_t> stream = pre;
+      auto f = make(1, seq, 0, 0);
+      stream.insert(stream.end(), f.begin(), f.end());
+      for (std::size_t chunk : {1u, 5u, 4096u}) {
+        FrameDecoder d;
+        const auto got = decode_all(d, stream, chunk);
+        ASSERT_EQ(got.size(), 1u) << "prefix " << pre.size() << " seq " << seq << " chunk " << chunk;
+        EXPECT_EQ(got[0].seq, seq);
+        EXPECT_EQ(d.stats().false_starts, seq > 3 || pre.size() > 2 ? 1u : 0u) << seq;
+        EXPECT_EQ(d.buffered(), 0u);  // nothing left waiting
+      }
+    }
+  }
+}
+
+TEST(Frame, LookaheadIsBoundedToItsCandidates) {
+  // More complete bad candidates inside a false start than one search checks: the good frame after
+  // them is found once the false start's own length is reached (the old rescan), not lost.
+  std::vector<std::uint8_t> stream = {0xA5, 0x5A, 0x01, 0x01, 0x01, 0x00, 0x00, 0x00, 0x00, 0x02};  // len 512
+  for (int i = 0; i < FrameDecoder::kMaxLookahead + 1; ++i) {
+    auto bad = make(2, 2, 3, 0);
+    bad[11] ^= 0x01;
+    stream.insert(stream.end(), bad.begin(), bad.end());
+  }
+  auto f = make(3, 3, 4, 0);
+  stream.insert(stream.end(), f.begin(), f.end());
+  FrameDecoder d;
+  EXPECT_EQ(decode_all(d, stream, 4096).size(), 0u);  // held: 5 bad candidates checked first
+  std::vector<std::uint8_t> fill(600, 0x00);
+  const auto got = decode_all(d, fill, 4096);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].id, 3);
+}
