@@ -1,6 +1,8 @@
 #include "client.h"
 
+#include <algorithm>
 #include <cctype>
+#include <climits>
 #include <chrono>
 #include <fstream>
 #include <iterator>
@@ -59,6 +61,9 @@ Key load_key_file(const std::string& path) {
                           ", this host speaks " + std::to_string(kProtocolVersion));
     case AckCode::kPayloadVersion:
       throw LinkError(LinkErrorKind::kVersionMismatch, msg);
+    case AckCode::kBusy:
+      throw LinkError(LinkErrorKind::kBusy, std::string("board busy: ") + busy_state_text(a.detail) + "; " + what +
+                                                " not sent to the board");
     default:
       throw LinkError(LinkErrorKind::kRefused, msg);
   }
@@ -203,6 +208,23 @@ void LinkClient::reboot() {
   const Ack a = expect_ack(request(MsgId::kReboot), MsgId::kReboot);
   if (a.code != AckCode::kOk) throw_ack(a, "reboot");
 }
+EmuTime LinkClient::step(std::uint32_t cycles) {
+  std::vector<std::uint8_t> p(8);
+  p.resize(encode(EmuStep{cycles}, p.data(), p.size()));
+  // The bridge answers when the cycles have run: allow them at least real-time speed (5 ms each).
+  const int saved = timeout_ms_;
+  timeout_ms_ = static_cast<int>(std::min<std::uint64_t>(INT32_MAX, saved + 5ull * cycles));
+  RawFrame r;
+  try {
+    r = request(MsgId::kEmuStep, p);
+  } catch (...) {
+    timeout_ms_ = saved;
+    throw;
+  }
+  timeout_ms_ = saved;
+  return decode_as<EmuTime>(r, MsgId::kEmuTime, "step");
+}
+
 Results LinkClient::results() { return decode_as<Results>(request(MsgId::kGetResults), MsgId::kResults, "results"); }
 ParamValues LinkClient::read_params() {
   return decode_as<ParamValues>(request(MsgId::kParamRead), MsgId::kParams, "parameter read");

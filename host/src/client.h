@@ -40,6 +40,9 @@ class LinkClient {
   void abort_calibration();
   void reboot();
   link::Results results();
+  // rins-emu hil --clock lockstep only (bridge-level EMU_STEP): runs the board `cycles` 200 Hz cycles,
+  // returns the board time after them.
+  link::EmuTime step(std::uint32_t cycles);
   link::ParamValues read_params();
   // Writes (index, value in reporting units) pairs; authenticated.
   void write_params(const std::vector<std::pair<int, double>>& values);

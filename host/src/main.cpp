@@ -1,6 +1,6 @@
 // rins: host tool for the navigation board (or rins-emu hil). docs/host-tools.md describes every
-// subcommand. Exit status (interfaces.md section 1): 0 ok, 2 bad usage or input, 1 other failures;
-// every failure is one line on stderr.
+// subcommand. Exit status (interfaces.md section 1): 0 ok, 2 bad usage or input, 3 board busy (another
+// client of rins-emu hil holds a write in progress), 1 other failures; every failure is one line on stderr.
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 
@@ -111,7 +111,7 @@ int main(int argc, char** argv) {
   float watch_rate = 1.0f;
   int watch_count = 0;
   bool watch_all = false;
-  watch->add_option("--rate", watch_rate, "telemetry rate, Hz")->capture_default_str()->check(CLI::Range(0.01, 200.0));
+  watch->add_option("--rate", watch_rate, "telemetry rate, Hz of board time (rins-emu hil: its clock, docs/host-tools.md)")->capture_default_str()->check(CLI::Range(0.01, 200.0));
   watch->add_option("--count", watch_count, "stop after N messages (0 = until interrupted)");
   watch->add_flag("--all", watch_all, "print all 34 estimates and sigmas");
   watch->callback([&] {
@@ -153,8 +153,16 @@ int main(int argc, char** argv) {
       std::printf("calibration aborted\n");
       return;
     }
-    c.start_calibration();
-    std::fprintf(stderr, "calibration started\n");
+    try {
+      c.start_calibration();
+      std::fprintf(stderr, "calibration started\n");
+    } catch (const LinkError& e) {
+      // rins-emu hil: another client's calibration holds the board; --wait follows it to its end.
+      if (e.kind != LinkErrorKind::kBusy || !cal_wait ||
+          c.status().cal_state != static_cast<std::uint8_t>(link::CalState::kRunning))
+        throw;
+      std::fprintf(stderr, "%s; attaching\n", e.what());
+    }
     if (!cal_wait) return;
     link::StatusInfo s;
     double last_print = -1.0;
@@ -249,12 +257,27 @@ int main(int argc, char** argv) {
   auto* reboot = app.add_subcommand("reboot", "Reboot the board");
   reboot->callback([&] { connect(g).reboot(); });
 
+  auto* step = app.add_subcommand("step", "rins-emu hil --clock lockstep: run the board N cycles (5 ms each), print its time");
+  std::uint32_t step_cycles = 0;
+  step->add_option("N", step_cycles, "200 Hz cycles to run")->required()->check(CLI::Range(1u, link::kEmuStepMax));
+  step->callback([&] {
+    LinkClient c = connect(g);
+    link::EmuTime t;
+    try {
+      t = c.step(step_cycles);
+    } catch (const LinkError& e) {
+      if (e.kind != LinkErrorKind::kRefused) throw;
+      throw LinkError(LinkErrorKind::kRefused, std::string(e.what()) + " (stepping needs rins-emu hil --clock lockstep)");
+    }
+    std::printf("board time %.3f s (cycle %llu)\n", t.t_s, static_cast<unsigned long long>(t.cycles));
+  });
+
   auto* rec = app.add_subcommand("record", "Record the link traffic (telemetry) to FILE");
   std::string rec_file;
   float rec_rate = 10.0f, rec_duration = 0.0f;
   bool rec_csv = false;
   rec->add_option("FILE", rec_file)->required();
-  rec->add_option("--rate", rec_rate, "telemetry rate, Hz")->capture_default_str()->check(CLI::Range(0.01, 200.0));
+  rec->add_option("--rate", rec_rate, "telemetry rate, Hz of board time (rins-emu hil: its clock, docs/host-tools.md)")->capture_default_str()->check(CLI::Range(0.01, 200.0));
   rec->add_option("--duration", rec_duration, "stop after this many seconds of wall time (0 = until the link ends)");
   rec->add_flag("--csv", rec_csv, "write telemetry as CSV instead of raw frames");
   rec->callback([&] {
@@ -349,7 +372,7 @@ int main(int argc, char** argv) {
   } catch (const LinkError& e) {
     std::fprintf(stderr, "\nrins: %s: %s\n" + (isatty(STDERR_FILENO) ? 0 : 1),
                  e.kind == LinkErrorKind::kUsage ? "error" : "failure", e.what());
-    return e.kind == LinkErrorKind::kUsage ? 2 : 1;
+    return e.kind == LinkErrorKind::kUsage ? 2 : (e.kind == LinkErrorKind::kBusy ? 3 : 1);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rins: failure: %s\n", e.what());
     return 1;

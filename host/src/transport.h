@@ -19,6 +19,7 @@ enum class LinkErrorKind {
   kAuthRefused,      // the board refused an authenticated command
   kVersionMismatch,  // protocol or payload version not spoken by the other side
   kRefused,          // the board answered with an error code
+  kBusy,             // another client holds a write in progress (rins-emu hil; exit status 3)
   kProtocol,         // malformed answer
   kUsage,            // bad link URL or arguments (exit status 2)
 };

@@ -26,7 +26,9 @@ if(TARGET rins-emu)
   rins_add_gtest(host_e2e_test SOURCES e2e_hil_test.cpp LIBS nlohmann_json::nlohmann_json LABELS slow TIMEOUT 600)
   # The link in the firmware: params in flash, image slots, calibration == calibrate/run (short scenario).
   rins_add_gtest(host_hil_link_test SOURCES hil_link_test.cpp LIBS nlohmann_json::nlohmann_json TIMEOUT 300)
-  foreach(t host_cli_test host_e2e_test host_hil_link_test)
+  # The TCP server of rins-emu hil: several clients, busy writers, lockstep, timeouts, resync.
+  rins_add_gtest(host_hil_bridge_test SOURCES hil_bridge_test.cpp LIBS rins_link TIMEOUT 120)
+  foreach(t host_cli_test host_e2e_test host_hil_link_test host_hil_bridge_test)
     add_dependencies(${t} rins rins-emu)
     target_compile_definitions(${t} PRIVATE RINS_BIN="$<TARGET_FILE:rins>" RINS_EMU_BIN="$<TARGET_FILE:rins-emu>"
                                RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
