@@ -212,6 +212,8 @@ struct Client {
   WallClock::time_point last_rx, partial_since;
   bool partial = false;        // dec holds the start of a frame
   std::uint32_t tm_dropped = 0;
+  std::uint32_t queued = 0;       // its requests waiting for the board
+  std::uint32_t over_queue = 0;   // requests dropped: kMaxQueued already waiting
 };
 
 // A client request on its way to the board's single link.
@@ -227,6 +229,7 @@ class Server {
  public:
   static constexpr std::size_t kMaxClients = 16;
   static constexpr std::size_t kTelemetryBacklogBytes = 1u << 20;  // a client not reading loses telemetry
+  static constexpr std::uint32_t kMaxQueued = 64;   // requests of one client waiting for the board
   static constexpr std::uint64_t kAnswerPasses = 400;  // no firmware answer within 2 s of board time: dropped
 
   Server(Harness& h, const HilArgs& a, ClockMode clock) : h_(h), a_(a), clock_(clock) {}
@@ -412,6 +415,12 @@ class Server {
       r.payload.resize(link::encode(link::TelemetryRate{max_rate()}, r.payload.data(), r.payload.size()));
       board_rate_ = max_rate();
     }
+    if (c.queued >= kMaxQueued) {  // a client that does not wait for its answers
+      if (c.over_queue++ == 0)
+        std::fprintf(stderr, "hil: client %d: more than %u requests waiting; further ones dropped\n", c.id, kMaxQueued);
+      return;
+    }
+    ++c.queued;
     queue_.push_back(std::move(r));
     spoke_ = true;
   }
@@ -465,6 +474,7 @@ class Server {
       queue_.pop_front();
       Client* c = r.client != 0 ? find_id(r.client) : nullptr;
       if (r.client != 0 && c == nullptr) continue;  // its client has gone
+      if (c != nullptr) --c->queued;
       if (c != nullptr && refuse_if_busy(*c, r.hdr)) continue;  // a lock taken while it waited
       busy_req_ = r;
       busy_seq_ = ++board_seq_;
@@ -570,6 +580,7 @@ class Server {
     if (fw_holder_ == c.id) fw_holder_ = 0;
     if (c.tm_dropped > 0)
       std::fprintf(stderr, "hil: client %d: %u telemetry frames dropped (not read in time)\n", c.id, c.tm_dropped);
+    if (c.over_queue > 0) std::fprintf(stderr, "hil: client %d: %u requests dropped (queue full)\n", c.id, c.over_queue);
     // its remaining steps are not run
     for (auto it = steps_.begin(); it != steps_.end();) it = it->client == c.id ? steps_.erase(it) : it + 1;
   }

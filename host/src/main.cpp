@@ -118,6 +118,7 @@ int main(int argc, char** argv) {
     LinkClient c = connect(g);
     int n = 0;
     c.on_telemetry = [&](const link::Telemetry& t) {
+      if (watch_count > 0 && n >= watch_count) return;  // one read may carry several frames
       ++n;
       std::printf("t=%9.2f s %-12s cal %5.1f%%  att r/p/h %8.4f %8.4f %9.4f deg  v %7.4f %7.4f %7.4f m/s", t.t_s,
                   link::link_mode_name(t.mode), 100.0 * t.cal_progress, t.roll_deg, t.pitch_deg, t.heading_deg,

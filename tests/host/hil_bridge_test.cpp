@@ -393,3 +393,33 @@ TEST(HilBridge, StrayBytesThenTheNextRequestIsAnsweredAtOnce) {
   }
   fs::remove_all(d);
 }
+
+TEST(HilBridge, RequestsBeyondTheQueueBoundAreDroppedAndLogged) {
+  const fs::path d = tmpdir("queue");
+  HilProcess hil(kEmu, "--scenario " + kScenario + " --clock lockstep", (d / "hil.log").string());
+  ASSERT_GT(hil.port, 0);
+  RawClient c(hil.port), stepper(hil.port);
+  ASSERT_GE(c.fd, 0);
+  std::vector<std::uint8_t> burst;
+  for (std::uint16_t seq = 1; seq <= 100; ++seq) {
+    const std::vector<std::uint8_t> f = frame(link::MsgId::kGetStatus, seq);
+    burst.insert(burst.end(), f.begin(), f.end());
+  }
+  c.send(burst);  // 64 waiting (one segment: none forwarded yet), 36 dropped
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_GT(stepper.step(1, 400).t_s, 0.0);
+  Got g;
+  for (std::uint16_t seq = 1; seq <= 64; ++seq) EXPECT_TRUE(c.response(seq, 1000, &g)) << seq;
+  EXPECT_FALSE(c.response(65, 300, &g));
+  c.send(frame(link::MsgId::kGetStatus, 200));  // the client is served again
+  stepper.step(2, 2);
+  EXPECT_TRUE(c.response(200, 1000, &g));
+  ::close(c.fd);
+  c.fd = -1;
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  std::ifstream f(d / "hil.log");
+  const std::string log((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_NE(log.find("more than 64 requests waiting"), std::string::npos) << log;
+  EXPECT_NE(log.find("36 requests dropped (queue full)"), std::string::npos) << log;
+  fs::remove_all(d);
+}
