@@ -325,7 +325,7 @@ class Server {
       }
       if (a_.idle_timeout_s > 0.0 && c->rate_hz <= 0.0f && !waiting(c->id) &&
           now - c->last_rx > std::chrono::duration<double>(a_.idle_timeout_s)) {
-        std::fprintf(stderr, "hil: client %d idle for %.0f s: closed\n", c->id, a_.idle_timeout_s);
+        std::fprintf(stderr, "hil: client %d idle for %g s: closed\n", c->id, a_.idle_timeout_s);
         drop(*c);
       }
     }
@@ -359,19 +359,6 @@ class Server {
       const ssize_t w = ::send(c->fd, c->out.data(), c->out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
       if (w > 0) c->out.erase(c->out.begin(), c->out.begin() + w);
       else if (w < 0 && errno != EAGAIN && errno != EWOULDBLOCK) drop(*c);
-    }
-  }
-  // Blocking send of what is queued (before the board reboots, so the REBOOT ack is out).
-  void flush_all_blocking() {
-    for (auto& c : clients_) {
-      while (c->fd >= 0 && !c->out.empty()) {
-        const ssize_t w = ::send(c->fd, c->out.data(), c->out.size(), MSG_NOSIGNAL);
-        if (w <= 0) {
-          drop(*c);
-          break;
-        }
-        c->out.erase(c->out.begin(), c->out.begin() + w);
-      }
     }
   }
   bool output_pending() const {
@@ -700,7 +687,7 @@ void run(const HilArgs& a) {
       server.after_pass();
       app::LinkService* l = h->link();
       if (l->reboot_requested() && l->tx_idle()) {
-        server.flush_all_blocking();  // the ack is out; the board restarts with its flash
+        // The ack is in its client's output (kept across the reboot); the board restarts with its flash.
         board.reboot();
         server.on_reboot();
         wall0 = WallClock::now();

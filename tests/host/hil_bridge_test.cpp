@@ -423,3 +423,35 @@ TEST(HilBridge, RequestsBeyondTheQueueBoundAreDroppedAndLogged) {
   EXPECT_NE(log.find("36 requests dropped (queue full)"), std::string::npos) << log;
   fs::remove_all(d);
 }
+
+TEST(HilBridge, FreeClockRunsWithoutClientsRealtimeFollowsTheWallClock) {
+  const fs::path d = tmpdir("clocks");
+  {
+    HilProcess hil(kEmu, "--scenario " + kScenario + " --clock free", (d / "free.log").string());
+    ASSERT_GT(hil.port, 0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // nobody connected
+    link::StatusInfo s1, s2;
+    {
+      RawClient c(hil.port);
+      ASSERT_TRUE(c.status(1, 2000, &s1));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // nobody connected again
+    RawClient c(hil.port);
+    ASSERT_TRUE(c.status(2, 2000, &s2));
+    EXPECT_GT(s1.uptime_ms, 5000u);  // ran faster than real time before the first client
+    EXPECT_GT(s2.uptime_ms, s1.uptime_ms + 5000u);
+  }
+  {
+    const auto t0 = Clock::now();
+    HilProcess hil(kEmu, "--scenario " + kScenario + " --clock realtime", (d / "rt.log").string());
+    ASSERT_GT(hil.port, 0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    RawClient c(hil.port);
+    link::StatusInfo s;
+    ASSERT_TRUE(c.status(1, 2000, &s));
+    const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    EXPECT_LE(s.uptime_ms * 1e-3, wall_s + 0.01);
+    EXPECT_GE(s.uptime_ms * 1e-3, 0.3 * wall_s);
+  }
+  fs::remove_all(d);
+}
