@@ -32,6 +32,8 @@ run(emu, "calibrate", "--scenario", scenario, "--model", "traditional", "--out",
 run(emu, "run", "--scenario", scenario, "--out", o("run"), "--quiet")
 run(emu, "run", "--scenario", static, "--no-selfcal", "--duration-s", "130", "--out", o("noselfcal"), "--quiet")
 run(emu, "montecarlo", "--scenario", scenario, "--runs", "2", "--jobs", "2", "--quiet", "--json", o("montecarlo.json"))
+run(emu, "montecarlo", "--scenario", scenario, "--runs", "3", "--passes", "1", "--shard", "2/2", "--quiet",
+    "--json", o("montecarlo-shard-2-of-2.json"))
 run(emu, "generate", "--scenario", static, "--duration-s", "0.5", "--seed", "4", "--out", o("short.rec"))
 
 # The board side: a calibration through the link against rins-emu hil.

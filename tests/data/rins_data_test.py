@@ -103,7 +103,7 @@ class Csv(unittest.TestCase):
         self.assertEqual(list(t.columns), rows[0])
         self.assertIn("truth_heading_deg", t.columns)
         self.assertEqual(t.columns["mode"][0], rows[1][1])
-        self.assertIn("selfcal", t.columns["mode"])
+        self.assertIn("calibrating", t.columns["mode"])
         self.assertEqual(t.columns["lat_deg"][-1], float(rows[-1][3]))
 
     def test_wrong_csv(self):

@@ -21,7 +21,7 @@ def load(path):
 
 
 validators = {}
-for name in ("calibration", "truth", "counters", "montecarlo", "params"):
+for name in ("calibration", "truth", "counters", "montecarlo", "montecarlo-shard", "params"):
     s = load(os.path.join(schema_dir, name + ".schema.json"))
     jsonschema.Draft202012Validator.check_schema(s)
     validators[name] = jsonschema.Draft202012Validator(s)
@@ -36,6 +36,7 @@ outputs = [
     ("counters", "run/counters.json"),
     ("counters", "noselfcal/counters.json"),
     ("montecarlo", "montecarlo.json"),
+    ("montecarlo-shard", "montecarlo-shard-2-of-2.json"),
     ("calibration", "board-calibration.json"),
     ("params", "params.json"),
 ]
@@ -96,6 +97,8 @@ negative = [
     ("counters", "run/counters.json", "final_mode not a mode", put("navigation", "final_mode")),
     ("counters", "run/counters.json", "fog_counts of 2 axes", put([1, 2], "front_end", "fog_counts")),
     ("montecarlo", "montecarlo.json", "runs below 2", put(1, "runs")),
+    ("montecarlo-shard", "montecarlo-shard-2-of-2.json", "a run with 36 errors", lambda d: d["results"][0]["error"].pop()),
+    ("montecarlo-shard", "montecarlo-shard-2-of-2.json", "setup without truth", drop("setup", "truth")),
     ("montecarlo", "montecarlo.json", "a lever sum missing", drop("derived", "lever.total.z")),
     ("montecarlo", "montecarlo.json", "rms_error a string", put("x", "parameters", "timing.accel_lag", "rms_error")),
     ("params", "params.json", "schema id of another file", put("rins-calibration/1", "schema")),
