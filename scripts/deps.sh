@@ -9,7 +9,7 @@ pkgs=(
   libusb-1.0-0-dev umockdev libumockdev-dev libsodium-dev zlib1g-dev
   clang libclang-rt-14-dev valgrind
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm
-  gnuplot-nox
+  gnuplot-nox chromium
 )
 missing=()
 for p in "${pkgs[@]}"; do

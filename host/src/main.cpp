@@ -333,8 +333,9 @@ int main(int argc, char** argv) {
   rep->add_option("--out", ro.out_html, "HTML file (default DIR/report.html); PNGs go next to it in report_png/");
   rep->callback([&] {
     const ReportSummary s = write_report(ro);
-    std::printf("%s: %zu plots, %d of 34 parameters outside 3 sigma\n", s.html_path.c_str(), s.png_paths.size(),
-                s.outside_3sigma);
+    std::printf("%s: %zu plots, %d pass%s, %d of 34 parameters and %d of 3 lever sums outside 3 sigma\n",
+                s.html_path.c_str(), s.png_paths.size(), s.passes, s.passes == 1 ? "" : "es", s.outside_3sigma,
+                s.derived_outside_3sigma);
   });
 
   try {

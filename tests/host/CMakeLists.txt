@@ -2,7 +2,17 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 rins_add_gtest(host_client_test SOURCES client_tcp_test.cpp can_test.cpp LIBS rins_host Threads::Threads)
+# The report tests; host_report_browser_test renders the HTML in headless Chromium (Debian `chromium`, scripts/deps.sh) and
+# fails when it is missing. zlib decodes the screenshot.
+find_package(ZLIB REQUIRED)
+find_program(RINS_CHROMIUM_EXE chromium)
+if(NOT RINS_CHROMIUM_EXE)
+  set(RINS_CHROMIUM_EXE chromium)
+endif()
 rins_add_gtest(host_report_test SOURCES report_test.cpp LIBS rins_host)
+# ~15 s (gnuplot, then chromium): "slow"
+rins_add_gtest(host_report_browser_test SOURCES report_browser_test.cpp LIBS rins_host ZLIB::ZLIB LABELS slow)
+target_compile_definitions(host_report_browser_test PRIVATE RINS_CHROMIUM="${RINS_CHROMIUM_EXE}")
 
 
 # libusb backend against umockdev (runs under umockdev-wrapper, which preloads libumockdev-preload).

@@ -1,7 +1,7 @@
-// rins report on a synthetic calibration directory whose convergence is a known analytic process: a
-// random constant observed with white noise, for which the Kalman sigma is s(t) = s0 / sqrt(1 + t s0^2/q)
-// and the estimate is placed at chosen multiples of sigma from the truth. Asserts the table (values,
-// error/sigma, the count outside 3 sigma), the plots (one PNG per group) and input errors.
+// rins report on a synthetic calibration directory whose convergence is a known analytic process
+// (report_fixture.h). Asserts the table (values, error/sigma, the counts outside 3 sigma, the lever
+// sums), the header (passes, start, gated updates, alignment), the plot data (error = estimate -
+// truth, passes end to end in path time), one PNG per group, and input errors.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -13,58 +13,45 @@
 #include "calib_json.h"
 #include "common/imu_params.h"
 #include "report.h"
+#include "report_fixture.h"
 
 using namespace rins;
 using namespace rins::host;
+using namespace rins::host::testing;
 namespace fs = std::filesystem;
 
 namespace {
-fs::path make_dir(bool truth, const std::string& tag) {
-  const fs::path d = fs::temp_directory_path() / ("rins_report_" + tag + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  nlohmann::json cal, tr;
-  cal["schema"] = tr["schema"] = "rins-calibration/1";
-  cal["model"] = "paper";
-  cal["duration_s"] = 600.0;
-  std::ofstream csv(d / "convergence.csv");
-  csv << "t_s";
-  for (int i = 0; i < kNumImuParams; ++i) csv << ',' << imu_param_info(i).name << ',' << imu_param_info(i).name << ".sigma";
-  csv << '\n';
-  const double s0 = 10.0, q = 50.0;
-  for (int t = 300; t <= 600; ++t) {
-    csv << t;
-    for (int i = 0; i < kNumImuParams; ++i) {
-      const double truth_v = 0.1 * (i + 1);
-      const double sig = s0 / std::sqrt(1.0 + (t - 300) * s0 * s0 / q) * (1 + i % 3);
-      const double k = (i == 4 || i == 20) ? 5.0 : 0.5;  // two parameters end 5 sigma off
-      csv << ',' << truth_v + k * sig << ',' << sig;
-      if (t == 600) {
-        cal["parameters"][imu_param_info(i).name] = {{"value", truth_v + k * sig}, {"sigma", sig}, {"unit", imu_param_info(i).unit}};
-        tr["parameters"][imu_param_info(i).name] = {{"value", truth_v}, {"unit", imu_param_info(i).unit}};
-      }
-    }
-    csv << '\n';
-  }
-  std::ofstream(d / "calibration.json") << cal.dump(1);
-  if (truth) std::ofstream(d / "truth.json") << tr.dump(1);
-  return d;
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
 }
 }  // namespace
 
 TEST(Report, TableAndPlotsFromAnalyticConvergence) {
-  const fs::path d = make_dir(true, "full");
+  const fs::path d = make_report_dir(true, "full");
   ReportOptions o;
   o.dir = d.string();
   const ReportSummary s = write_report(o);
-  ASSERT_EQ(s.rows.size(), 34u);
+  ASSERT_EQ(s.rows.size(), 37u);
   EXPECT_EQ(s.outside_3sigma, 2);
+  EXPECT_EQ(s.derived_outside_3sigma, 0);
+  EXPECT_EQ(s.passes, 2);
   for (int i = 0; i < kNumImuParams; ++i) {
     const ReportRow& r = s.rows[static_cast<std::size_t>(i)];
     ASSERT_TRUE(r.has_truth);
-    EXPECT_NEAR(r.truth, 0.1 * (i + 1), 1e-12);
-    const double ratio = std::fabs(r.estimate - r.truth) / r.sigma;
-    EXPECT_NEAR(ratio, (i == 4 || i == 20) ? 5.0 : 0.5, 1e-6) << r.name;
+    EXPECT_NEAR(r.truth, fixture_truth(i), 1e-12);
+    EXPECT_NEAR((r.estimate - r.truth) / r.sigma, fixture_k(i), 1e-6) << r.name;
+    EXPECT_EQ(r.unobservable, i >= 27 && i <= 32) << r.name;
+  }
+  for (int a = 0; a < 3; ++a) {  // the lever sums from "derived", truth = outer + inner
+    const ReportRow& r = s.rows[static_cast<std::size_t>(kNumImuParams + a)];
+    EXPECT_EQ(r.name, std::string("lever.total.") + "xyz"[a]);
+    EXPECT_TRUE(r.derived);
+    EXPECT_NEAR(r.truth, fixture_truth(27 + a) + fixture_truth(30 + a), 1e-12);
+    EXPECT_NEAR(r.sigma, fixture_sum_sigma(300, a), 1e-9);
+    EXPECT_NEAR((r.estimate - r.truth) / r.sigma, 0.5, 1e-6);
   }
   ASSERT_EQ(s.png_paths.size(), report_groups().size());
   for (const auto& png : s.png_paths) {
@@ -74,30 +61,107 @@ TEST(Report, TableAndPlotsFromAnalyticConvergence) {
     EXPECT_EQ(std::string(sig + 1, 3), "PNG") << png;
     EXPECT_GT(fs::file_size(png), 10000u) << png;  // real plots, not an empty canvas
   }
-  std::ifstream h(s.html_path);
-  std::stringstream ss;
-  ss << h.rdbuf();
-  const std::string html = ss.str();
+  const std::string html = slurp(s.html_path);
   for (int i = 0; i < kNumImuParams; ++i) EXPECT_NE(html.find(imu_param_info(i).name), std::string::npos);
   EXPECT_NE(html.find("2 of 34 parameters have |error| &gt; 3&sigma;"), std::string::npos);
+  EXPECT_NE(html.find("0 of 3 lever sums"), std::string::npos);
+  // the header: passes with their path time, start, gated updates with their share, alignment
+  EXPECT_NE(html.find("<th>passes</th><td>2 "), std::string::npos);
+  EXPECT_NE(html.find("path time per pass in convergence.csv: 300 s, 300 s"), std::string::npos);
+  EXPECT_NE(html.find("nominal parameters"), std::string::npos);
+  EXPECT_NE(html.find("<b>7 gated</b> (0.70 %)"), std::string::npos);
+  EXPECT_NE(html.find("coarse 120 s, fine 180 s"), std::string::npos);
+  EXPECT_NE(html.find("seed 5"), std::string::npos);
+  // heading 359.999 against truth 0.002: -0.003 deg = -10.8 arcsec across the wrap, 0.30 sigma
+  EXPECT_NE(html.find("<td>-10.8</td><td>-0.30</td>"), std::string::npos) << html;
   std::size_t imgs = 0;
   for (std::size_t p = html.find("<img "); p != std::string::npos; p = html.find("<img ", p + 1)) ++imgs;
   EXPECT_EQ(imgs, report_groups().size());
-  // every parameter is in exactly one group
+  // every parameter but the lever split is in exactly one group, the lever sums replace the split
   int n = 0;
-  for (const auto& g : report_groups()) n += static_cast<int>(g.params.size());
-  EXPECT_EQ(n, kNumImuParams);
+  for (const auto& g : report_groups())
+    for (const std::string& name : g.names) {
+      ++n;
+      EXPECT_EQ(name.find("lever.outer"), std::string::npos);
+      EXPECT_EQ(name.find("lever.inner"), std::string::npos);
+    }
+  EXPECT_EQ(n, kNumImuParams - 6 + 3);
+  // The plot data: x = path time with pass 2 after pass 1 (300 s), a blank line between the passes,
+  // y = estimate - truth = k sigma for the first group (gyro bias x: 0.5 sigma).
+  std::ifstream dat(d / "report_png" / "series.dat");
+  std::string line;
+  std::getline(dat, line);  // comment
+  int rows = 0, blanks = 0;
+  double x_last = -1;
+  while (std::getline(dat, line)) {
+    if (line.empty()) {
+      ++blanks;
+      continue;
+    }
+    std::istringstream ls(line);
+    double x, pass, y, sig;
+    ls >> x >> pass >> y >> sig;
+    EXPECT_GE(x, x_last);  // pass 2 starts (t_path_s = 0) where pass 1 ended
+    x_last = x;
+    const double tp = x - (pass - 1) * 300.0;
+    EXPECT_NEAR(sig, fixture_sigma(tp, 0), 1e-6 * sig);
+    EXPECT_NEAR(y, 0.5 * sig, 1e-6 * sig + 1e-12);
+    ++rows;
+  }
+  EXPECT_EQ(rows, 2 * 301);
+  EXPECT_EQ(blanks, 1);
+  EXPECT_DOUBLE_EQ(x_last, 600.0);
+  // the pass boundary and both labels in the script
+  const std::string gp = slurp(d / "report_png" / "plots.gp");
+  EXPECT_NE(gp.find("set arrow 1 from 300, graph 0 to 300, graph 1 nohead"), std::string::npos);
+  EXPECT_NE(gp.find("'pass 1' at "), std::string::npos);
+  EXPECT_NE(gp.find("'pass 2' at "), std::string::npos);
+  EXPECT_NE(gp.find("set logscale y"), std::string::npos);
+  fs::remove_all(d);
+}
+
+TEST(Report, PassesInferredFromTimeWithoutPassColumns) {
+  // a file without pass/t_path_s columns: a new pass where t_s goes back, path time from its first row
+  const fs::path d = make_report_dir(true, "nopass", 2, false);
+  const ConvergenceData c = read_convergence_csv((d / "convergence.csv").string());
+  const PassAxis ax = pass_axis(c, "c.csv");
+  EXPECT_FALSE(ax.from_columns);
+  ASSERT_EQ(ax.start_x_s.size(), 2u);
+  EXPECT_DOUBLE_EQ(ax.start_x_s[1], 300.0);
+  EXPECT_DOUBLE_EQ(ax.length_s[0], 300.0);
+  EXPECT_EQ(ax.pass[300], 1);
+  EXPECT_EQ(ax.pass[301], 2);
+  EXPECT_DOUBLE_EQ(ax.x_s[301], 300.0);
+  ReportOptions o;
+  o.dir = d.string();
+  const ReportSummary s = write_report(o);
+  EXPECT_EQ(s.passes, 2);
+  EXPECT_EQ(s.png_paths.size(), report_groups().size());
+  const std::string html = slurp(s.html_path);
+  EXPECT_NE(html.find("passes are inferred where t_s goes back"), std::string::npos);
+  // no lever.total columns: the panel says so
+  EXPECT_NE(slurp(d / "report_png" / "plots.gp").find("no column lever.total.x in convergence.csv"), std::string::npos);
   fs::remove_all(d);
 }
 
 TEST(Report, WithoutTruthAndBadInput) {
-  const fs::path d = make_dir(false, "notruth");
+  const fs::path d = make_report_dir(false, "notruth");
   ReportOptions o;
   o.dir = d.string();
   o.plots = false;
   const ReportSummary s = write_report(o);
   EXPECT_EQ(s.outside_3sigma, 0);
   for (const auto& r : s.rows) EXPECT_FALSE(r.has_truth);
+  EXPECT_NE(slurp(s.html_path).find("no truth.json: errors unknown"), std::string::npos);
+  // a truth.json of another schema is refused, naming the file
+  std::ofstream(d / "truth.json") << R"({"schema": "rins-montecarlo/1", "parameters": {}})";
+  try {
+    write_report(o);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("truth.json: schema"), std::string::npos) << e.what();
+  }
+  fs::remove(d / "truth.json");
   // a missing parameter names the file and the field
   nlohmann::json cal = nlohmann::json::parse(std::ifstream(d / "calibration.json"));
   cal["parameters"].erase("accel.kw.y");
@@ -115,6 +179,14 @@ TEST(Report, WithoutTruthAndBadInput) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("bad.csv:3"), std::string::npos) << e.what();
+  }
+  // a pass number that goes back names the row
+  std::ofstream(d / "pass.csv") << "t_s,pass,t_path_s\n1,1,1\n2,2,1\n3,1,2\n";
+  try {
+    pass_axis(read_convergence_csv((d / "pass.csv").string()), "pass.csv");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("pass.csv: data row 3: pass 1 after pass 2"), std::string::npos) << e.what();
   }
   fs::remove_all(d);
 }

@@ -287,6 +287,7 @@ void Harness::boot() {
     app::StoredParams sp;
     const bool loaded = L.store->load(&sp) == app::StoreStatus::kOk;
     if (loaded) p = sp.params;
+    boot_from_store_ = loaded;
     L.proc.start(p, loaded, loaded ? sp.meta.run_count : 0u);
     L.have_ahead = L.fill(&L.ahead);
     return;
@@ -334,6 +335,7 @@ void Harness::boot() {
   if (!opt_.endless) B.board->stop_at(static_cast<std::uint64_t>(std::llround(duration_s_ * 1e9)));
   B.board->start();
   if (!B.fw->boot()) throw std::runtime_error("firmware boot failed: front-end configuration or FPGA probe");
+  boot_from_store_ = B.fw->stored_params_loaded();
 }
 
 void Harness::sample(double t) {
@@ -348,7 +350,7 @@ void Harness::sample(double t) {
     if (next_conv_t_ < 0.0) next_conv_t_ = std::floor(sc->start_time_s()) + 1.0;
     if (t >= next_conv_t_ - 1e-9) {
       std::vector<double> row;
-      row.reserve(1 + 2 * kNumImuParams);
+      row.reserve(1 + 2 * kNumImuParams + 6 + 2);
       row.push_back(next_conv_t_);
       const ImuParams est = sc->filter().estimate_total();
       for (int i = 0; i < kNumImuParams; ++i) {
@@ -356,6 +358,14 @@ void Harness::sample(double t) {
         row.push_back(imu_param_si(est, i) / k);
         row.push_back(sc->filter().param_sigma(i) / k);
       }
+      Vec3 lever_m, lever_sigma_m;
+      sc->lever_sum(&lever_m, &lever_sigma_m);
+      for (int i = 0; i < 3; ++i) {
+        row.push_back(lever_m[i] / units::kMm_m);
+        row.push_back(lever_sigma_m[i] / units::kMm_m);
+      }
+      row.push_back(static_cast<double>(boots_));
+      row.push_back(next_conv_t_ - sc->start_time_s());
       conv_.push_back(std::move(row));
       next_conv_t_ += 1.0;
     }
@@ -406,7 +416,10 @@ bool Harness::step() {
 void Harness::finish_boot_result() {
   const app::SelfCalibration* sc = selfcal();
   if (sc == nullptr) return;
-  if (boots_ == 1) first_calibrated_start_ = sc->counters().runs > 0 && sc->calibrated_start();
+  if (boots_ == 1) {
+    first_calibrated_start_ = sc->counters().runs > 0 && sc->calibrated_start();
+    first_start_set_ = !first_calibrated_start_ ? "nominal" : (boot_from_store_ ? "stored" : "prior");
+  }
   if (reference_from_ == 0 && sc->counters().runs > 0 && sc->reference_attitude()) reference_from_ = boots_;
   if (!sc->finished()) return;
   ++completed_;
@@ -417,12 +430,17 @@ void Harness::finish_boot_result() {
   }
   r.passes = boots_;
   r.calibrated_start = first_calibrated_start_;
+  r.start_set = first_start_set_;
   r.reference_attitude_from_pass = reference_from_;
   r.input = !opt_.imu_csv.empty() ? "imu-csv" : (!opt_.recording.empty() ? "recording" : "frames");
   r.seed = opt_.seed;
   r.filter = s_.filter;
-  r.convergence = std::move(conv_);
+  r.scenario = s_.source;
+  r.coarse_alignment_s = s_.timeline.coarse_alignment_s;
+  r.fine_alignment_s = s_.timeline.fine_alignment_s;
+  conv_done_.insert(conv_done_.end(), conv_.begin(), conv_.end());
   conv_.clear();
+  r.convergence = conv_done_;
   result_ = std::move(r);
   have_result_ = true;
 }

@@ -107,9 +107,13 @@ nlohmann::json calibration_json(const RunResult& r) {
                  {"path_s", r.path_s},
                  {"passes", r.passes},
                  {"start", r.calibrated_start ? "calibrated" : "nominal"},
+                 {"start_set", r.start_set},
                  {"reference_attitude_from_pass", r.reference_attitude_from_pass},
                  {"input", r.input},
                  {"seed", r.seed},
+                 {"scenario", r.scenario},
+                 {"coarse_alignment_s", r.coarse_alignment_s},
+                 {"fine_alignment_s", r.fine_alignment_s},
                  {"options",
                   {{"model", o.model},
                    {"gyro_arw_dpsh", o.gyro_arw_dpsh},
@@ -146,11 +150,16 @@ std::string convergence_csv(const RunResult& r) {
     s += imu_param_info(i).name;
     s += ".sigma";
   }
-  s += "\n";
+  for (const char* ax : {"x", "y", "z"}) {
+    s += std::string(",lever.total.") + ax + ",lever.total." + ax + ".sigma";
+  }
+  s += ",pass,t_path_s\n";
   char b[40];
   for (const auto& row : r.convergence) {
-    for (std::size_t k = 0; k < row.size(); ++k) {
-      std::snprintf(b, sizeof b, k == 0 ? "%.1f" : ",%.9g", row[k]);
+    const std::size_t n = row.size();
+    for (std::size_t k = 0; k < n; ++k) {
+      const char* f = k == 0 ? "%.1f" : (k + 2 == n ? ",%.0f" : (k + 1 == n ? ",%.3f" : ",%.9g"));
+      std::snprintf(b, sizeof b, f, row[k]);
       s += b;
     }
     s += "\n";

@@ -38,7 +38,7 @@ struct HarnessOptions {
   int passes = 1;            // boots (1..5), the flash kept between them
   double duration_s = 0.0;   // per boot; 0: the timeline (+ 1 s with a rotation path, so it closes)
   bool selfcal = true;       // the self-calibration plug-in on the rotation path
-  bool convergence = true;   // keep the 1 Hz estimate history of the last boot
+  bool convergence = true;   // keep the 1 Hz estimate history of every boot's rotation path
   int fifo_depth = 64;       // FPGA latch FIFO, frames
   double rate_hz = 1.0;      // navigation records per second (nav.csv)
   hal_emu::FrameFaults faults;          // injected into every boot's FPGA
@@ -131,14 +131,17 @@ class Harness {
   int completed_ = 0;
   double last_time_s_ = 0.0;  // cycle time at the end of the last boot
   bool first_calibrated_start_ = false;
+  bool boot_from_store_ = false;  // the current boot loaded a stored parameter set
+  std::string first_start_set_ = "nominal";
   int reference_from_ = 0;
   bool have_result_ = false;
   RunResult result_;
-  // truth window of the bias instability, convergence history of the current boot
+  // truth window of the bias instability, convergence history of the current boot and of the
+  // completed boots before it
   Vec3 fl_g_ = Vec3::Zero(), fl_a_ = Vec3::Zero();
   std::uint64_t fl_n_ = 0;
   double next_conv_t_ = -1.0;
-  std::vector<std::vector<double>> conv_;
+  std::vector<std::vector<double>> conv_, conv_done_;
 };
 
 // Every boot of a harness; the result of the last one. Throws HarnessInputError on bad input (an

@@ -41,16 +41,22 @@ struct RunResult {
   double path_s = 0.0;            // rotation-path time with the filter
   // lever.outer + lever.inner (the only combination the data determine), value and sigma (m)
   Vec3 lever_sum_m = Vec3::Zero(), lever_sum_sigma_m = Vec3::Zero();
-  std::vector<std::vector<double>> convergence;  // t_s, then (value, sigma) per parameter, report units
+  // 1 Hz history of every boot's rotation path, one row per second (the columns of convergence.csv):
+  // t_s (boot cycle time), (value, sigma) per parameter and per lever sum x/y/z (report units),
+  // pass (boot, 1-based), t_path_s (s since that boot's path start).
+  std::vector<std::vector<double>> convergence;
   calib::CalibDiagnostics diag;
   std::uint32_t invalid_cycles = 0, priming_cycles = 0, nav_rejected = 0, encoder_fallbacks = 0;
   int passes = 1;                 // boots of the board (each one self-calibration)
   bool calibrated_start = false;  // the first boot started from a calibrated set
+  std::string start_set = "nominal";  // the first boot's set: "nominal" | "stored" (parameter store) | "prior"
   bool reference_attitude = false;
   int reference_attitude_from_pass = 0;  // first boot (1-based) with F/H at the reference attitude
   std::string input;              // "frames" | "recording" | "imu-csv"
   std::uint64_t seed = 0;
   FilterOptions filter;           // the [filter] options the run used (echoed)
+  std::string scenario;           // the scenario file
+  double coarse_alignment_s = 0.0, fine_alignment_s = 0.0;  // [timeline] of the scenario
 };
 
 // The estimates, sigmas, lever sums and diagnostics of a finished self-calibration.
