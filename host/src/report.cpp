@@ -134,7 +134,8 @@ std::string fixed(double v, int decimals) {
   if (!std::isfinite(v)) return "-";
   char b[40];
   std::snprintf(b, sizeof b, "%.*f", decimals, v);
-  return b;
+  const std::string s = b;  // no "-0.000": a value that rounds to zero prints without a sign
+  return s.find_first_not_of("-0.") == std::string::npos && s[0] == '-' ? s.substr(1) : s;
 }
 
 std::string html_escape(const std::string& s) {
@@ -455,7 +456,9 @@ void write_header(std::ostream& h, const fs::path& dir, const nlohmann::json& ca
         << fixed(v, 6) << "</td><td>" << fmt(s * 3600.0) << "</td><td>" << fixed(t, 6) << "</td><td>" << fmt(e)
         << "</td><td>" << fixed(r, 2) << "</td></tr>\n";
     }
-    h << "</table>\n";
+    h << "</table>\n<p>&sigma; is the fine alignment's (sensor noise over the alignment time); the sensor errors "
+         "not yet calibrated in that pass add to the error (a pass from nominal parameters: accelerometer bias "
+         "and misalignment tilt the level, gyro bias turns the heading).</p>\n";
   }
 }
 
