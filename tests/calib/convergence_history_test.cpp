@@ -10,6 +10,7 @@
 #include "common/units.h"
 #include "emu/harness.h"
 #include "emu/results.h"
+#include "table2_scenario.h"
 
 using namespace rins;
 using namespace rins::emu;
@@ -17,9 +18,7 @@ using namespace rins::emu;
 namespace {
 
 Scenario short_table2() {
-  const std::string file = __FILE__;
-  const std::string root = file.substr(0, file.rfind("/tests/calib/"));
-  Scenario s = load_scenario(root + "/scenarios/paper-table2.toml");
+  Scenario s = rins::emu::testing::table2_scenario();
   s.timeline.coarse_alignment_s = 30.0;
   s.timeline.fine_alignment_s = 30.0;
   s.path.initial_static_s = 20.0;

@@ -18,19 +18,12 @@
 #include "common/units.h"
 #include "emu/frame_generator.h"
 #include "emu/harness.h"
+#include "table2_scenario.h"
 
 using namespace rins;
 using namespace rins::emu;
 
-namespace {
-
-Scenario table2_scenario() {
-  const std::string file = __FILE__;
-  const std::string root = file.substr(0, file.rfind("/tests/calib/"));
-  return load_scenario(root + "/scenarios/paper-table2.toml");
-}
-
-}  // namespace
+using rins::emu::testing::table2_scenario;
 
 TEST(CalibEndToEnd, Table2ScenarioKwMisalignmentLag) {
   const Scenario s = table2_scenario();
