@@ -533,7 +533,7 @@ ReportSummary write_report(const ReportOptions& opt) {
     ax = pass_axis(conv, conv_path.string());
     sum.passes = static_cast<int>(ax.start_x_s.size());
   }
-  if (opt.plots && have_conv) sum.png_paths = write_plots(opt, conv, ax, sum.rows, img_dir);
+  if (opt.plots && have_conv && !conv.rows.empty()) sum.png_paths = write_plots(opt, conv, ax, sum.rows, img_dir);
 
   std::ofstream h(out_html);
   if (!h) throw std::runtime_error(out_html.string() + ": cannot write");
@@ -584,6 +584,8 @@ ReportSummary write_report(const ReportOptions& opt) {
         << fs::relative(sum.png_paths[i], out_html.parent_path()).string() << "' alt='" << groups[i].title << "'>\n";
   } else if (!have_conv) {
     h << "<p>No convergence.csv in the directory: no plots.</p>\n";
+  } else if (conv.rows.empty()) {
+    h << "<p>convergence.csv has no data rows: no plots.</p>\n";
   }
   h << "</body></html>\n";
   sum.html_path = out_html.string();

@@ -153,6 +153,15 @@ TEST(Report, WithoutTruthAndBadInput) {
   EXPECT_EQ(s.outside_3sigma, 0);
   for (const auto& r : s.rows) EXPECT_FALSE(r.has_truth);
   EXPECT_NE(slurp(s.html_path).find("no truth.json: errors unknown"), std::string::npos);
+  // a convergence.csv with a header only: no plots, said on the page
+  {
+    std::ofstream(d / "convergence.csv") << "t_s,gyro.bias.x,gyro.bias.x.sigma,pass,t_path_s\n";
+    ReportOptions po = o;
+    po.plots = true;
+    const ReportSummary e = write_report(po);
+    EXPECT_TRUE(e.png_paths.empty());
+    EXPECT_NE(slurp(e.html_path).find("convergence.csv has no data rows"), std::string::npos);
+  }
   // a truth.json of another schema is refused, naming the file
   std::ofstream(d / "truth.json") << R"({"schema": "rins-montecarlo/1", "parameters": {}})";
   try {
