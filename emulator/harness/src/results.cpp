@@ -110,9 +110,13 @@ nlohmann::json calibration_json(const RunResult& r) {
                  {"passes", r.passes},
                  {"passes_requested", r.passes_requested > 0 ? nlohmann::json(r.passes_requested) : nlohmann::json("auto")},
                  {"start", r.calibrated_start ? "calibrated" : "nominal"},
+                 {"start_set", r.start_set},
                  {"reference_attitude_from_pass", r.reference_attitude_from_pass},
                  {"input", r.input},
                  {"seed", r.seed},
+                 {"scenario", r.scenario},
+                 {"coarse_alignment_s", r.coarse_alignment_s},
+                 {"fine_alignment_s", r.fine_alignment_s},
                  {"options",
                   {{"model", o.model},
                    {"gyro_arw_dpsh", o.gyro_arw_dpsh},
@@ -149,11 +153,16 @@ std::string convergence_csv(const RunResult& r) {
     s += imu_param_info(i).name;
     s += ".sigma";
   }
-  s += "\n";
+  for (const char* ax : {"x", "y", "z"}) {
+    s += std::string(",lever.total.") + ax + ",lever.total." + ax + ".sigma";
+  }
+  s += ",pass,t_path_s\n";
   char b[40];
   for (const auto& row : r.convergence) {
-    for (std::size_t k = 0; k < row.size(); ++k) {
-      std::snprintf(b, sizeof b, k == 0 ? "%.1f" : ",%.9g", row[k]);
+    const std::size_t n = row.size();
+    for (std::size_t k = 0; k < n; ++k) {
+      const char* f = k == 0 ? "%.1f" : (k + 2 == n ? ",%.0f" : (k + 1 == n ? ",%.3f" : ",%.9g"));
+      std::snprintf(b, sizeof b, f, row[k]);
       s += b;
     }
     s += "\n";
