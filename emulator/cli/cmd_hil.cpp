@@ -738,8 +738,8 @@ void setup(CLI::App& sub) {
                "self-calibrate after fine alignment at every boot without a CAL_START (as rins-emu run does)");
   sub.footer(
       "Time: board time is the emulated board's virtual clock (status uptime, telemetry t_s). rins watch/record "
-      "--rate count per second of board time; --idle-timeout-s, --frame-timeout-ms and rins --timeout-ms, "
-      "record --duration are wall time. Clients: up to 16 at once; one writer at a time (a CAL_START, "
+      "--rate-hz counts per second of board time; --idle-timeout-s, --frame-timeout-ms and rins --timeout-ms, "
+      "record --duration-s are wall time. Clients: up to 16 at once; one writer at a time (a CAL_START, "
       "CAL_ABORT, PARAM_WRITE, FW_*, REBOOT while another client's calibration or image upload holds the "
       "board is answered 'busy', rins exit status 3).");
   sub.callback([a] { run(*a); });

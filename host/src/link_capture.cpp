@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "common/imu_params.h"
+#include "common/units.h"
+#include "link/messages.h"
 
 namespace rins::host {
 
@@ -17,7 +19,7 @@ void encode_capture_record_header(std::uint64_t host_time_us, std::uint32_t fram
 
 std::string telemetry_csv_header() {
   std::string s =
-      "t_s,mode,cal_state,cal_progress,lat_rad,lon_rad,height_m,vel_e_mps,vel_n_mps,vel_u_mps,roll_deg,pitch_deg,heading_deg";
+      "t_s,mode,cal_state,cal_progress,lat_deg,lon_deg,h_m,vE_mps,vN_mps,vU_mps,roll_deg,pitch_deg,heading_deg";
   for (int i = 0; i < link::kNumParams; ++i) {
     s += ',';
     s += imu_param_info(i).name;
@@ -32,8 +34,8 @@ std::string telemetry_csv_header() {
 std::string telemetry_csv_row(const link::Telemetry& t) {
   std::ostringstream f;
   f.precision(10);
-  f << t.t_s << ',' << int(t.mode) << ',' << int(t.cal_state) << ',' << t.cal_progress << ',' << t.lat_rad << ','
-    << t.lon_rad << ',' << t.height_m << ',' << t.vel_enu_mps[0] << ',' << t.vel_enu_mps[1] << ',' << t.vel_enu_mps[2]
+  f << t.t_s << ',' << link::link_mode_name(t.mode) << ',' << link::cal_state_name(t.cal_state) << ',' << t.cal_progress
+    << ',' << t.lat_rad / units::kDeg_rad << ',' << t.lon_rad / units::kDeg_rad << ',' << t.height_m << ',' << t.vel_enu_mps[0] << ',' << t.vel_enu_mps[1] << ',' << t.vel_enu_mps[2]
     << ',' << t.roll_deg << ',' << t.pitch_deg << ',' << t.heading_deg;
   for (int i = 0; i < link::kNumParams; ++i) f << ',' << t.est[i] << ',' << t.sigma[i];
   f << '\n';

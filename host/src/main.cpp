@@ -112,7 +112,7 @@ int main(int argc, char** argv) {
   float watch_rate = 1.0f;
   int watch_count = 0;
   bool watch_all = false;
-  watch->add_option("--rate", watch_rate, "telemetry rate, Hz of board time (rins-emu hil: its clock, docs/host-tools.md)")->capture_default_str()->check(CLI::Range(0.01, 200.0));
+  watch->add_option("--rate-hz", watch_rate, "telemetry rate, Hz of board time (rins-emu hil: its clock, docs/host-tools.md)")->capture_default_str()->check(CLI::Range(0.01, 200.0));
   watch->add_option("--count", watch_count, "stop after N messages (0 = until interrupted)");
   watch->add_flag("--all", watch_all, "print all 34 estimates and sigmas");
   watch->callback([&] {
@@ -280,8 +280,8 @@ int main(int argc, char** argv) {
   float rec_rate = 10.0f, rec_duration = 0.0f;
   bool rec_csv = false;
   rec->add_option("FILE", rec_file)->required();
-  rec->add_option("--rate", rec_rate, "telemetry rate, Hz of board time (rins-emu hil: its clock, docs/host-tools.md)")->capture_default_str()->check(CLI::Range(0.01, 200.0));
-  rec->add_option("--duration", rec_duration, "stop after this many seconds of wall time (0 = until the link ends)");
+  rec->add_option("--rate-hz", rec_rate, "telemetry rate, Hz of board time (rins-emu hil: its clock, docs/host-tools.md)")->capture_default_str()->check(CLI::Range(0.01, 200.0));
+  rec->add_option("--duration-s", rec_duration, "stop after this many seconds of wall time (0 = until the link ends)");
   rec->add_flag("--csv", rec_csv, "write telemetry as CSV instead of raw frames");
   rec->callback([&] {
     LinkClient c = connect(g);

@@ -48,8 +48,8 @@ try:
     run(rins, *link, "calibrate", "--wait")
     run(rins, *link, "results", "--json", "--out", o("board-calibration.json"))
     run(rins, *link, "params", "get", o("params.json"))
-    run(rins, *link, "record", o("capture.rlk"), "--rate", "50", "--duration", "0.5")
-    run(rins, *link, "record", o("capture.csv"), "--csv", "--rate", "50", "--duration", "0.5")
+    run(rins, *link, "record", o("capture.rlk"), "--rate-hz", "50", "--duration-s", "0.5")
+    run(rins, *link, "record", o("capture.csv"), "--csv", "--rate-hz", "50", "--duration-s", "0.5")
 finally:
     hil.send_signal(signal.SIGTERM)
     try:

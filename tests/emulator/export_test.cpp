@@ -226,8 +226,8 @@ TEST(Export, LinkCaptureAsTelemetryCsv) {
     const auto& c = rows[k + 1];
     ASSERT_EQ(c.size(), rows[0].size());
     EXPECT_DOUBLE_EQ(std::stod(c[0]), sent[k].t_s);
-    EXPECT_EQ(std::stoi(c[1]), sent[k].mode);
-    EXPECT_NEAR(std::stod(c[4]), sent[k].lat_rad, 1e-10);
+    EXPECT_EQ(c[1], rins::link::link_mode_name(sent[k].mode));
+    EXPECT_NEAR(std::stod(c[4]), sent[k].lat_rad * 180.0 / M_PI, 1e-8);
     EXPECT_EQ(std::stof(c[12]), sent[k].heading_deg);
     for (int i = 0; i < 34; ++i) EXPECT_EQ(std::stof(c[13 + 2 * i]), sent[k].est[i]) << k << " " << i;
     EXPECT_EQ(c[13 + 2 * 5 + 1], "nan");

@@ -169,8 +169,8 @@ TEST(HilBridge, RecordWatchAndCalibrateWaitSideBySide) {
   ASSERT_GT(hil.port, 0);
   const std::string L = kRins + " --link " + hil.link() + " ";
   ProcResult rec, watch;
-  std::thread t1([&] { rec = run(L + "record " + (d / "tm.csv").string() + " --csv --rate 5 --duration 2"); });
-  std::thread t2([&] { watch = run(L + "watch --rate 2 --count 40"); });
+  std::thread t1([&] { rec = run(L + "record " + (d / "tm.csv").string() + " --csv --rate-hz 5 --duration-s 2"); });
+  std::thread t2([&] { watch = run(L + "watch --rate-hz 2 --count 40"); });
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   const ProcResult cal = run(L + "calibrate --wait");
   t1.join();

@@ -131,7 +131,7 @@ TEST(HilLink, FlashedImageBootsAfterRebootCorruptOneNever) {
     ASSERT_EQ(run(kRins + L + "reboot").status, 0);
     EXPECT_NE(status(hil.link()).find("firmware      1.2.3"), std::string::npos);
     // Let it run healthy (3 s of board time): the new image confirms itself.
-    r = run(kRins + L + "watch --rate 1 --count 3");
+    r = run(kRins + L + "watch --rate-hz 1 --count 3");
     ASSERT_EQ(r.status, 0) << r.out;
     ASSERT_EQ(run(kRins + L + "reboot").status, 0);
     EXPECT_NE(status(hil.link()).find("firmware      1.2.3"), std::string::npos);
@@ -242,24 +242,24 @@ TEST(HilLink, AbortRestoresTheStartingSetAndNavigationStartsANewPath) {
   EXPECT_NE(status(hil.link()).find("calibration   running"), std::string::npos);
   ProcResult r = run(kRins + L + "calibrate --abort");
   ASSERT_EQ(r.status, 0) << r.out;
-  ASSERT_EQ(run(kRins + L + "watch --rate 1 --count 130").status, 0);  // past coarse 60 s + fine 60 s
+  ASSERT_EQ(run(kRins + L + "watch --rate-hz 1 --count 130").status, 0);  // past coarse 60 s + fine 60 s
   std::string st = status(hil.link());
   EXPECT_NE(st.find("mode          navigating"), std::string::npos) << st;
   EXPECT_NE(st.find("calibration   aborted"), std::string::npos) << st;
   // Navigation: a new path from the navigation state; aborted on the way, the compensation is the
   // starting set again (the filter fed its intermediate estimates to it during the path).
   ASSERT_EQ(run(kRins + L + "calibrate").status, 0);
-  ASSERT_EQ(run(kRins + L + "watch --rate 1 --count 40").status, 0);
+  ASSERT_EQ(run(kRins + L + "watch --rate-hz 1 --count 40").status, 0);
   st = status(hil.link());
   EXPECT_NE(st.find("mode          calibrating"), std::string::npos) << st;
-  r = run(kRins + L + "watch --rate 1 --count 1 --all");
+  r = run(kRins + L + "watch --rate-hz 1 --count 1 --all");
   EXPECT_EQ(r.out.find("nan"), std::string::npos) << r.out;  // estimates and sigmas on the path
   const nlohmann::json during = params_get(hil.link());
   int fed = 0;
   for (const auto& [name, v] : during.items()) fed += v["value"].get<double>() != 0.0;
   EXPECT_GT(fed, 0);
   ASSERT_EQ(run(kRins + L + "calibrate --abort").status, 0);
-  ASSERT_EQ(run(kRins + L + "watch --rate 1 --count 2").status, 0);
+  ASSERT_EQ(run(kRins + L + "watch --rate-hz 1 --count 2").status, 0);
   st = status(hil.link());
   EXPECT_NE(st.find("mode          navigating"), std::string::npos) << st;
   EXPECT_NE(st.find("calibration   aborted"), std::string::npos) << st;
