@@ -13,6 +13,7 @@ option(RINS_SANITIZE "Build everything with AddressSanitizer and UndefinedBehavi
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(RinsFirmware)
+include(RinsInstall)
 
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
@@ -40,6 +41,9 @@ if(RINS_BUILD_HOST_TOOLS)
   add_subdirectory(emulator)
   add_subdirectory(host)
 endif()
+
+# cmake --install: tools, firmware libraries + headers, find_package(rins) config (docs/install.md).
+rins_install_package()
 
 if(RINS_BUILD_TESTS AND RINS_BUILD_HOST_TOOLS)
   enable_testing()

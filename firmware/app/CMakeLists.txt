@@ -2,7 +2,7 @@
 # store (docs/firmware.md). Firmware rules apply.
 add_library(rins_app STATIC compensation.cpp param_store.cpp rotation_scheduler.cpp cycle_processor.cpp firmware.cpp
             self_calibration.cpp flash_log.cpp boot_slots.cpp link_service.cpp)
-target_include_directories(rins_app PUBLIC ${PROJECT_SOURCE_DIR}/firmware)
+rins_public_include_dir(rins_app ${PROJECT_SOURCE_DIR}/firmware)
 # rins_calib: app::Compensation delegates to calib::SensorCompensation (one implementation of the
 # compensation formulas, the one the calibration filter runs with).
 # rins_link: the board link the firmware serves (link_service.h).
