@@ -19,7 +19,7 @@ function(rins_add_gtest name)
                        DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(dir common nav emulator hal io app calib link host target timing fuzz integration)
+foreach(dir common nav emulator hal io app calib link host target timing fuzz integration install)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
