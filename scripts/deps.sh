@@ -3,10 +3,10 @@
 # Idempotent: skips apt-get entirely when every package is already installed.
 set -euo pipefail
 pkgs=(
-  build-essential cmake ninja-build pkg-config git python3
-  libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libfmt-dev libspdlog-dev
-  libusb-1.0-0-dev umockdev libumockdev-dev libsodium-dev zlib1g-dev
+  build-essential cmake pkg-config python3
+  libeigen3-dev libgtest-dev libbenchmark-dev
+  libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
+  libusb-1.0-0-dev umockdev libumockdev-dev libsodium-dev
   clang libclang-rt-14-dev valgrind
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm
   gnuplot-nox
