@@ -247,8 +247,9 @@ def _columns(path, header, body, rename, text_cols=()):
 
 def read_convergence(path):
     """convergence.csv: t_s, then per parameter NAME and NAME.sigma; columns renamed with the unit
-    suffix (gyro.bias.x -> gyro.bias.x_dph, gyro.bias.x.sigma -> gyro.bias.x.sigma_dph). Further
-    columns are kept under their own names."""
+    suffix (gyro.bias.x -> gyro.bias.x_dph, gyro.bias.x.sigma -> gyro.bias.x.sigma_dph), the
+    lever-arm sums likewise (lever.total.x -> lever.total.x_mm); pass, t_path_s and any further
+    columns keep their names."""
     header, body = _read_csv(path)
     if not header or header[0] != "t_s":
         raise RinsDataError("%s:1: not a convergence.csv (first column %r, expected 't_s')" % (path, header[:1]))
@@ -259,6 +260,9 @@ def read_convergence(path):
     for n, u in PARAMETERS:
         rename[n] = "%s_%s" % (n, UNIT_SUFFIX[u])
         rename[n + ".sigma"] = "%s.sigma_%s" % (n, UNIT_SUFFIX[u])
+    for ax in "xyz":
+        rename["lever.total." + ax] = "lever.total.%s_mm" % ax
+        rename["lever.total.%s.sigma" % ax] = "lever.total.%s.sigma_mm" % ax
     return Table(_columns(path, header, body, rename), path)
 
 

@@ -89,7 +89,10 @@ class Csv(unittest.TestCase):
             rows = list(csv.reader(f))
         self.assertEqual(len(t), len(rows) - 1)
         self.assertGreater(len(t), 50)
-        self.assertEqual(len(t.columns), 1 + 2 * 34)
+        self.assertEqual(len(t.columns), 1 + 2 * 34 + 2 * 3 + 2)  # + lever sums, pass, t_path_s
+        self.assertEqual(t.columns["pass"][-1], 2.0)  # --passes auto from nominal: two boots
+        j = rows[0].index("lever.total.y.sigma")
+        self.assertEqual(t.columns["lever.total.y.sigma_mm"][-1], float(rows[-1][j]))
         i = rows[0].index("accel.kw.z.sigma")
         self.assertEqual(t.columns["accel.kw.z.sigma_mps2_per_radps"][-1], float(rows[-1][i]))
         self.assertEqual(t.columns["gyro.bias.x_dph"][3], float(rows[4][1]))
