@@ -144,7 +144,7 @@ void Firmware::process_cycle(const io::Slot slots[io::kSamplesPerCycle], std::ui
   std::uint32_t flags = 0;
   const io::ReaderCounters& rc = reader_.counters();
   const std::uint32_t read_errors = rc.torn_lost + rc.bad_check + rc.bad_sync + rc.repeats + rc.late +
-                                    rc.torn_recovered + rc.check_recovered + rc.reordered;
+                                    rc.torn_recovered + rc.check_recovered + rc.reordered + rc.stray;
   if (read_errors != last_read_errors_) flags |= kOutReadErrors;
   last_read_errors_ = read_errors;
   const std::uint32_t serial_errors = sched_.parser_counters().bad_checksum + sched_.parser_counters().bad_syntax +
@@ -165,7 +165,10 @@ void Firmware::process_cycle(const io::Slot slots[io::kSamplesPerCycle], std::ui
       have_time_ = true;
       time_us64_ = tu;
     } else {
-      time_us64_ += static_cast<std::uint32_t>(tu - last_time_us32_);
+      // Signed step: after a lag resync (the stream fell behind the reader) the frames' time is
+      // earlier than the bridged samples' extrapolated time; the time axis follows the frames.
+      time_us64_ = static_cast<std::uint64_t>(static_cast<std::int64_t>(time_us64_) +
+                                              static_cast<std::int32_t>(tu - last_time_us32_));
     }
     last_time_us32_ = tu;
   }

@@ -5,6 +5,20 @@ namespace io {
 
 namespace fpga = hal::fpga;
 
+const char* reader_fault_name(int kind) {
+  switch (kind) {
+    case kFaultBadFrame: return "bad_frame";
+    case kFaultDuplicate: return "duplicate";
+    case kFaultLate: return "late";
+    case kFaultForwardJump: return "forward_jump";
+    case kFaultLag: return "lag";
+    case kFaultBackwardJump: return "backward_jump";
+    case kFaultStray: return "stray";
+    case kFaultOverflow: return "overflow";
+    default: return "unknown";
+  }
+}
+
 bool EmifLatchReader::probe() {
   const bool ok = emif_.read16(fpga::kRegId) == fpga::kFpgaId;
   if (!ok) ++c_.bad_fpga_id;
@@ -16,10 +30,29 @@ void EmifLatchReader::reset_fifo() {
   for (int i = 0; i < kSlotWindow; ++i) win_[i].present = false;
   head_ = 0;
   highest_off_ = -1;
-  hist_ = 0;
   synced_ = false;
   resync_pending_ = false;
   take_flags_ = 0;
+  have_last_ = false;
+  for (std::uint32_t& w : seen_) w = 0u;
+  cand_n_ = 0;
+}
+
+void EmifLatchReader::note(int kind, std::uint32_t n) {
+  FaultStat& s = c_.fault[kind];
+  if (s.count == 0u) s.first_cycle = c_.cycles_taken;
+  s.last_cycle = c_.cycles_taken;
+  s.count += n;
+}
+
+void EmifLatchReader::mark_seen(std::uint16_t seq) {
+  const unsigned b = seq % static_cast<unsigned>(kSeenSpan);
+  seen_[b / 32u] |= 1u << (b % 32u);
+}
+
+bool EmifLatchReader::seen(std::uint16_t seq) const {
+  const unsigned b = seq % static_cast<unsigned>(kSeenSpan);
+  return ((seen_[b / 32u] >> (b % 32u)) & 1u) != 0u;
 }
 
 EmifLatchReader::ReadResult EmifLatchReader::read_head(FpgaFrame* f) {
@@ -43,6 +76,7 @@ EmifLatchReader::ReadResult EmifLatchReader::read_head(FpgaFrame* f) {
     else if (first != FrameDecode::kOk) ++c_.check_recovered;
     return ReadResult::kOk;
   }
+  note(kFaultBadFrame);
   if (r == FrameDecode::kTorn) ++c_.torn_lost;
   else if (r == FrameDecode::kBadCheck) ++c_.bad_check;
   else ++c_.bad_sync;
@@ -66,7 +100,6 @@ void EmifLatchReader::sync_to_newest(std::uint16_t newest_seq) {
   head_ = 0;
   next_seq_ = base;
   highest_off_ = -1;
-  hist_ = 0;
   for (int i = 0; i < n_keep; ++i) {
     const int off = static_cast<std::uint16_t>(keep[i].seq - base);
     win_[off] = keep[i];
@@ -74,45 +107,109 @@ void EmifLatchReader::sync_to_newest(std::uint16_t newest_seq) {
   }
 }
 
+void EmifLatchReader::put(const FpgaFrame& f, int off) {
+  Slot& s = win_[(head_ + off) % kSlotWindow];
+  if (s.present) {  // the seq memory says new, the slot says otherwise: keep the first copy
+    ++c_.repeats;
+    note(kFaultDuplicate);
+    return;
+  }
+  s.present = true;
+  s.seq = f.seq;
+  s.frame = f;
+  ++c_.frames_accepted;
+  if (off < highest_off_) ++c_.reordered;
+  else highest_off_ = off;
+  if (have_last_ && static_cast<std::uint16_t>(f.seq - last_seq_) < 0x8000u) {
+    // Newer than the last accepted seq: forget what the seq memory held for the seqs in between.
+    const std::uint16_t d = static_cast<std::uint16_t>(f.seq - last_seq_);
+    if (d >= kSeenSpan) {
+      for (std::uint32_t& w : seen_) w = 0u;
+    } else {
+      for (std::uint16_t k = 1; k <= d; ++k) {  // at most kSeenSpan - 1 seqs
+        const unsigned bit = static_cast<std::uint16_t>(last_seq_ + k) % static_cast<unsigned>(kSeenSpan);
+        seen_[bit / 32u] &= ~(1u << (bit % 32u));
+      }
+    }
+    last_seq_ = f.seq;
+  } else if (!have_last_) {
+    for (std::uint32_t& w : seen_) w = 0u;
+    last_seq_ = f.seq;
+    have_last_ = true;
+  }
+  mark_seen(f.seq);
+}
+
+void EmifLatchReader::drop_candidates() {
+  if (cand_n_ == 0) return;
+  const std::uint32_t n = static_cast<std::uint32_t>(cand_n_);
+  if (cand_kind_ == kFaultLag) {  // newer than the last accepted frame, but its cycle was taken: late
+    c_.late += n;
+    note(kFaultLate, n);
+  } else {
+    c_.stray += n;
+    note(kFaultStray, n);
+  }
+  cand_n_ = 0;
+}
+
+void EmifLatchReader::candidate(const FpgaFrame& f, int kind) {
+  if (cand_n_ > 0 && f.seq == static_cast<std::uint16_t>(cand_[cand_n_ - 1].seq + 1u)) {
+    cand_[cand_n_++] = f;
+  } else {
+    drop_candidates();
+    cand_[0] = f;
+    cand_n_ = 1;
+    cand_kind_ = kind;
+  }
+  if (cand_n_ < kResyncRun) return;
+  // kResyncRun consecutive frames: the stream is here now. Resynchronise on them.
+  ++c_.resyncs;
+  note(cand_kind_);
+  resync_pending_ = true;
+  for (int i = 0; i < kSlotWindow; ++i) win_[i].present = false;
+  head_ = 0;
+  highest_off_ = -1;
+  next_seq_ = cand_[0].seq;
+  have_last_ = false;  // the run starts a new seq reference
+  for (int i = 0; i < cand_n_; ++i) put(cand_[i], i);
+  cand_n_ = 0;
+}
+
 void EmifLatchReader::place(const FpgaFrame& f) {
   if ((f.flags & kFlagFifoOverflow) != 0u) take_flags_ |= kTakeOverflow;
-  const std::uint16_t off = static_cast<std::uint16_t>(f.seq - next_seq_);
-  if (off < kSlotWindow) {
-    Slot& s = win_[(head_ + off) % kSlotWindow];
-    if (s.present) {
-      ++c_.repeats;
-      return;
-    }
-    s.present = true;
-    s.seq = f.seq;
-    s.frame = f;
-    ++c_.frames_accepted;
-    if (static_cast<int>(off) < highest_off_) ++c_.reordered;
-    else highest_off_ = off;
-    return;
-  }
-  const std::uint16_t behind = static_cast<std::uint16_t>(next_seq_ - f.seq);  // 1.. when behind
-  if (behind >= 1u && behind <= 64u) {
-    if ((hist_ >> (behind - 1u)) & 1u) ++c_.repeats;
-    else ++c_.late;
-    return;
-  }
-  if (off < 0x8000u) {
-    // 64 or more samples ahead: the frames in between are gone. Resynchronise on this frame.
-    ++c_.resyncs;
-    resync_pending_ = true;
-    for (int i = 0; i < kSlotWindow; ++i) win_[i].present = false;
+  if (!have_last_) {  // first frame after boot/reset
+    next_seq_ = f.seq;
     head_ = 0;
     highest_off_ = -1;
-    next_seq_ = f.seq;
-    win_[0].present = true;
-    win_[0].seq = f.seq;
-    win_[0].frame = f;
-    highest_off_ = 0;
-    ++c_.frames_accepted;
+    put(f, 0);
     return;
   }
-  ++c_.late;  // far behind: a stale frame
+  const std::uint16_t ahead = static_cast<std::uint16_t>(f.seq - last_seq_);
+  const std::uint16_t off = static_cast<std::uint16_t>(f.seq - next_seq_);
+  if (ahead == 0u || ahead >= 0x8000u) {  // at or behind the last accepted frame
+    const std::uint16_t back = static_cast<std::uint16_t>(last_seq_ - f.seq);
+    if (back < kSeenSpan) {
+      if (seen(f.seq)) {
+        ++c_.repeats;
+        note(kFaultDuplicate);
+      } else if (off < kSlotWindow) {
+        put(f, off);  // reordered, in time
+      } else {
+        ++c_.late;
+        note(kFaultLate);
+      }
+      return;
+    }
+    candidate(f, kFaultBackwardJump);
+    return;
+  }
+  if (off < kSlotWindow) {
+    drop_candidates();
+    put(f, off);
+    return;
+  }
+  candidate(f, off < 0x8000u ? kFaultForwardJump : kFaultLag);
 }
 
 int EmifLatchReader::poll() {
@@ -120,6 +217,7 @@ int EmifLatchReader::poll() {
   const std::uint16_t status = emif_.read16(fpga::kRegStatus);  // clear-on-read
   if ((status & fpga::kStatusOverflow) != 0u) {
     ++c_.overflow_events;
+    note(kFaultOverflow);
     take_flags_ |= kTakeOverflow;
     c_.fpga_dropped += emif_.read16(fpga::kRegDropCount);  // clear-on-read
   }
@@ -127,32 +225,14 @@ int EmifLatchReader::poll() {
   if (level > c_.fifo_level_max) c_.fifo_level_max = level;
   if (level > kMaxFramesPerPoll) level = kMaxFramesPerPoll;
   int accepted = 0;
-  bool have_newest = false;
-  std::uint16_t newest = 0;
   for (int i = 0; i < level; ++i) {
     FpgaFrame f;
     if (read_head(&f) != ReadResult::kOk) continue;
     ++accepted;
-    if (!synced_) {
-      // First frames after boot/reset: collect, then choose the cycle phase below.
-      if (!have_newest) {
-        next_seq_ = f.seq;
-        head_ = 0;
-      }
-      if (!have_newest || static_cast<std::uint16_t>(f.seq - newest) < 0x8000u) newest = f.seq;
-      have_newest = true;
-    }
-    const bool was_resync = resync_pending_;
     place(f);
-    if (!was_resync && resync_pending_) {
-      newest = f.seq;
-      have_newest = true;
-    } else if (resync_pending_ && static_cast<std::uint16_t>(f.seq - newest) < 0x8000u) {
-      newest = f.seq;
-    }
   }
-  if (have_newest && (!synced_ || resync_pending_)) {
-    sync_to_newest(newest);
+  if (have_last_ && (!synced_ || resync_pending_)) {
+    sync_to_newest(last_seq_);
     synced_ = true;
     if (resync_pending_) take_flags_ |= kTakeResync;
     resync_pending_ = false;
@@ -166,13 +246,13 @@ std::uint16_t EmifLatchReader::take_cycle(Slot out[kSamplesPerCycle]) {
     out[i] = s;
     out[i].seq = static_cast<std::uint16_t>(next_seq_ + i);
     if (!s.present) ++c_.missing;
-    hist_ = (hist_ << 1) | (s.present ? 1u : 0u);
     s.present = false;
   }
   if (!synced_) c_.missing -= kSamplesPerCycle;  // nothing expected before the first frame
   head_ = (head_ + kSamplesPerCycle) % kSlotWindow;
   next_seq_ = static_cast<std::uint16_t>(next_seq_ + kSamplesPerCycle);
   highest_off_ = highest_off_ >= kSamplesPerCycle ? highest_off_ - kSamplesPerCycle : -1;
+  ++c_.cycles_taken;
   const std::uint16_t flags = take_flags_;
   take_flags_ = 0;
   return flags;

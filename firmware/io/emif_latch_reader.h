@@ -2,17 +2,25 @@
 // sequence number (docs/firmware.md "Latch reader"). The 200 Hz ISR then takes the cycle's 20 slots
 // in sequence order with take_cycle().
 //
-// Rules (every anomaly has a counter):
+// Rules (every anomaly has a counter; docs/firmware.md "Latch reader"):
 //  - A frame that decodes torn, with a bad check word or bad sync is read again (the FPGA keeps the
 //    head frame until POP) up to max_rereads times; recovered -> *_recovered, still bad -> dropped
 //    and counted (torn_lost, bad_check, bad_sync). Its slot stays empty (a missing sample).
-//  - Sequence: a frame lands in slot (seq - next_seq) of a 64-slot window. A slot already holding that
-//    seq -> repeat (dropped). A frame that arrives after a higher seq but before its cycle was taken
-//    is reordered (kept, counted). A frame for a cycle already taken is late (dropped: its slot was
-//    bridged). A frame 64 or more ahead forces a resync (window dropped, cycle flagged).
+//  - The last accepted frame (the newest seq taken in) is the stream's reference. A frame at or up to
+//    kSeenSpan behind it that was accepted before is a duplicate (dropped); one that was not accepted
+//    and whose slot is still in the window is reordered (kept); one whose cycle was taken already is
+//    late (dropped: its slot was bridged).
+//  - Any other frame (ahead of the window, behind the reader's cycle clock although newer than the
+//    last accepted one, or more than kSeenSpan behind it) is a resync candidate. kResyncRun candidates
+//    in a row with consecutive seq resynchronise the reader on them (none of them is lost): a forward
+//    jump (ahead of the window), a lag (the stream fell behind the reader's clock, e.g. after a
+//    duplicated or swapped block) or a backward jump (the counter restarted). Candidates that do not
+//    complete a run are stray (dropped). The frames in between are bridged by the front end.
 //  - STATUS.OVERFLOW (clear-on-read) and DROP_COUNT (clear-on-read) are read on every poll.
 //  - After a (re)sync the cycle phase is set so that the newest frame ends a cycle (the FIFO holds
 //    exactly the cycle's samples at the 200 Hz edge); older frames are skipped (counted).
+// Every fault kind also records the reader cycle (cycles taken since reset, 5 ms each) of its first
+// and last occurrence. Worst case per frame: O(1) plus, on a resync, O(kSlotWindow + kSeenWords).
 #pragma once
 
 #include <cstdint>
@@ -27,6 +35,30 @@ namespace io {
 constexpr int kSamplesPerCycle = 20;   // 4 kHz / 200 Hz
 constexpr int kSlotWindow = 64;        // slots the reader can hold (>= FIFO depth + one cycle)
 constexpr int kMaxFramesPerPoll = 64;  // bound of one poll
+constexpr int kResyncRun = 8;          // consecutive candidate frames that resynchronise the reader
+constexpr int kSeenSpan = 1024;        // accepted-frame memory behind the last accepted seq, frames
+constexpr int kSeenWords = kSeenSpan / 32;
+
+// Occurrences of one fault kind, with the reader cycle (cycles taken since reset) of the first and
+// the last one.
+struct FaultStat {
+  std::uint32_t count = 0;
+  std::uint32_t first_cycle = 0;
+  std::uint32_t last_cycle = 0;
+};
+
+enum ReaderFault : int {
+  kFaultBadFrame = 0,    // frames dropped: torn, bad check word or bad sync on every read
+  kFaultDuplicate,       // frames dropped: accepted before
+  kFaultLate,            // frames dropped: their cycle had been taken
+  kFaultForwardJump,     // resyncs on frames ahead of the window
+  kFaultLag,             // resyncs on frames behind the reader's clock (stream fell behind)
+  kFaultBackwardJump,    // resyncs on frames more than kSeenSpan behind the last accepted one
+  kFaultStray,           // candidate frames dropped without completing a resync run
+  kFaultOverflow,        // polls that saw STATUS.OVERFLOW
+  kReaderFaultKinds
+};
+const char* reader_fault_name(int kind);
 
 struct ReaderCounters {
   std::uint32_t polls = 0;
@@ -46,6 +78,15 @@ struct ReaderCounters {
   std::uint32_t skipped_at_sync = 0;  // frames older than the synchronised cycle phase
   std::uint32_t fifo_level_max = 0;
   std::uint32_t bad_fpga_id = 0;
+  std::uint32_t stray = 0;            // dropped: resync candidates that did not complete a run
+  std::uint32_t cycles_taken = 0;     // take_cycle calls since reset (the fault time base, 5 ms)
+  FaultStat fault[kReaderFaultKinds];
+  // Frames lost or flagged by any fault kind (0 for a clean stream).
+  std::uint32_t fault_total() const {
+    std::uint32_t n = 0;
+    for (int k = 0; k < kReaderFaultKinds; ++k) n += fault[k].count;
+    return n;
+  }
 };
 
 struct Slot {
@@ -82,6 +123,12 @@ class EmifLatchReader {
   enum class ReadResult : std::uint8_t { kOk, kDropped };
   ReadResult read_head(FpgaFrame* f);
   void place(const FpgaFrame& f);
+  void put(const FpgaFrame& f, int off);  // into window offset off (< kSlotWindow), accepted
+  void candidate(const FpgaFrame& f, int kind);
+  void drop_candidates();
+  void note(int kind, std::uint32_t n = 1u);
+  void mark_seen(std::uint16_t seq);
+  bool seen(std::uint16_t seq) const;
   void sync_to_newest(std::uint16_t newest_seq);
 
   hal::FpgaEmif& emif_;
@@ -90,9 +137,14 @@ class EmifLatchReader {
   int head_ = 0;              // ring index of slot 0 (next_seq_)
   std::uint16_t next_seq_ = 0;
   int highest_off_ = -1;      // highest filled offset in the window, -1 when empty
-  std::uint64_t hist_ = 0;    // bit i: seq (next_seq_ - 1 - i) was present when its cycle was taken
   bool synced_ = false;
   bool resync_pending_ = false;
+  bool have_last_ = false;
+  std::uint16_t last_seq_ = 0;  // newest accepted seq
+  std::uint32_t seen_[kSeenWords] = {};  // bit (seq mod kSeenSpan): accepted, for seqs <= last_seq_
+  FpgaFrame cand_[kResyncRun];
+  int cand_n_ = 0;
+  int cand_kind_ = kFaultForwardJump;
   std::uint16_t take_flags_ = 0;
   ReaderCounters c_;
 };

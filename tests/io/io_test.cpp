@@ -357,3 +357,163 @@ TEST(PulseAccounting, OneMinuteAt24And8BitsZeroLost) {
   test::run_accounting(60.0, 24, 1500.0);
   test::run_accounting(60.0, 8, 20.0);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Damaged streams as a recording replays them: the synthetic frames in a changed order (duplicated,
+// swapped or skipped blocks), optionally with a frame's seq rewritten (check word recomputed).
+namespace {
+
+class ReorderedSource final : public hal_emu::FrameSource {
+ public:
+  ReorderedSource(SynthFrames& src, std::uint64_t n_frames, std::vector<std::uint64_t> order)
+      : order_(std::move(order)) {
+    frames_.resize(n_frames);
+    for (auto& f : frames_) src.next(f.data());
+  }
+  bool next(std::uint8_t out[kFrameBytes]) override {
+    if (pos_ >= order_.size()) return false;
+    std::copy(frames_[order_[pos_]].begin(), frames_[order_[pos_]].end(), out);
+    ++pos_;
+    return true;
+  }
+  // Rewrites the seq of source frame n (seq and seq_tail, check word recomputed).
+  void set_seq(std::uint64_t n, std::uint16_t seq) {
+    FpgaFrame f;
+    ASSERT_EQ(decode_frame(frames_[n].data(), &f), FrameDecode::kOk);
+    f.seq = f.seq_tail = seq;
+    encode_frame(f, frames_[n].data());
+  }
+
+ private:
+  std::vector<std::array<std::uint8_t, kFrameBytes>> frames_;
+  std::vector<std::uint64_t> order_;
+  std::size_t pos_ = 0;
+};
+
+constexpr std::uint64_t kFrames = 8000;  // 2 s
+constexpr std::uint64_t kBlock = 256;    // one recording block
+
+std::vector<std::uint64_t> identity(std::uint64_t n) {
+  std::vector<std::uint64_t> o(n);
+  for (std::uint64_t i = 0; i < n; ++i) o[i] = i;
+  return o;
+}
+
+struct Damaged {
+  Chain c;
+  std::unique_ptr<ReorderedSource> src;
+  explicit Damaged(std::vector<std::uint64_t> order) {
+    src = std::make_unique<ReorderedSource>(*c.src, kFrames, std::move(order));
+    c.fpga.set_source(src.get());
+  }
+  int invalid_cycles() const {  // not counting the priming cycle after boot
+    int n = 0;
+    for (const auto& cy : c.out) n += cy.valid() || (cy.flags & io::kCyclePriming) != 0u ? 0 : 1;
+    return n;
+  }
+  // The last `tail` cycles are complete and valid: the reader follows the stream again.
+  void expect_recovered(std::size_t tail) const {
+    ASSERT_GT(c.out.size(), tail);
+    for (std::size_t k = c.out.size() - tail; k < c.out.size(); ++k) {
+      EXPECT_TRUE(c.out[k].valid()) << k;
+      EXPECT_EQ(c.out[k].n_bridged, 0u) << k;
+    }
+  }
+};
+
+}  // namespace
+
+TEST(LatchReader, DuplicatedBlockIsDroppedAndTheReaderResyncsBehindIt) {
+  std::vector<std::uint64_t> o = identity(kFrames);
+  o.insert(o.begin() + 2256, o.begin() + 2000, o.begin() + 2256);  // block [2000, 2256) twice
+  Damaged d(o);
+  d.c.run(static_cast<int>(o.size() / 20));
+  const io::ReaderCounters& rc = d.c.reader.counters();
+  EXPECT_EQ(rc.fault[io::kFaultDuplicate].count, kBlock);
+  EXPECT_EQ(rc.repeats, kBlock);
+  EXPECT_EQ(rc.fault[io::kFaultLag].count, 1u);
+  EXPECT_EQ(rc.resyncs, 1u);
+  EXPECT_EQ(rc.fault[io::kFaultLate].count, 0u);
+  EXPECT_EQ(rc.fault[io::kFaultStray].count, 0u);
+  // First duplicate in the cycle that takes frame 2256's slot (cycle 112/113), the lag resync 64 ms later.
+  EXPECT_NEAR(rc.fault[io::kFaultDuplicate].first_cycle, 112.0, 2.0);
+  EXPECT_NEAR(rc.fault[io::kFaultLag].first_cycle, 125.0, 2.0);
+  // Every unique frame but those still in the FIFO at the end was accepted: nothing lost.
+  EXPECT_GE(rc.frames_accepted, kFrames - 64);
+  EXPECT_LE(d.invalid_cycles(), 16);  // the 64 ms of duplicates (13 cycles) + the resync
+  d.expect_recovered(100);
+  d.c.expect_pulses_conserved();
+}
+
+TEST(LatchReader, SwappedBlocksResyncForwardThenBack) {
+  std::vector<std::uint64_t> o = identity(kFrames);
+  std::swap_ranges(o.begin() + 2000, o.begin() + 2256, o.begin() + 2256);
+  Damaged d(o);
+  d.c.run(static_cast<int>(o.size() / 20));
+  const io::ReaderCounters& rc = d.c.reader.counters();
+  EXPECT_EQ(rc.fault[io::kFaultForwardJump].count, 1u);  // the second block comes first
+  EXPECT_EQ(rc.fault[io::kFaultLate].count, kBlock);     // the first block after it: too late, dropped
+  EXPECT_EQ(rc.fault[io::kFaultLag].count, 1u);          // then the stream continues behind the clock
+  EXPECT_EQ(rc.resyncs, 2u);
+  EXPECT_EQ(rc.fault[io::kFaultDuplicate].count, 0u);
+  EXPECT_GE(rc.frames_accepted, kFrames - kBlock - 64);
+  EXPECT_LE(d.invalid_cycles(), 20);
+  d.expect_recovered(100);
+  d.c.expect_pulses_conserved();
+}
+
+TEST(LatchReader, BackwardJumpOfTheCounterResyncs) {
+  Damaged d(identity(kFrames));
+  d.c.fpga.faults().seq_jump_at = 3000;
+  d.c.fpga.faults().seq_jump = static_cast<std::uint16_t>(65536 - 5000);  // seq -5000 from frame 3000 on
+  d.c.run(static_cast<int>(kFrames / 20));
+  const io::ReaderCounters& rc = d.c.reader.counters();
+  EXPECT_EQ(rc.fault[io::kFaultBackwardJump].count, 1u);
+  EXPECT_EQ(rc.resyncs, 1u);
+  EXPECT_EQ(rc.fault[io::kFaultLate].count + rc.fault[io::kFaultStray].count + rc.fault[io::kFaultDuplicate].count,
+            0u);
+  EXPECT_GE(rc.frames_accepted, kFrames - 64);  // the resync run is kept
+  EXPECT_LE(d.invalid_cycles(), 2);
+  d.expect_recovered(200);
+}
+
+TEST(LatchReader, ShortBackwardJumpIsTreatedAsDuplicatesUntilTheStreamPassesTheLastFrame) {
+  Damaged d(identity(kFrames));
+  d.c.fpga.faults().seq_jump_at = 3000;
+  d.c.fpga.faults().seq_jump = static_cast<std::uint16_t>(65536 - 300);  // seq -300: within the seq memory
+  d.c.run(static_cast<int>(kFrames / 20));
+  const io::ReaderCounters& rc = d.c.reader.counters();
+  EXPECT_EQ(rc.fault[io::kFaultDuplicate].count, 300u);
+  EXPECT_EQ(rc.fault[io::kFaultLag].count, 1u);
+  EXPECT_EQ(rc.resyncs, 1u);
+  EXPECT_LE(d.invalid_cycles(), 18);
+  d.expect_recovered(200);
+}
+
+TEST(LatchReader, ASingleWildFrameIsStrayAndDoesNotResync) {
+  Damaged d(identity(kFrames));
+  d.src->set_seq(3000, 40000);  // one frame with a far seq (valid check word)
+  d.c.run(static_cast<int>(kFrames / 20));
+  const io::ReaderCounters& rc = d.c.reader.counters();
+  EXPECT_EQ(rc.resyncs, 0u);
+  EXPECT_EQ(rc.stray, 1u);
+  EXPECT_EQ(rc.fault[io::kFaultStray].count, 1u);
+  EXPECT_NEAR(rc.fault[io::kFaultStray].first_cycle, 150.0, 2.0);
+  EXPECT_EQ(rc.fault[io::kFaultStray].first_cycle, rc.fault[io::kFaultStray].last_cycle);
+  EXPECT_EQ(rc.missing, 1u);  // its own slot is bridged
+  EXPECT_EQ(d.invalid_cycles(), 0);
+}
+
+TEST(LatchReader, ForwardJumpNeedsAConsecutiveRun) {
+  Damaged d(identity(kFrames));
+  d.c.fpga.faults().seq_jump_at = 3000;
+  d.c.fpga.faults().seq_jump = 1000;
+  d.c.run(static_cast<int>(kFrames / 20));
+  const io::ReaderCounters& rc = d.c.reader.counters();
+  EXPECT_EQ(rc.fault[io::kFaultForwardJump].count, 1u);
+  EXPECT_EQ(rc.resyncs, 1u);
+  EXPECT_EQ(rc.stray, 0u);
+  EXPECT_GE(rc.frames_accepted, kFrames - 64);  // the resync run's frames are kept
+  EXPECT_NEAR(rc.fault[io::kFaultForwardJump].first_cycle, 150.0, 2.0);
+  d.expect_recovered(200);
+}
