@@ -2,10 +2,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <string>
+#include <system_error>
 
 #include "commands.h"
 #include "emu/frame_generator.h"
+#include "emu/harness.h"
 #include "emu/recording.h"
 #include "emu/scenario.h"
 
@@ -28,19 +31,28 @@ void run(const GenerateArgs& a) {
   } catch (const ScenarioError& e) {
     throw cli::InputError(e.what());
   }
-  if (a.duration_s < 0.0 || !std::isfinite(a.duration_s))
-    throw cli::InputError("--duration-s: must be a positive number of seconds");
+  if (a.duration_s < 0.0 || !std::isfinite(a.duration_s) || a.duration_s > kMaxRunDurationS ||
+      (a.duration_s > 0.0 && a.duration_s < kMinRunDurationS))
+    throw cli::InputError("--duration-s: must be " + std::to_string(kMinRunDurationS) + " .. " +
+                          std::to_string(kMaxRunDurationS) + " seconds");
+  if (a.duration_s == 0.0 && !(s.total_duration_s() > 0.0))
+    throw cli::InputError(a.scenario + ": zero-length scenario (no alignment, no path): nothing to generate");
   const std::uint64_t seed = a.have_seed ? a.seed : s.seed;
   GeneratorOptions opt;
   opt.duration_s = a.duration_s;
   opt.fill_truth_state = false;
   FrameGenerator gen(s, seed, opt);
   const auto t0 = std::chrono::steady_clock::now();
-  {
-    RecordingWriter w(a.out, make_header(s, seed));
+  // Written to OUT.tmp and renamed over OUT when complete: a failed write leaves no partial recording.
+  const std::string tmp = a.out + ".tmp";
+  try {
+    RecordingWriter w(tmp, make_header(s, seed));
     std::uint8_t frame[rins::kFrameBytes];
     while (gen.next(frame)) w.write(frame);
     w.close();
+    std::error_code ec;
+    std::filesystem::rename(tmp, a.out, ec);
+    if (ec) throw std::runtime_error(a.out + ": cannot replace (" + ec.message() + ")");
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!a.quiet)
       std::printf("%s: %llu frames, %.3f s of emulated time, %llu bytes, scenario digest %08x, seed %llu (%.2f s wall)\n",
@@ -48,6 +60,10 @@ void run(const GenerateArgs& a) {
                   static_cast<double>(gen.frames_done()) * gen.sample_period_s(),
                   static_cast<unsigned long long>(w.bytes_written()), scenario_digest(s),
                   static_cast<unsigned long long>(seed), wall);
+  } catch (const std::exception& e) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error(a.out + ": " + e.what());
   }
 }
 

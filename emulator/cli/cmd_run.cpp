@@ -97,10 +97,73 @@ void apply_injection(const std::string& spec, double frame_rate_hz, hal_emu::Fra
   }
 }
 
+// An output file written as PATH.tmp and renamed over PATH by commit() once every write succeeded;
+// removed when not committed (a failed run leaves no partial file that looks complete).
+class OutFile {
+ public:
+  explicit OutFile(std::string path) : path_(std::move(path)), tmp_(path_ + ".tmp") {
+    f_ = std::fopen(tmp_.c_str(), "w");
+    if (f_ == nullptr) throw std::runtime_error(path_ + ": cannot write");
+  }
+  ~OutFile() {
+    if (f_ != nullptr) {
+      std::fclose(f_);
+      std::remove(tmp_.c_str());
+    }
+  }
+  OutFile(const OutFile&) = delete;
+  OutFile& operator=(const OutFile&) = delete;
+  std::FILE* get() const { return f_; }
+  void commit() {
+    const bool ok = std::fflush(f_) == 0 && !std::ferror(f_);
+    const bool closed = std::fclose(f_) == 0;
+    f_ = nullptr;
+    std::error_code ec;
+    if (!ok || !closed) {
+      std::remove(tmp_.c_str());
+      throw std::runtime_error(path_ + ": write failed");
+    }
+    fs::rename(tmp_, path_, ec);
+    if (ec) {
+      std::remove(tmp_.c_str());
+      throw std::runtime_error(path_ + ": cannot replace (" + ec.message() + ")");
+    }
+  }
+
+ private:
+  std::string path_, tmp_;
+  std::FILE* f_ = nullptr;
+};
+
+// One line naming every count that shows damaged input (recording damage, reader faults, missing
+// frames, front-end plausibility), or "" for clean input.
+std::string damage_summary(const app::Firmware& fw, std::size_t recording_damage) {
+  const io::ReaderCounters& r = fw.reader().counters();
+  const io::FrontEndCounters& e = fw.front_end().counters();
+  std::string out;
+  const auto add = [&out](const char* name, unsigned long long n) {
+    if (n == 0u) return;
+    out += (out.empty() ? "" : ", ") + std::string(name) + " " + std::to_string(n);
+  };
+  add("damaged recording ranges", recording_damage);
+  for (int k = 0; k < io::kReaderFaultKinds; ++k) add(io::reader_fault_name(k), r.fault[k].count);
+  add("missing frames", r.missing);
+  add("fog_invalid_samples", e.fog_invalid_samples);
+  add("fog_implausible_samples", e.fog_implausible_samples);
+  add("fog_stuck_samples", e.fog_stuck_samples);
+  add("encoder_implausible_samples", e.encoder_implausible_samples);
+  add("piga_overrange_samples", e.piga_overrange_samples);
+  add("pulse_ambiguous", e.pulse_ambiguous);
+  add("counter_upper_bits", e.counter_upper_bits);
+  if (out.empty()) return out;
+  return out + "; " + std::to_string(fw.counters().invalid_cycles) + " of " + std::to_string(fw.counters().cycles) +
+         " cycles invalid";
+}
+
 void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::EmuBoard& b, double wall_s,
                     const app::SelfCalibration* sc) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (f == nullptr) throw std::runtime_error(path + ": cannot write");
+  OutFile out(path);
+  std::FILE* f = out.get();
   const app::LoopCounters& l = fw.counters();
   const io::ReaderCounters& r = fw.reader().counters();
   const io::FrontEndCounters& e = fw.front_end().counters();
@@ -126,12 +189,22 @@ void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::E
                r.frames_accepted, r.torn_recovered, r.check_recovered, r.torn_lost, r.bad_check, r.bad_sync, r.repeats,
                r.reordered, r.late, r.missing, r.overflow_events, r.fpga_dropped, r.resyncs, r.skipped_at_sync,
                r.fifo_level_max);
+  // Reader faults by kind: count, board time of the first and the last (reader cycles x 5 ms).
+  std::fprintf(f, "  \"reader_faults\": {");
+  for (int k = 0; k < io::kReaderFaultKinds; ++k) {
+    const io::FaultStat& st = r.fault[k];
+    std::fprintf(f, "%s\"%s\": {\"count\": %u, \"first_s\": %.3f, \"last_s\": %.3f}", k ? ", " : "",
+                 io::reader_fault_name(k), st.count, st.first_cycle * 0.005, st.last_cycle * 0.005);
+  }
+  std::fprintf(f, ", \"stray\": %u},\n", r.stray);
   std::fprintf(f, "  \"front_end\": {\"cycles\": %u, \"invalid_cycles\": %u, \"bridged_cycles\": %u, "
                   "\"bridged_samples\": %u, \"fog_invalid_samples\": %u, \"encoder_stale_samples\": %u, "
                   "\"piga_overrange_samples\": %u, \"pulse_ambiguous\": %u, \"counter_upper_bits\": %u, "
+                  "\"fog_implausible_samples\": %u, \"fog_stuck_samples\": %u, \"encoder_implausible_samples\": %u, "
                   "\"piga_pulses\": [%lld, %lld, %lld], \"fog_counts\": [%lld, %lld, %lld]},\n",
                e.cycles, e.invalid_cycles, e.bridged_cycles, e.bridged_samples, e.fog_invalid_samples,
                e.encoder_stale_samples, e.piga_overrange_samples, e.pulse_ambiguous, e.counter_upper_bits,
+               e.fog_implausible_samples, e.fog_stuck_samples, e.encoder_implausible_samples,
                static_cast<long long>(fw.front_end().piga_counted(0)), static_cast<long long>(fw.front_end().piga_counted(1)),
                static_cast<long long>(fw.front_end().piga_counted(2)), static_cast<long long>(fw.front_end().fog_total(0)),
                static_cast<long long>(fw.front_end().fog_total(1)), static_cast<long long>(fw.front_end().fog_total(2)));
@@ -160,7 +233,7 @@ void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::E
                static_cast<unsigned long long>(bc.uart_tx_bytes), static_cast<unsigned long long>(fc.latched),
                static_cast<unsigned long long>(fc.overflow_drops), mc.commands, mc.faults, mc.recording_mismatches,
                b.clock().now_s(), wall_s);
-  std::fclose(f);
+  out.commit();
 }
 
 // nav.csv and log.txt while the harness runs; nav.csv and log.txt hold the last boot.
@@ -172,9 +245,10 @@ class RunFiles final : public HarnessObserver {
     close();
     const std::string nav_path = (fs::path(a_.out) / "nav.csv").string();
     const std::string log_path = (fs::path(a_.out) / "log.txt").string();
-    nav_ = std::fopen(nav_path.c_str(), "w");
-    log_ = std::fopen(log_path.c_str(), "w");
-    if (nav_ == nullptr || log_ == nullptr) throw std::runtime_error(a_.out + ": cannot write nav.csv/log.txt");
+    nav_file_ = std::make_unique<OutFile>(nav_path);
+    log_file_ = std::make_unique<OutFile>(log_path);
+    nav_ = nav_file_->get();
+    log_ = log_file_->get();
     std::fprintf(nav_, "t_s,mode,flags,lat_deg,lon_deg,h_m,vE_mps,vN_mps,vU_mps,roll_deg,pitch_deg,heading_deg,"
                        "base_roll_deg,base_pitch_deg,base_heading_deg,enc_outer_deg,enc_inner_deg%s\n",
                  h_.truth() ? ",truth_roll_deg,truth_pitch_deg,truth_heading_deg" : "");
@@ -224,9 +298,13 @@ class RunFiles final : public HarnessObserver {
                        "%u overruns, %u invalid cycles, wall %.2f s\n",
                  fw.time_s(), board.clock().now_s(), fw.counters().cycles, fw.counters().isr_cycles_max / 456.0,
                  fw.counters().overrun_late + fw.counters().overrun_long, fw.counters().invalid_cycles, wall_);
-    if (std::fflush(nav_) != 0 || std::ferror(nav_) || std::fflush(log_) != 0 || std::ferror(log_))
-      throw std::runtime_error(a_.out + ": writing nav.csv/log.txt failed");
-    close();
+    damage_ = damage_summary(fw, h_.recording_damage_count());
+    if (!damage_.empty()) std::fprintf(log_, "t=%.3f input damaged: %s\n", fw.time_s(), damage_.c_str());
+    nav_ = log_ = nullptr;
+    nav_file_->commit();
+    log_file_->commit();
+    nav_file_.reset();
+    log_file_.reset();
     write_counters((fs::path(a_.out) / "counters.json").string(), fw, board, wall_, h_.selfcal());
     const app::SelfCalibration* sc = h_.selfcal();
     if (!a_.quiet && sc != nullptr && sc->counters().runs > 0)
@@ -241,17 +319,22 @@ class RunFiles final : public HarnessObserver {
                   fw.counters().overrun_late + fw.counters().overrun_long, board.clock().now_s(), wall_);
   }
 
+  // Damage summary of the last boot ("" for clean input).
+  const std::string& damage() const { return damage_; }
+
  private:
-  void close() {
-    if (nav_ != nullptr) std::fclose(nav_);
-    if (log_ != nullptr) std::fclose(log_);
+  void close() {  // an unfinished boot's files are removed
+    nav_file_.reset();
+    log_file_.reset();
     nav_ = log_ = nullptr;
   }
   Harness& h_;
   const RunArgs& a_;
   std::uint64_t seed_;
+  std::unique_ptr<OutFile> nav_file_, log_file_;
   std::FILE* nav_ = nullptr;
   std::FILE* log_ = nullptr;
+  std::string damage_;
   app::Mode last_mode_ = app::Mode::kBoot;
   app::PathFault last_fault_ = app::PathFault::kNone;
   std::chrono::steady_clock::time_point wall0_;
@@ -289,6 +372,7 @@ void run(const RunArgs& a) {
   // A run that does not complete its self-calibration must not leave an earlier run's results here.
   for (const char* f : {"calibration.json", "truth.json", "convergence.csv"}) fs::remove(fs::path(a.out) / f, ec);
   std::unique_ptr<Harness> h;
+  std::string damage;
   try {
     h = std::make_unique<Harness>(s, o);
     if (!a.recording.empty()) {
@@ -301,6 +385,7 @@ void run(const RunArgs& a) {
     }
     RunFiles files(*h, a, o.seed);
     h->run(&files);
+    damage = files.damage();
   } catch (const HarnessInputError& e) {
     throw cli::InputError(e.what());
   } catch (const RecordingError& e) {
@@ -316,6 +401,7 @@ void run(const RunArgs& a) {
                   r.has_truth ? ", truth.json" : "", r.passes, r.diag.epochs, r.diag.gated);
   }
   if (!a.flash_file.empty()) save_flash_file(a.flash_file, h->flash());
+  if (!damage.empty()) throw cli::DamagedInput(a.out + ": the run completed on damaged input: " + damage);
 }
 
 void setup(CLI::App& sub) {

@@ -6,6 +6,8 @@
 //
 // Error contract (docs/interfaces.md section 1): throw InputError for bad usage or bad input
 // (exit status 2, one line naming the file/line/field), any other std::exception is a failure (1).
+// DamagedInput: the command completed and wrote its outputs, but its input was damaged (exit status
+// 3, one warning line with the counts).
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -17,6 +19,10 @@
 namespace rins::emu::cli {
 
 struct InputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct DamagedInput : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 

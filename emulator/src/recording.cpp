@@ -96,7 +96,8 @@ RecordingReader::RecordingReader(const std::string& path)
   if (st != rec::HeaderStatus::kOk) {
     std::fclose(f_);
     f_ = nullptr;
-    throw RecordingError(path + ": offset 0: " + rec::header_status_text(st), 0);
+    const char* field = st == rec::HeaderStatus::kBadField ? rec::header_field_error(hdr_) : nullptr;
+    throw RecordingError(path + ": offset 0: " + rec::header_status_text(st) + (field ? std::string(": ") + field : ""), 0);
   }
 }
 

@@ -108,6 +108,32 @@ void encode_file_header(const FileHeader& h, std::uint8_t out[kFileHeaderBytes])
   put32(out + kOffHeaderCrc, crc32(out, kOffHeaderCrc));
 }
 
+namespace {
+bool within(double x, double lo, double hi) { return finite(x) && x >= lo && x <= hi; }
+}  // namespace
+
+const char* header_field_error(const FileHeader& h) {
+  if (h.frame_bytes != kFrameBytes) return "frame_bytes must be 64";
+  if (h.max_frames_per_block == 0 || h.max_frames_per_block > kMaxFramesPerBlock)
+    return "max_frames_per_block must be 1..256";
+  if (h.frame_rate_hz < kMinFrameRateHz || h.frame_rate_hz > kMaxFrameRateHz)
+    return "frame_rate_hz must be 100..100000 Hz";
+  if (h.nav_rate_hz < kMinNavRateHz || h.nav_rate_hz > h.frame_rate_hz || h.frame_rate_hz % h.nav_rate_hz != 0u)
+    return "nav_rate_hz must be >= 10 Hz and divide frame_rate_hz";
+  if (h.piga_counter_bits < 8 || h.piga_counter_bits > 32) return "piga_counter_bits must be 8..32";
+  if (h.encoder_bits < 1 || h.encoder_bits > 32) return "encoder_bits must be 1..32";
+  if (h.outer_axis > 1) return "outer_axis must be 0 or 1";
+  if (!within(h.fog_lsb_rad, 1e-15, kMaxFogLsbRad)) return "fog_lsb_rad must be in [1e-15, 1e-3] rad";
+  if (!within(h.piga_lsb_mps, 1e-15, kMaxPigaLsbMps)) return "piga_lsb_mps must be in [1e-15, 1] m/s";
+  if (!within(h.fog_delay_s, 0.0, kMaxFogDelayS)) return "fog_delay_s must be 0..0.1 s";
+  if (!within(h.latitude_rad, -kHalfPi, kHalfPi)) return "latitude_rad must be in [-pi/2, pi/2]";
+  if (!within(h.longitude_rad, -4.0 * kHalfPi, 4.0 * kHalfPi)) return "longitude_rad must be in [-2 pi, 2 pi]";
+  if (!within(h.height_m, kMinHeightM, kMaxHeightM)) return "height_m must be -10000..100000 m";
+  if (!within(h.first_frame_time_s, 0.0, kMaxFirstFrameTimeS)) return "first_frame_time_s must be 0..1e7 s";
+  if (!within(h.encoder_latency_s, 0.0, kMaxEncoderLatencyS)) return "encoder_latency_s must be 0..0.01 s";
+  return nullptr;
+}
+
 HeaderStatus decode_file_header(const std::uint8_t* in, std::size_t len, FileHeader* h) {
   if (len < 8) return HeaderStatus::kShort;
   for (std::size_t i = 0; i < 8; ++i)
@@ -138,13 +164,7 @@ HeaderStatus decode_file_header(const std::uint8_t* in, std::size_t len, FileHea
   if (h->version != kVersion) return HeaderStatus::kUnsupportedVersion;
   if (get16(in + kOffHeaderBytes) != kFileHeaderBytes) return HeaderStatus::kBadField;
   if ((h->incompat_flags & ~kIncompatKnownMask) != 0u) return HeaderStatus::kUnknownIncompat;
-  if (h->frame_bytes != kFrameBytes || h->max_frames_per_block == 0 ||
-      h->max_frames_per_block > kMaxFramesPerBlock || h->frame_rate_hz == 0 || h->nav_rate_hz == 0 ||
-      h->piga_counter_bits < 8 || h->piga_counter_bits > 32 || h->encoder_bits < 1 || h->encoder_bits > 32 ||
-      h->outer_axis > 1 || !finite(h->fog_lsb_rad) || !(h->fog_lsb_rad > 0.0) || !finite(h->piga_lsb_mps) ||
-      !(h->piga_lsb_mps > 0.0) || !finite(h->fog_delay_s) || !finite(h->latitude_rad) ||
-      !finite(h->longitude_rad) || !finite(h->height_m) || !finite(h->first_frame_time_s))
-    return HeaderStatus::kBadField;
+  if (header_field_error(*h) != nullptr) return HeaderStatus::kBadField;
   return HeaderStatus::kOk;
 }
 

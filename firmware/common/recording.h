@@ -73,6 +73,20 @@ const char* header_status_text(HeaderStatus s);
 void encode_file_header(const FileHeader& h, std::uint8_t out[kFileHeaderBytes]);
 HeaderStatus decode_file_header(const std::uint8_t* in, std::size_t len, FileHeader* h);
 
+// Header field ranges (docs/recording-format.md "File header"); decode_file_header returns kBadField
+// when header_field_error names a field.
+constexpr std::uint32_t kMinFrameRateHz = 100, kMaxFrameRateHz = 100000;
+constexpr std::uint32_t kMinNavRateHz = 10;
+constexpr double kMaxFogLsbRad = 1e-3;
+constexpr double kMaxPigaLsbMps = 1.0;
+constexpr double kMaxFogDelayS = 0.1;
+constexpr double kHalfPi = 1.57079632679489661923;
+constexpr double kMinHeightM = -1e4, kMaxHeightM = 1e5;
+constexpr double kMaxFirstFrameTimeS = 1e7;
+constexpr double kMaxEncoderLatencyS = 0.01;
+// The first field out of range with its allowed range, or nullptr when every field is in range.
+const char* header_field_error(const FileHeader& h);
+
 // Encodes one block into out (capacity cap); returns bytes written, 0 if count is 0, too large or cap
 // is too small. frames: count * kFrameBytes bytes.
 std::size_t encode_block(std::uint32_t block_index, std::uint64_t first_frame_index,

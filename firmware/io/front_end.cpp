@@ -11,6 +11,7 @@ bool FrontEnd::configure(const FrontEndConfig& cfg) {
   probe.configure(cfg.piga_counter_bits);
   if (cfg.max_pulses_per_sample <= 0 || cfg.max_pulses_per_sample > probe.max_unambiguous()) return false;
   if (!(cfg.fog_lsb_rad > 0.0)) return false;
+  if (cfg.max_fog_counts_per_sample <= 0 || cfg.max_encoder_step == 0u || cfg.fog_stuck_samples < 0) return false;
   for (int i = 0; i < 3; ++i)
     if (!(cfg.piga_lsb_mps[i] > 0.0)) return false;
   cfg_ = cfg;
@@ -33,6 +34,7 @@ void FrontEnd::reset() {
   last_seq_ = 0;
   last_time_us_ = 0;
   last_enc_outer_ = last_enc_inner_ = 0;
+  for (int i = 0; i < 3; ++i) last_raw_fog_[i] = raw_fog_run_[i] = 0;
   c_ = FrontEndCounters();
 }
 
@@ -73,10 +75,23 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
       }
       e.pulses[i] = static_cast<std::int32_t>(d[i] - share * fill);
     }
-    e.enc_outer = f.enc_outer;
-    e.enc_inner = f.enc_inner;
     e.time_us = f.time_us;
     e.flags = 0;
+    // Encoder step since the last plausible reading, at most max_encoder_step per sample of the span.
+    const std::uint64_t step_bound = static_cast<std::uint64_t>(cfg_.max_encoder_step) * static_cast<std::uint64_t>(span < 1 ? 1 : span);
+    const auto step = [](std::uint32_t a, std::uint32_t b) {
+      const std::uint32_t diff = a - b;
+      return static_cast<std::uint64_t>(diff < 0x80000000u ? diff : 0u - diff);
+    };
+    if (have_last_ && (step(f.enc_outer, last_enc_outer_) > step_bound || step(f.enc_inner, last_enc_inner_) > step_bound)) {
+      e.enc_outer = last_enc_outer_;
+      e.enc_inner = last_enc_inner_;
+      e.flags |= kSampleEncoderStale | kSampleImplausible;
+      ++c_.encoder_implausible_samples;
+    } else {
+      e.enc_outer = f.enc_outer;
+      e.enc_inner = f.enc_inner;
+    }
     if (overrange) e.flags |= kSamplePigaOverrange;
     if (ambiguous && missing_run_ > 0) e.flags |= kSamplePulseAmbiguous;
     if ((f.flags & kFlagEncoderStale) != 0u || f.enc_outer_age_us > cfg_.encoder_max_age_us ||
@@ -87,16 +102,34 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
     // FOG: valid status (bit0) on all three and no FPGA FOG-invalid flag, else hold the last good.
     bool fog_ok = (f.flags & kFlagFogInvalid) == 0u;
     for (int i = 0; i < 3; ++i) fog_ok = fog_ok && (f.fog_status[i] & 1u) != 0u;
+    bool implausible = false, stuck = false;
+    for (int i = 0; i < 3; ++i) {
+      const std::int32_t c = f.fog_counts[i];
+      if (c > cfg_.max_fog_counts_per_sample || c < -cfg_.max_fog_counts_per_sample) implausible = true;
+      if (have_last_ && c == last_raw_fog_[i]) {
+        if (raw_fog_run_[i] < 0x7FFFFFFF) ++raw_fog_run_[i];
+      } else {
+        raw_fog_run_[i] = 1;
+      }
+      last_raw_fog_[i] = c;
+      if (cfg_.fog_stuck_samples > 0 && raw_fog_run_[i] >= cfg_.fog_stuck_samples) stuck = true;
+    }
+    if (implausible) ++c_.fog_implausible_samples;
+    if (stuck) ++c_.fog_stuck_samples;
+    if (fog_ok && (implausible || stuck)) {
+      fog_ok = false;
+      fog_flags |= kSampleImplausible | kSampleFogBridged;
+    } else if (!fog_ok) {
+      fog_flags |= kSampleFogInvalid | kSampleFogBridged;
+    }
     if (fog_ok) {
       for (int i = 0; i < 3; ++i) fog[i] = last_fog_[i] = f.fog_counts[i];
-    } else {
-      fog_flags |= kSampleFogInvalid | kSampleFogBridged;
     }
     have_last_ = true;
     last_seq_ = f.seq;
     last_time_us_ = f.time_us;
-    last_enc_outer_ = f.enc_outer;
-    last_enc_inner_ = f.enc_inner;
+    last_enc_outer_ = e.enc_outer;
+    last_enc_inner_ = e.enc_inner;
     missing_run_ = 0;
   } else {
     for (int i = 0; i < 3; ++i) e.pulses[i] = 0;  // filled when the next frame arrives
@@ -170,6 +203,7 @@ void FrontEnd::process(const Slot in[kSamplesPerCycle], std::uint16_t take_flags
       ++c_.pulse_ambiguous;
     }
     if ((f & kSampleSerialError) != 0u) cf |= kCycleSerialError;
+    if ((f & kSampleImplausible) != 0u) cf |= kCycleImplausible;
     if ((f & kSampleFifoOverflow) != 0u) cf |= kCycleOverflow;
   }
   if (bridged > 0) cf |= kCycleBridged;

@@ -13,7 +13,11 @@
 //    in when the next frame arrives: the counter difference across the gap (which carries all pulses)
 //    is spread evenly over the missing samples still in the delay line and that frame, remainder on the
 //    frame. No pulse is ever lost: sum of output pulses + pulses in the line == counter total.
-//  - A FOG sample whose status word is not valid is bridged the same way (hold last good).
+//  - A FOG sample whose status word is not valid is bridged the same way (hold last good), and so is
+//    an implausible one: a count above max_fog_counts_per_sample (the FOG's rate range), or a channel
+//    stuck on one raw value for fog_stuck_samples samples in a row (longer than its noise allows).
+//  - An encoder angle that moved more than max_encoder_step per sample since the last plausible
+//    reading is implausible: the sample is flagged encoder-stale and keeps the last plausible angle.
 //  - A cycle with more than max_bridged_per_cycle bridged samples, a resync, an ambiguous counter
 //    difference or a priming delay line is INVALID (navigation still propagates it with the bridged
 //    data; the calibration filter must not use it). A cycle with 1..max bridged samples is valid and
@@ -43,6 +47,7 @@ enum SampleFlag : std::uint16_t {
   kSamplePriming = 1u << 6,        // delay line not yet full: no data
   kSampleSerialError = 1u << 7,    // FPGA encoder-link error flag
   kSampleFifoOverflow = 1u << 8,   // frame carried the FPGA overflow flag
+  kSampleImplausible = 1u << 9,    // a FOG count or encoder step out of range, or a stuck FOG channel
 };
 
 enum CycleFlag : std::uint16_t {
@@ -56,6 +61,7 @@ enum CycleFlag : std::uint16_t {
   kCyclePigaOverrange = 1u << 7,
   kCyclePulseAmbiguous = 1u << 8,
   kCycleSerialError = 1u << 9,
+  kCycleImplausible = 1u << 10,    // a sample with kSampleImplausible
 };
 
 struct FrontEndConfig {
@@ -66,6 +72,12 @@ struct FrontEndConfig {
   int max_bridged_per_cycle = 4;
   std::uint16_t encoder_max_age_us = 1000;
   std::int32_t max_pulses_per_sample = 1 << 20;  // plausibility bound, also for the wrap check
+  // Plausibility (docs/firmware.md "Front end"): FOG counts per sample (the rate range x Ts / lsb),
+  // encoder step per sample (LSB 2^-32 rev; the gimbal's rate range), samples of one unchanged raw
+  // FOG count that flag the channel stuck (0: no stuck detection).
+  std::int32_t max_fog_counts_per_sample = 0x7FFFFFFF;
+  std::uint32_t max_encoder_step = 0xFFFFFFFFu;
+  std::int32_t fog_stuck_samples = 0;
 };
 
 struct AlignedSample {
@@ -95,6 +107,9 @@ struct FrontEndCounters {
   std::uint32_t piga_overrange_samples = 0;
   std::uint32_t pulse_ambiguous = 0;
   std::uint32_t counter_upper_bits = 0;
+  std::uint32_t fog_implausible_samples = 0;      // FOG count above the rate range (per sample, any axis)
+  std::uint32_t fog_stuck_samples = 0;            // FOG channel stuck (per sample, any axis)
+  std::uint32_t encoder_implausible_samples = 0;  // encoder step above the gimbal's rate range
 };
 
 class FrontEnd {
@@ -132,6 +147,8 @@ class FrontEnd {
   std::uint32_t last_time_us_ = 0;
   std::int32_t last_fog_[3] = {0, 0, 0};
   std::uint32_t last_enc_outer_ = 0, last_enc_inner_ = 0;
+  std::int32_t last_raw_fog_[3] = {0, 0, 0};  // stuck detection: last raw count and its run length
+  std::int32_t raw_fog_run_[3] = {0, 0, 0};
   std::int64_t fog_total_[3] = {0, 0, 0};
   std::int64_t piga_out_[3] = {0, 0, 0};
   FrontEndCounters c_;

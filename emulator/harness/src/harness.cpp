@@ -31,10 +31,21 @@ app::FirmwareConfig make_firmware_config(const Scenario& s, double fog_lsb, doub
   c.front_end.fog_lsb_rad = fog_lsb;
   for (double& l : c.front_end.piga_lsb_mps) l = piga_lsb;
   c.front_end.fog_delay_samples = static_cast<int>(std::lround(fog_delay_s * frame_rate_hz));
-  // Plausibility bound: 30 g per sample, capped to half the counter range.
-  const double max_p = 30.0 * units::kG0_mps2 / frame_rate_hz / piga_lsb;
+  // Plausibility bounds from the sensor ranges: PIGA pulses per sample (capped to half the counter
+  // range), FOG counts per sample, encoder step per sample (a reading may be one encoder period old).
+  const double ts = 1.0 / frame_rate_hz;
+  const double max_p = s.board.piga_range_g * units::kG0_mps2 * ts / piga_lsb;
   const double half = std::ldexp(1.0, bits - 1) - 1.0;
   c.front_end.max_pulses_per_sample = static_cast<std::int32_t>(std::min(max_p, half));
+  const double max_fog = s.board.fog_range_dps * units::kDeg_rad * ts / fog_lsb;
+  c.front_end.max_fog_counts_per_sample = static_cast<std::int32_t>(std::min(max_fog, 2147483647.0));
+  const double step_rev = s.board.gimbal_rate_range_dps / 360.0 * (ts + 1.0 / s.board.encoder_rate_hz);
+  c.front_end.max_encoder_step = static_cast<std::uint32_t>(std::min(step_rev * 4294967296.0, 4294967295.0));
+  // Stuck FOG: with white noise of sigma >= 2 counts per sample, 400 equal counts in a row (100 ms)
+  // have a probability below 0.2^400; with less noise a steady rate can hold a count: no detection.
+  const double arw_rad_rts = s.noise.gyro_arw_dpsh * units::kDpsh_radps;  // rad/sqrt(s)
+  const double sigma_counts = arw_rad_rts * std::sqrt(ts) / fog_lsb;
+  c.front_end.fog_stuck_samples = sigma_counts >= 2.0 ? 400 : 0;
   c.lat_rad = s.site.lat_deg * units::kDeg_rad;
   c.lon_rad = s.site.lon_deg * units::kDeg_rad;
   c.h_m = s.site.height_m;
@@ -229,9 +240,18 @@ Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
   sc_cfg_ = make_selfcal_config(s);
   const bool path = !s.path.stages.empty();
   duration_s_ = o.duration_s > 0.0 ? o.duration_s : s.total_duration_s() + (path && o.selfcal ? 1.0 : 0.0);
+  if (o.duration_s == 0.0 && !(s.total_duration_s() > 0.0))
+    throw HarnessInputError(s.source + ": zero-length scenario (no alignment, no path): nothing to run");
+  if (!(duration_s_ >= kMinRunDurationS) || duration_s_ > kMaxRunDurationS)
+    throw HarnessInputError("duration " + std::to_string(duration_s_) + " s: must be " + std::to_string(kMinRunDurationS) +
+                            " .. " + std::to_string(kMaxRunDurationS) + " s");
 }
 
 Harness::~Harness() = default;
+
+std::size_t Harness::recording_damage_count() const {
+  return bb_ && bb_->rec ? bb_->rec->damage().size() : 0u;
+}
 
 app::Firmware* Harness::firmware() { return bb_ ? bb_->fw.get() : nullptr; }
 hal_emu::EmuBoard* Harness::board() { return bb_ ? bb_->board.get() : nullptr; }
@@ -306,6 +326,10 @@ void Harness::boot() {
       throw HarnessInputError(opt_.recording + ": " + e.what() + " (offset " + std::to_string(e.offset()) + ")");
     }
     const rec::FileHeader& h = B.rec->header();
+    if (h.frame_rate_hz != 4000u || h.nav_rate_hz != 200u)
+      throw HarnessInputError(opt_.recording + ": offset 0: header frame_rate_hz " + std::to_string(h.frame_rate_hz) +
+                              ", nav_rate_hz " + std::to_string(h.nav_rate_hz) +
+                              ": the firmware runs 4000 Hz frames and 200 Hz cycles");
     cfg = make_firmware_config(s_, h.fog_lsb_rad, h.piga_lsb_mps, h.piga_counter_bits, h.fog_delay_s, opt_.rate_hz);
     B.src = std::make_unique<hal_emu::FrameSourceRef<RecordingReader>>(*B.rec);
   } else {

@@ -26,6 +26,11 @@
 
 namespace rins::emu {
 
+// Boot durations the harness accepts: at least one 5 ms cycle, at most 1e7 s (116 days: the
+// firmware's 32-bit cycle counters hold 248 days at 200 Hz).
+constexpr double kMinRunDurationS = 0.005;
+constexpr double kMaxRunDurationS = 1e7;
+
 // Bad input (file, field or option named in the message): the CLI maps it to exit status 2.
 struct HarnessInputError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -98,6 +103,8 @@ class Harness {
   const app::CycleProcessor& processor() const;
   const app::SelfCalibration* selfcal() const;
   const TruthModel* truth() const;   // generator input only
+  // Damaged byte ranges the current boot's recording reader found so far (0 without a recording).
+  std::size_t recording_damage_count() const;
   double boot_duration_s() const { return duration_s_; }
   const std::vector<std::uint8_t>& flash() const { return flash_; }
 
