@@ -32,9 +32,12 @@ void run(const GenerateArgs& a) {
     throw cli::InputError(e.what());
   }
   if (a.duration_s < 0.0 || !std::isfinite(a.duration_s) || a.duration_s > kMaxRunDurationS ||
-      (a.duration_s > 0.0 && a.duration_s < kMinRunDurationS))
-    throw cli::InputError("--duration-s: must be " + std::to_string(kMinRunDurationS) + " .. " +
-                          std::to_string(kMaxRunDurationS) + " seconds");
+      (a.duration_s > 0.0 && a.duration_s < kMinRunDurationS)) {
+    char msg[120];
+    std::snprintf(msg, sizeof msg, "--duration-s: must be %g .. %g s (0: the scenario's length)", kMinRunDurationS,
+                  kMaxRunDurationS);
+    throw cli::InputError(msg);
+  }
   if (a.duration_s == 0.0 && !(s.total_duration_s() > 0.0))
     throw cli::InputError(a.scenario + ": zero-length scenario (no alignment, no path): nothing to generate");
   const std::uint64_t seed = a.have_seed ? a.seed : s.seed;

@@ -69,6 +69,9 @@ void run(const InspectArgs& a) {
                 rins::rec::damage_kind_text(d.kind), d.begin_offset, d.end_offset, d.end_offset - d.begin_offset,
                 d.frames_lost);
   std::fflush(stdout);
+  if (bad_frames > 0u)
+    throw cli::InputError(a.file + ": " + std::to_string(bad_frames) + " frame(s) fail the frame check (sync, seq tail or check word)" +
+                          (r->damage().empty() ? std::string() : "; " + std::to_string(r->damage().size()) + " damaged range(s)"));
   if (!r->damage().empty()) {
     const auto& d = r->damage().front();
     throw cli::InputError(a.file + ": offset " + std::to_string(d.begin_offset) + ": " +
@@ -86,7 +89,7 @@ void setup(CLI::App& sub) {
 }
 
 rins::emu::cli::RegisterCommand reg("inspect",
-                                    "Show a recording's header, frame count, duration and damage (exit 2 if damaged)",
+                                    "Show a recording's header, frame count, duration and damage (exit 2 if damaged or a frame is bad)",
                                     &setup);
 
 }  // namespace

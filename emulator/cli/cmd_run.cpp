@@ -161,7 +161,7 @@ std::string damage_summary(const app::Firmware& fw, std::size_t recording_damage
 }
 
 void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::EmuBoard& b, double wall_s,
-                    const app::SelfCalibration* sc) {
+                    const app::SelfCalibration* sc, std::size_t recording_damage, bool damaged) {
   OutFile out(path);
   std::FILE* f = out.get();
   const app::LoopCounters& l = fw.counters();
@@ -174,6 +174,8 @@ void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::E
   const double cps = 456e6;
   std::fprintf(f, "{\n  \"schema\": \"rins-run-counters/1\",\n  \"final_mode\": \"%s\",\n  \"path_fault\": %d,\n",
                app::mode_name(fw.mode()), static_cast<int>(fw.path_fault()));
+  std::fprintf(f, "  \"input\": {\"damaged\": %s, \"recording_damage_ranges\": %zu},\n", damaged ? "true" : "false",
+               recording_damage);
   std::fprintf(f, "  \"loop\": {\"isr_runs\": %u, \"cycles\": %u, \"catchup_cycles\": %u, \"overrun_late\": %u, "
                   "\"overrun_long\": %u, \"isr_worst_us\": %.3f, \"isr_mean_us\": %.3f, \"priming_cycles\": %u, "
                   "\"invalid_cycles\": %u, \"coarse_failures\": %u, \"nav_rejected\": %u, \"output_dropped\": %u, "
@@ -305,7 +307,8 @@ class RunFiles final : public HarnessObserver {
     log_file_->commit();
     nav_file_.reset();
     log_file_.reset();
-    write_counters((fs::path(a_.out) / "counters.json").string(), fw, board, wall_, h_.selfcal());
+    write_counters((fs::path(a_.out) / "counters.json").string(), fw, board, wall_, h_.selfcal(),
+                   h_.recording_damage_count(), !damage_.empty());
     const app::SelfCalibration* sc = h_.selfcal();
     if (!a_.quiet && sc != nullptr && sc->counters().runs > 0)
       std::printf("%s: boot %d: self-calibration from %s parameters (%s), %s; parameter store %s\n", a_.out.c_str(), boot,
@@ -369,8 +372,9 @@ void run(const RunArgs& a) {
   std::error_code ec;
   fs::create_directories(a.out, ec);
   if (ec) throw cli::InputError("--out " + a.out + ": cannot create directory (" + ec.message() + ")");
-  // A run that does not complete its self-calibration must not leave an earlier run's results here.
-  for (const char* f : {"calibration.json", "truth.json", "convergence.csv"}) fs::remove(fs::path(a.out) / f, ec);
+  // A run that fails or does not complete its self-calibration must not leave an earlier run's files here.
+  for (const char* f : {"calibration.json", "truth.json", "convergence.csv", "nav.csv", "log.txt", "counters.json"})
+    fs::remove(fs::path(a.out) / f, ec);
   std::unique_ptr<Harness> h;
   std::string damage;
   try {
@@ -389,7 +393,7 @@ void run(const RunArgs& a) {
   } catch (const HarnessInputError& e) {
     throw cli::InputError(e.what());
   } catch (const RecordingError& e) {
-    throw cli::InputError(a.recording + ": " + e.what() + " (offset " + std::to_string(e.offset()) + ")");
+    throw cli::InputError(e.what());  // names the file and the offset
   }
   if (h->have_result()) {
     const RunResult& r = h->result();

@@ -57,7 +57,11 @@ def run(scn, out, seed, flash=None, inject=None):
         cmd += ["--flash", flash]
     if inject:
         cmd += ["--inject", inject]
-    subprocess.run(cmd, check=True)
+    # Injected board faults are damaged input: the run completes and exits 3 (docs/interfaces.md).
+    want = 3 if inject else 0
+    rc = subprocess.run(cmd).returncode
+    if rc != want:
+        raise SystemExit(f"{' '.join(cmd)}: exit {rc}, expected {want}")
     z, filt = normalized_errors(out)
     counters = json.load(open(os.path.join(out, "counters.json")))
     log = open(os.path.join(out, "log.txt")).read()

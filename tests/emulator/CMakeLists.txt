@@ -18,3 +18,12 @@ foreach(name ${EMU_TESTS})
     add_dependencies(${t} rins-emu)
   endif()
 endforeach()
+# The damaged-recording corpus (damage/manifest.csv, >= 80 variants): every variant detected,
+# counted and reported with its documented exit status (damage/damage_corpus.py).
+if(TARGET rins-emu)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  add_test(NAME emulator_damage_corpus
+           COMMAND sh -c "d=$(mktemp -d) && ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/damage/damage_corpus.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml ${CMAKE_CURRENT_SOURCE_DIR}/damage/manifest.csv $d; rc=$?; rm -rf $d; exit $rc")
+  set_tests_properties(emulator_damage_corpus PROPERTIES LABELS fast TIMEOUT 600
+                       ENVIRONMENT "ASAN_OPTIONS=abort_on_error=1")
+endif()

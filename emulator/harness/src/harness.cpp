@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 
@@ -41,11 +42,13 @@ app::FirmwareConfig make_firmware_config(const Scenario& s, double fog_lsb, doub
   c.front_end.max_fog_counts_per_sample = static_cast<std::int32_t>(std::min(max_fog, 2147483647.0));
   const double step_rev = s.board.gimbal_rate_range_dps / 360.0 * (ts + 1.0 / s.board.encoder_rate_hz);
   c.front_end.max_encoder_step = static_cast<std::uint32_t>(std::min(step_rev * 4294967296.0, 4294967295.0));
-  // Stuck FOG: with white noise of sigma >= 2 counts per sample, 400 equal counts in a row (100 ms)
-  // have a probability below 0.2^400; with less noise a steady rate can hold a count: no detection.
+  // Stuck FOG: the FOG's angle random walk (sigma counts per sample) moves the quantizer's carried
+  // remainder out of one count within L samples with a probability of 1 - exp(-pi^2 sigma^2 L / 2);
+  // L = 60 / sigma^2 leaves e^-296 (at least 100 ms). Below 0.01 counts per sample: no detection.
   const double arw_rad_rts = s.noise.gyro_arw_dpsh * units::kDpsh_radps;  // rad/sqrt(s)
   const double sigma_counts = arw_rad_rts * std::sqrt(ts) / fog_lsb;
-  c.front_end.fog_stuck_samples = sigma_counts >= 2.0 ? 400 : 0;
+  c.front_end.fog_stuck_samples =
+      sigma_counts >= 0.01 ? static_cast<std::int32_t>(std::max(400.0, std::ceil(60.0 / (sigma_counts * sigma_counts)))) : 0;
   c.lat_rad = s.site.lat_deg * units::kDeg_rad;
   c.lon_rad = s.site.lon_deg * units::kDeg_rad;
   c.h_m = s.site.height_m;
@@ -242,9 +245,11 @@ Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
   duration_s_ = o.duration_s > 0.0 ? o.duration_s : s.total_duration_s() + (path && o.selfcal ? 1.0 : 0.0);
   if (o.duration_s == 0.0 && !(s.total_duration_s() > 0.0))
     throw HarnessInputError(s.source + ": zero-length scenario (no alignment, no path): nothing to run");
-  if (!(duration_s_ >= kMinRunDurationS) || duration_s_ > kMaxRunDurationS)
-    throw HarnessInputError("duration " + std::to_string(duration_s_) + " s: must be " + std::to_string(kMinRunDurationS) +
-                            " .. " + std::to_string(kMaxRunDurationS) + " s");
+  if (!(duration_s_ >= kMinRunDurationS) || duration_s_ > kMaxRunDurationS) {
+    char msg[160];
+    std::snprintf(msg, sizeof msg, "duration %g s: must be %g .. %g s", duration_s_, kMinRunDurationS, kMaxRunDurationS);
+    throw HarnessInputError(msg);
+  }
 }
 
 Harness::~Harness() = default;
@@ -323,7 +328,7 @@ void Harness::boot() {
     try {
       B.rec = std::make_unique<RecordingReader>(opt_.recording);
     } catch (const RecordingError& e) {
-      throw HarnessInputError(opt_.recording + ": " + e.what() + " (offset " + std::to_string(e.offset()) + ")");
+      throw HarnessInputError(e.what());  // names the file and the offset
     }
     const rec::FileHeader& h = B.rec->header();
     if (h.frame_rate_hz != 4000u || h.nav_rate_hz != 200u)
@@ -331,6 +336,11 @@ void Harness::boot() {
                               ", nav_rate_hz " + std::to_string(h.nav_rate_hz) +
                               ": the firmware runs 4000 Hz frames and 200 Hz cycles");
     cfg = make_firmware_config(s_, h.fog_lsb_rad, h.piga_lsb_mps, h.piga_counter_bits, h.fog_delay_s, opt_.rate_hz);
+    io::FrontEnd probe;
+    if (!probe.configure(cfg.front_end))
+      throw HarnessInputError(opt_.recording + ": offset 0: header fields fog_delay_s " + std::to_string(h.fog_delay_s) +
+                              " s / piga_counter_bits " + std::to_string(h.piga_counter_bits) +
+                              ": outside the firmware front end's range (delay <= 32 samples)");
     B.src = std::make_unique<hal_emu::FrameSourceRef<RecordingReader>>(*B.rec);
   } else {
     GeneratorOptions go;

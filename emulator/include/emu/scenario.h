@@ -71,9 +71,9 @@ struct Board {
   double frame_rate_hz = 4000.0;    // FPGA latch rate
   double nav_rate_hz = 200.0;       // navigation interrupt rate (frame_rate_hz / nav_rate_hz integer)
   // Sensor ranges: the firmware's per-sample plausibility limits (docs/firmware.md "Front end").
-  double fog_range_dps = 1000.0;         // FOG rate range, deg/s
-  double piga_range_g = 30.0;            // PIGA specific-force range, g
-  double gimbal_rate_range_dps = 200.0;  // highest gimbal axis rate, deg/s
+  double fog_range_dps = 2000.0;          // FOG rate range, deg/s
+  double piga_range_g = 30.0;             // PIGA specific-force range, g
+  double gimbal_rate_range_dps = 1000.0;  // highest gimbal axis rate, deg/s (the [path] rate_dps limit)
   int outer_axis = 0;               // outer gimbal axis in the base frame: 0 = base x (East), 1 = base y (North)
   // Orientation of the base (marble) in ENU, docs/conventions.md Euler angles: C_t_n =
   // Rz(-heading) Rx(pitch) Ry(roll). Default 0: base x East, y North, z Up.
