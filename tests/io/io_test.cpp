@@ -376,12 +376,16 @@ class ReorderedSource final : public hal_emu::FrameSource {
     ++pos_;
     return true;
   }
-  // Rewrites the seq of source frame n (seq and seq_tail, check word recomputed).
-  void set_seq(std::uint64_t n, std::uint16_t seq) {
+  // Edits source frame n (check word recomputed).
+  template <class F>
+  void edit(std::uint64_t n, F fn) {
     FpgaFrame f;
     ASSERT_EQ(decode_frame(frames_[n].data(), &f), FrameDecode::kOk);
-    f.seq = f.seq_tail = seq;
+    fn(f);
     encode_frame(f, frames_[n].data());
+  }
+  void set_seq(std::uint64_t n, std::uint16_t seq) {
+    edit(n, [seq](FpgaFrame& f) { f.seq = f.seq_tail = seq; });
   }
 
  private:
@@ -516,4 +520,57 @@ TEST(LatchReader, ForwardJumpNeedsAConsecutiveRun) {
   EXPECT_GE(rc.frames_accepted, kFrames - 64);  // the resync run's frames are kept
   EXPECT_NEAR(rc.fault[io::kFaultForwardJump].first_cycle, 150.0, 2.0);
   d.expect_recovered(200);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Front-end plausibility: limits from the sensor ranges, stuck FOG channel.
+TEST(FrontEnd, FogCountAboveTheRangeIsHeldCountedAndFlagged) {
+  Damaged d(identity(kFrames));
+  io::FrontEndConfig fc = d.c.fe.config();
+  fc.max_fog_counts_per_sample = 100000;  // the synthetic stream stays below 17,000 counts
+  ASSERT_TRUE(d.c.fe.configure(fc));
+  for (std::uint64_t n = 3000; n < 3010; ++n)
+    d.src->edit(n, [](FpgaFrame& f) { f.fog_counts[1] = 2147483647; });
+  d.c.run(static_cast<int>(kFrames / 20));
+  EXPECT_EQ(d.c.fe.counters().fog_implausible_samples, 10u);
+  EXPECT_EQ(d.c.fe.counters().fog_invalid_samples, 0u);
+  int flagged = 0;
+  for (const auto& cy : d.c.out)
+    for (const auto& smp : cy.s) {
+      EXPECT_LT(std::abs(smp.fog_counts[1]), 100000);  // held at the last good count
+      if (smp.flags & io::kSampleImplausible) ++flagged;
+    }
+  EXPECT_EQ(flagged, 10);
+  EXPECT_EQ(d.invalid_cycles(), 1);  // 10 bridged samples in one cycle (> 4)
+}
+
+TEST(FrontEnd, StuckFogChannelIsDetectedAfterItsWindow) {
+  Damaged d(identity(kFrames));
+  io::FrontEndConfig fc = d.c.fe.config();
+  fc.fog_stuck_samples = 50;
+  ASSERT_TRUE(d.c.fe.configure(fc));
+  for (std::uint64_t n = 4000; n < 4200; ++n) d.src->edit(n, [](FpgaFrame& f) { f.fog_counts[0] = 1234; });
+  d.c.run(static_cast<int>(kFrames / 20));
+  EXPECT_EQ(d.c.fe.counters().fog_stuck_samples, 151u);  // samples 50..200 of the run
+}
+
+TEST(FrontEnd, EncoderStepAboveTheRateRangeKeepsTheLastPlausibleAngle) {
+  Damaged d(identity(kFrames));
+  io::FrontEndConfig fc = d.c.fe.config();
+  fc.max_encoder_step = 1u << 20;  // 8.8e-2 deg per sample
+  ASSERT_TRUE(d.c.fe.configure(fc));
+  std::uint32_t before = 0;
+  d.src->edit(4999, [&before](FpgaFrame& f) { before = f.enc_outer; });
+  d.src->edit(5000, [](FpgaFrame& f) { f.enc_outer += 1u << 30; });
+  d.c.run(static_cast<int>(kFrames / 20));
+  EXPECT_EQ(d.c.fe.counters().encoder_implausible_samples, 1u);
+  bool seen = false;
+  for (const auto& cy : d.c.out)
+    for (const auto& smp : cy.s)
+      if (smp.flags & io::kSampleImplausible) {
+        seen = true;
+        EXPECT_EQ(smp.enc_outer, before);
+        EXPECT_TRUE(smp.flags & io::kSampleEncoderStale);
+      }
+  EXPECT_TRUE(seen);
 }
