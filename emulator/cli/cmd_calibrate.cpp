@@ -50,6 +50,7 @@ void run(const CalibrateArgs& a) {
   o.passes = a.passes;
   std::vector<std::uint8_t> flash_out;
   RunResult r;
+  std::string damage;
   const auto t0 = std::chrono::steady_clock::now();
   try {
     // --flash: checked (and loaded) before any work, so a bad FILE ends with exit 2 and nothing written.
@@ -64,6 +65,7 @@ void run(const CalibrateArgs& a) {
     h.require_result();
     r = h.result();
     flash_out = h.flash();
+    damage = h.input_damage();
   } catch (const HarnessInputError& e) {
     throw cli::InputError(e.what());
   }
@@ -92,6 +94,7 @@ void run(const CalibrateArgs& a) {
     std::printf("calibrate: note: one pass from nominal parameters: the linearisation about the "
                 "uncalibrated start leaves some estimates several sigma off (docs/calibration-results.md); "
                 "use --passes 2, or calibrate again from the stored set (--flash)\n");
+  if (!damage.empty()) throw cli::DamagedInput(a.out + ": the calibration completed on damaged input: " + damage);
 }
 
 void setup(CLI::App& sub) {

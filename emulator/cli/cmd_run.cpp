@@ -135,31 +135,6 @@ class OutFile {
   std::FILE* f_ = nullptr;
 };
 
-// One line naming every count that shows damaged input (recording damage, reader faults, missing
-// frames, front-end plausibility), or "" for clean input.
-std::string damage_summary(const app::Firmware& fw, std::size_t recording_damage) {
-  const io::ReaderCounters& r = fw.reader().counters();
-  const io::FrontEndCounters& e = fw.front_end().counters();
-  std::string out;
-  const auto add = [&out](const char* name, unsigned long long n) {
-    if (n == 0u) return;
-    out += (out.empty() ? "" : ", ") + std::string(name) + " " + std::to_string(n);
-  };
-  add("damaged recording ranges", recording_damage);
-  for (int k = 0; k < io::kReaderFaultKinds; ++k) add(io::reader_fault_name(k), r.fault[k].count);
-  add("missing frames", r.missing);
-  add("fog_invalid_samples", e.fog_invalid_samples);
-  add("fog_implausible_samples", e.fog_implausible_samples);
-  add("fog_stuck_samples", e.fog_stuck_samples);
-  add("encoder_implausible_samples", e.encoder_implausible_samples);
-  add("piga_overrange_samples", e.piga_overrange_samples);
-  add("pulse_ambiguous", e.pulse_ambiguous);
-  add("counter_upper_bits", e.counter_upper_bits);
-  if (out.empty()) return out;
-  return out + "; " + std::to_string(fw.counters().invalid_cycles) + " of " + std::to_string(fw.counters().cycles) +
-         " cycles invalid";
-}
-
 void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::EmuBoard& b, double wall_s,
                     const app::SelfCalibration* sc, std::size_t recording_damage, bool damaged) {
   OutFile out(path);
@@ -300,7 +275,7 @@ class RunFiles final : public HarnessObserver {
                        "%u overruns, %u invalid cycles, wall %.2f s\n",
                  fw.time_s(), board.clock().now_s(), fw.counters().cycles, fw.counters().isr_cycles_max / 456.0,
                  fw.counters().overrun_late + fw.counters().overrun_long, fw.counters().invalid_cycles, wall_);
-    damage_ = damage_summary(fw, h_.recording_damage_count());
+    damage_ = input_damage_summary(fw, h_.recording_damage_count());
     if (!damage_.empty()) std::fprintf(log_, "t=%.3f input damaged: %s\n", fw.time_s(), damage_.c_str());
     nav_ = log_ = nullptr;
     nav_file_->commit();

@@ -254,6 +254,31 @@ Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
 
 Harness::~Harness() = default;
 
+// One line naming every count that shows damaged input (recording damage, reader faults, missing
+// frames, front-end plausibility), or "" for clean input.
+std::string input_damage_summary(const app::Firmware& fw, std::size_t recording_damage) {
+  const io::ReaderCounters& r = fw.reader().counters();
+  const io::FrontEndCounters& e = fw.front_end().counters();
+  std::string out;
+  const auto add = [&out](const char* name, unsigned long long n) {
+    if (n == 0u) return;
+    out += (out.empty() ? "" : ", ") + std::string(name) + " " + std::to_string(n);
+  };
+  add("damaged recording ranges", recording_damage);
+  for (int k = 0; k < io::kReaderFaultKinds; ++k) add(io::reader_fault_name(k), r.fault[k].count);
+  add("missing frames", r.missing);
+  add("fog_invalid_samples", e.fog_invalid_samples);
+  add("fog_implausible_samples", e.fog_implausible_samples);
+  add("fog_stuck_samples", e.fog_stuck_samples);
+  add("encoder_implausible_samples", e.encoder_implausible_samples);
+  add("piga_overrange_samples", e.piga_overrange_samples);
+  add("pulse_ambiguous", e.pulse_ambiguous);
+  add("counter_upper_bits", e.counter_upper_bits);
+  if (out.empty()) return out;
+  return out + "; " + std::to_string(fw.counters().invalid_cycles) + " of " + std::to_string(fw.counters().cycles) +
+         " cycles invalid";
+}
+
 std::size_t Harness::recording_damage_count() const {
   return bb_ && bb_->rec ? bb_->rec->damage().size() : 0u;
 }
@@ -466,6 +491,8 @@ void Harness::end_boot() {
   last_time_s_ = processor().time_s();
   finish_boot_result();
   if (bb_) {
+    const std::string d = input_damage_summary(*bb_->fw, recording_damage_count());
+    if (!d.empty()) damage_ = d;
     flash_ = bb_->board->flash().raw();
     bb_.reset();
   } else {

@@ -58,6 +58,10 @@ struct HarnessOptions {
   bool path_after_alignment = true;
 };
 
+// One line naming every count that shows damaged input (recording damage ranges, latch reader faults,
+// missing frames, front-end plausibility) and the invalid cycles, or "" for clean input.
+std::string input_damage_summary(const app::Firmware& fw, std::size_t recording_damage);
+
 // Flash geometry of the emulated board (hal_emu::BoardConfig defaults).
 hal_emu::EmuFlash make_board_flash();
 
@@ -105,6 +109,8 @@ class Harness {
   const TruthModel* truth() const;   // generator input only
   // Damaged byte ranges the current boot's recording reader found so far (0 without a recording).
   std::size_t recording_damage_count() const;
+  // input_damage_summary of the last ended boot whose input was damaged ("" when every boot was clean).
+  const std::string& input_damage() const { return damage_; }
   double boot_duration_s() const { return duration_s_; }
   const std::vector<std::uint8_t>& flash() const { return flash_; }
 
@@ -131,6 +137,7 @@ class Harness {
   app::FirmwareConfig fw_cfg_;
   app::SelfCalConfig sc_cfg_;
   double duration_s_ = 0.0;
+  std::string damage_;
   std::vector<std::uint8_t> flash_;
   std::unique_ptr<BoardBoot> bb_;
   std::unique_ptr<LogBoot> lb_;
