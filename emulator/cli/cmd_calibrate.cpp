@@ -49,6 +49,7 @@ void run(const CalibrateArgs& a) {
   o.passes = cli::parse_passes(a.passes);
   std::vector<std::uint8_t> flash_out;
   RunResult r;
+  std::string damage;
   const auto t0 = std::chrono::steady_clock::now();
   try {
     // --flash: checked (and loaded) before any work, so a bad FILE ends with exit 2 and nothing written.
@@ -63,6 +64,7 @@ void run(const CalibrateArgs& a) {
     h.require_result();
     r = h.result();
     flash_out = h.flash();
+    damage = h.input_damage();
   } catch (const HarnessInputError& e) {
     throw cli::InputError(e.what());
   }
@@ -88,6 +90,7 @@ void run(const CalibrateArgs& a) {
                 r.diag.gated, r.diag.recoveries, a.out.c_str(), r.has_truth ? ",truth.json" : "",
                 a.flash.empty() ? "" : (" and " + a.flash).c_str(), wall);
   if (r.passes == 1 && !r.calibrated_start) std::fprintf(stderr, "calibrate: warning: %s\n", kNominalStartWarning);
+  if (!damage.empty()) throw cli::DamagedInput(a.out + ": the calibration completed on damaged input: " + damage);
 }
 
 void setup(CLI::App& sub) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 
@@ -31,10 +32,23 @@ app::FirmwareConfig make_firmware_config(const Scenario& s, double fog_lsb, doub
   c.front_end.fog_lsb_rad = fog_lsb;
   for (double& l : c.front_end.piga_lsb_mps) l = piga_lsb;
   c.front_end.fog_delay_samples = static_cast<int>(std::lround(fog_delay_s * frame_rate_hz));
-  // Plausibility bound: 30 g per sample, capped to half the counter range.
-  const double max_p = 30.0 * units::kG0_mps2 / frame_rate_hz / piga_lsb;
+  // Plausibility bounds from the sensor ranges: PIGA pulses per sample (capped to half the counter
+  // range), FOG counts per sample, encoder step per sample (a reading may be one encoder period old).
+  const double ts = 1.0 / frame_rate_hz;
+  const double max_p = s.board.piga_range_g * units::kG0_mps2 * ts / piga_lsb;
   const double half = std::ldexp(1.0, bits - 1) - 1.0;
   c.front_end.max_pulses_per_sample = static_cast<std::int32_t>(std::min(max_p, half));
+  const double max_fog = s.board.fog_range_dps * units::kDeg_rad * ts / fog_lsb;
+  c.front_end.max_fog_counts_per_sample = static_cast<std::int32_t>(std::min(max_fog, 2147483647.0));
+  const double step_rev = s.board.gimbal_rate_range_dps / 360.0 * (ts + 1.0 / s.board.encoder_rate_hz);
+  c.front_end.max_encoder_step = static_cast<std::uint32_t>(std::min(step_rev * 4294967296.0, 4294967295.0));
+  // Stuck FOG: the FOG's angle random walk (sigma counts per sample) moves the quantizer's carried
+  // remainder out of one count within L samples with a probability of 1 - exp(-pi^2 sigma^2 L / 2);
+  // L = 60 / sigma^2 leaves e^-296 (at least 100 ms). Below 0.01 counts per sample: no detection.
+  const double arw_rad_rts = s.noise.gyro_arw_dpsh * units::kDpsh_radps;  // rad/sqrt(s)
+  const double sigma_counts = arw_rad_rts * std::sqrt(ts) / fog_lsb;
+  c.front_end.fog_stuck_samples =
+      sigma_counts >= 0.01 ? static_cast<std::int32_t>(std::max(400.0, std::ceil(60.0 / (sigma_counts * sigma_counts)))) : 0;
   c.lat_rad = s.site.lat_deg * units::kDeg_rad;
   c.lon_rad = s.site.lon_deg * units::kDeg_rad;
   c.h_m = s.site.height_m;
@@ -240,6 +254,13 @@ Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
     }
     if (!(duration_s_ > 0.0)) throw HarnessInputError(o.recording + ": no frames");
   }
+  if (o.duration_s == 0.0 && o.recording.empty() && !(s.total_duration_s() > 0.0))
+    throw HarnessInputError(s.source + ": zero-length scenario (no alignment, no path): nothing to run");
+  if (!(duration_s_ >= kMinRunDurationS) || duration_s_ > kMaxRunDurationS) {
+    char msg[160];
+    std::snprintf(msg, sizeof msg, "duration %g s: must be %g .. %g s", duration_s_, kMinRunDurationS, kMaxRunDurationS);
+    throw HarnessInputError(msg);
+  }
 }
 
 double default_boot_duration_s(const Scenario& s, bool selfcal) {
@@ -247,6 +268,35 @@ double default_boot_duration_s(const Scenario& s, bool selfcal) {
 }
 
 Harness::~Harness() = default;
+
+// One line naming every count that shows damaged input (recording damage, reader faults, missing
+// frames, front-end plausibility), or "" for clean input.
+std::string input_damage_summary(const app::Firmware& fw, std::size_t recording_damage) {
+  const io::ReaderCounters& r = fw.reader().counters();
+  const io::FrontEndCounters& e = fw.front_end().counters();
+  std::string out;
+  const auto add = [&out](const char* name, unsigned long long n) {
+    if (n == 0u) return;
+    out += (out.empty() ? "" : ", ") + std::string(name) + " " + std::to_string(n);
+  };
+  add("damaged recording ranges", recording_damage);
+  for (int k = 0; k < io::kReaderFaultKinds; ++k) add(io::reader_fault_name(k), r.fault[k].count);
+  add("missing frames", r.missing);
+  add("fog_invalid_samples", e.fog_invalid_samples);
+  add("fog_implausible_samples", e.fog_implausible_samples);
+  add("fog_stuck_samples", e.fog_stuck_samples);
+  add("encoder_implausible_samples", e.encoder_implausible_samples);
+  add("piga_overrange_samples", e.piga_overrange_samples);
+  add("pulse_ambiguous", e.pulse_ambiguous);
+  add("counter_upper_bits", e.counter_upper_bits);
+  if (out.empty()) return out;
+  return out + "; " + std::to_string(fw.counters().invalid_cycles) + " of " + std::to_string(fw.counters().cycles) +
+         " cycles invalid";
+}
+
+std::size_t Harness::recording_damage_count() const {
+  return bb_ && bb_->rec ? bb_->rec->damage().size() : 0u;
+}
 
 app::Firmware* Harness::firmware() { return bb_ ? bb_->fw.get() : nullptr; }
 hal_emu::EmuBoard* Harness::board() { return bb_ ? bb_->board.get() : nullptr; }
@@ -319,10 +369,19 @@ void Harness::boot() {
     try {
       B.rec = std::make_unique<RecordingReader>(opt_.recording);
     } catch (const RecordingError& e) {
-      throw HarnessInputError(opt_.recording + ": " + e.what() + " (offset " + std::to_string(e.offset()) + ")");
+      throw HarnessInputError(e.what());  // names the file and the offset
     }
     const rec::FileHeader& h = B.rec->header();
+    if (h.frame_rate_hz != 4000u || h.nav_rate_hz != 200u)
+      throw HarnessInputError(opt_.recording + ": offset 0: header frame_rate_hz " + std::to_string(h.frame_rate_hz) +
+                              ", nav_rate_hz " + std::to_string(h.nav_rate_hz) +
+                              ": the firmware runs 4000 Hz frames and 200 Hz cycles");
     cfg = make_firmware_config(s_, h.fog_lsb_rad, h.piga_lsb_mps, h.piga_counter_bits, h.fog_delay_s, opt_.rate_hz);
+    io::FrontEnd probe;
+    if (!probe.configure(cfg.front_end))
+      throw HarnessInputError(opt_.recording + ": offset 0: header fields fog_delay_s " + std::to_string(h.fog_delay_s) +
+                              " s / piga_counter_bits " + std::to_string(h.piga_counter_bits) +
+                              ": outside the firmware front end's range (delay <= 32 samples)");
     B.src = std::make_unique<hal_emu::FrameSourceRef<RecordingReader>>(*B.rec);
   } else {
     GeneratorOptions go;
@@ -466,6 +525,8 @@ void Harness::end_boot() {
   last_time_s_ = processor().time_s();
   finish_boot_result();
   if (bb_) {
+    const std::string d = input_damage_summary(*bb_->fw, recording_damage_count());
+    if (!d.empty()) damage_ = d;
     flash_ = bb_->board->flash().raw();
     bb_.reset();
   } else {

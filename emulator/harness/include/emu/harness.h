@@ -26,6 +26,11 @@
 
 namespace rins::emu {
 
+// Boot durations the harness accepts: at least one 5 ms cycle, at most 1e7 s (116 days: the
+// firmware's 32-bit cycle counters hold 248 days at 200 Hz).
+constexpr double kMinRunDurationS = 0.005;
+constexpr double kMaxRunDurationS = 1e7;
+
 // Bad input (file, field or option named in the message): the CLI maps it to exit status 2.
 struct HarnessInputError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -58,6 +63,10 @@ struct HarnessOptions {
 // A boot's default length: the scenario's timeline, + 1 s with a rotation path and the
 // self-calibration so the path closes inside the boot. rins-emu generate writes recordings this long.
 double default_boot_duration_s(const Scenario& s, bool selfcal);
+
+// One line naming every count that shows damaged input (recording damage ranges, latch reader faults,
+// missing frames, front-end plausibility) and the invalid cycles, or "" for clean input.
+std::string input_damage_summary(const app::Firmware& fw, std::size_t recording_damage);
 
 // Flash geometry of the emulated board (hal_emu::BoardConfig defaults).
 hal_emu::EmuFlash make_board_flash();
@@ -104,6 +113,10 @@ class Harness {
   const app::CycleProcessor& processor() const;
   const app::SelfCalibration* selfcal() const;
   const TruthModel* truth() const;   // generator input only
+  // Damaged byte ranges the current boot's recording reader found so far (0 without a recording).
+  std::size_t recording_damage_count() const;
+  // input_damage_summary of the last ended boot whose input was damaged ("" when every boot was clean).
+  const std::string& input_damage() const { return damage_; }
   double boot_duration_s() const { return duration_s_; }
   const std::vector<std::uint8_t>& flash() const { return flash_; }
 
@@ -131,6 +144,7 @@ class Harness {
   app::FirmwareConfig fw_cfg_;
   app::SelfCalConfig sc_cfg_;
   double duration_s_ = 0.0;
+  std::string damage_;
   std::vector<std::uint8_t> flash_;
   std::unique_ptr<BoardBoot> bb_;
   std::unique_ptr<LogBoot> lb_;
