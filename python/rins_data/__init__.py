@@ -279,20 +279,29 @@ def read_nav(path):
 
 def read_counters(path):
     """counters.json ("rins-run-counters/1"): one row per counter: section, counter, value (lists
-    such as front_end.piga_pulses give one row per axis, counter 'piga_pulses.x'). The top-level
+    such as front_end.piga_pulses give one row per axis, counter 'piga_pulses.x'; nested objects
+    such as reader_faults.duplicate give 'duplicate.count', ...; booleans are 0/1). The top-level
     final_mode and path_fault are rows of section ''."""
     doc = _load_json(path, ("rins-run-counters/1",))
     rows = []
     for key in ("final_mode", "path_fault"):
         rows.append({"section": "", "counter": key, "value": _get(doc, path, key, (str, int))})
-    for section in ("loop", "reader", "front_end", "scheduler", "selfcal", "board"):
+    for section in ("input", "loop", "reader", "reader_faults", "front_end", "scheduler", "selfcal", "board"):
         if section not in doc:
             if section == "selfcal":
                 continue  # rins-emu run --no-selfcal
             raise RinsDataError("%s: section '%s' missing" % (path, section))
         block = _get(doc, path, section, dict)
+        items = []
         for k, v in block.items():
-            if isinstance(v, list):
+            if isinstance(v, dict):
+                items += [("%s.%s" % (k, k2), v2) for k2, v2 in v.items()]
+            else:
+                items.append((k, v))
+        for k, v in items:
+            if isinstance(v, bool):
+                rows.append({"section": section, "counter": k, "value": int(v)})
+            elif isinstance(v, list):
                 for ax, x in zip("xyz", v):
                     rows.append({"section": section, "counter": "%s.%s" % (k, ax), "value": x})
             elif isinstance(v, (int, float)):

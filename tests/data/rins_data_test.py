@@ -148,8 +148,11 @@ class Counters(unittest.TestCase):
     def test_counters(self):
         t = rd.read_counters(o("run", "counters.json"))
         doc = load("run/counters.json")
-        # final_mode, path_fault, one row per counter; the two 3-axis lists give 3 rows each
-        n = 2 + sum(len(v) for v in doc.values() if isinstance(v, dict)) + 2 * 2
+        # final_mode, path_fault, one row per counter; the two 3-axis lists give 3 rows each, the
+        # reader fault kinds 3 (count, first_s, last_s)
+        leaves = lambda d: sum(leaves(v) if isinstance(v, dict) else 1 for v in d.values())
+        n = 2 + sum(leaves(v) for v in doc.values() if isinstance(v, dict)) + 2 * 2
+        self.assertEqual(t.row("counter", "duplicate.count")["value"], doc["reader_faults"]["duplicate"]["count"])
         self.assertEqual(len(t), n)
         self.assertEqual(t.row("counter", "frames_accepted")["value"], doc["reader"]["frames_accepted"])
         self.assertEqual(t.row("counter", "fog_counts.z")["value"], doc["front_end"]["fog_counts"][2])
