@@ -10,6 +10,14 @@ option(RINS_BUILD_TESTS "Build the unit and system tests" ON)
 option(RINS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(RINS_BUILD_HOST_TOOLS "Build emulator and host tools (off for bare-metal targets)" ON)
 option(RINS_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# Boards built for development accept the public development link key (docs/firmware.md "Link
+# service"); the emulated board (rins-emu) is one. Off by default for cross-compiled target images.
+if(CMAKE_CROSSCOMPILING)
+  set(RINS_DEVELOPMENT_BOARD_DEFAULT OFF)
+else()
+  set(RINS_DEVELOPMENT_BOARD_DEFAULT ON)
+endif()
+option(RINS_DEVELOPMENT_BOARD "Boards of this build accept the public development link key" ${RINS_DEVELOPMENT_BOARD_DEFAULT})
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(RinsFirmware)

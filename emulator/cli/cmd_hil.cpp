@@ -32,7 +32,7 @@
 #include "emu/flash_file.h"
 #include "emu/harness.h"
 #include "emu/scenario.h"
-#include "link/sha256.h"
+#include "link/dev_key.h"
 
 namespace {
 
@@ -45,15 +45,14 @@ void on_signal(int) { g_stop = 1; }
 struct HilArgs {
   std::string scenario, listen = "127.0.0.1:5760", key_file, model, flash_file;
   std::uint64_t seed = 0;
-  bool have_seed = false, realtime = false, autostart = false;
+  bool have_seed = false, realtime = false, autostart = false, dev_key_remote = false;
   std::uint32_t board_id = 0xE0B0A4D1u;
 };
 
 std::vector<std::uint8_t> load_key(const std::string& path) {
-  if (path.empty()) {  // the development key rins uses by default (host/src/client.cpp)
-    static const char kText[] = "rins development link key v1";
-    std::vector<std::uint8_t> k(32);
-    link::Sha256::hash(kText, sizeof kText - 1, k.data());
+  if (path.empty()) {  // the development key rins uses by default (link/dev_key.h)
+    std::vector<std::uint8_t> k(link::kDevKeyBytes);
+    link::development_key(k.data());
     return k;
   }
   std::ifstream f(path, std::ios::binary);
@@ -118,6 +117,7 @@ class Bridge {
     h_.boot();
     reported_boot_ = false;
     last_cal_ = link::CalState::kNone;
+    mark_writes_ = 0;
   }
   void reboot() {
     h_.end_boot();
@@ -133,6 +133,12 @@ class Bridge {
       reported_boot_ = true;
       std::fprintf(stderr, "hil: boot %d: firmware %s (%s)\n", h_.boots_started(),
                    version_text(l->slots().running_version()).c_str(), app::boot_outcome_name(l->boot_outcome()));
+    }
+    if (l->counters().counter_mark_writes != mark_writes_) {
+      // The replay mark is written rarely (docs/protocol.md section 4): the file follows at once, so a
+      // killed tool (the emulated power cut) never forgets a mark the board already relied on.
+      mark_writes_ = l->counters().counter_mark_writes;
+      save_if_changed(true);
     }
     if (l->cal_state() != last_cal_) {
       last_cal_ = l->cal_state();
@@ -162,6 +168,7 @@ class Bridge {
   Harness& h_;
   std::string flash_file_;
   bool reported_boot_ = false;
+  std::uint32_t mark_writes_ = 0;
   link::CalState last_cal_ = link::CalState::kNone;
   std::uint64_t saved_ops_ = 0;
   int saved_boot_ = 0;
@@ -187,6 +194,18 @@ void run(const HilArgs& a) {
   o.link = true;
   o.path_after_alignment = a.autostart;
   const std::vector<std::uint8_t> key = load_key(a.key_file);
+  if (link::is_development_key(key.data(), key.size())) {
+    // The public key authenticates nothing: only on this host unless asked for explicitly.
+    const std::string host = a.listen.substr(0, a.listen.rfind(':'));
+    if (host.rfind("127.", 0) != 0 && !a.dev_key_remote)
+      throw cli::InputError("--listen " + a.listen +
+                            ": refusing a non-loopback address with the public development key "
+                            "(give the board its own key with --key FILE, or --allow-dev-key-remote)");
+    std::fprintf(stderr,
+                 "hil: WARNING: the board uses the public development link key%s: anyone who can reach it "
+                 "can command it and flash it (--key FILE for a board key)\n",
+                 host.rfind("127.", 0) != 0 ? " on a non-loopback address" : "");
+  }
   std::memcpy(o.link_cfg.key, key.data(), key.size());
   o.link_cfg.key_len = key.size();
   o.link_cfg.board_id = a.board_id;
@@ -305,7 +324,12 @@ void setup(CLI::App& sub) {
   sub.add_flag("--realtime", a->realtime,
                "pace board time to the wall clock, connected or not (default: emulated time, as fast as possible "
                "while a host is connected, standing still otherwise)");
-  sub.add_option("--key", a->key_file, "MAC key file (32-64 raw bytes or hex); default: the development key");
+  sub.add_option("--key", a->key_file,
+                 "the board's key (the factory-provisioned key; 32-64 raw bytes or hex, rins keygen); default: the "
+                 "public development key (warned about; loopback only)");
+  sub.add_flag("--allow-dev-key-remote", a->dev_key_remote,
+               "listen on a non-loopback address even with the public development key (anyone on the network "
+               "can then command the board)");
   sub.add_option("--model", a->model, "paper | traditional: overrides the scenario's [filter] model");
   sub.add_option("--board-id", a->board_id, "board id the MAC tags are bound to")->capture_default_str();
   sub.add_flag("--autostart", a->autostart,

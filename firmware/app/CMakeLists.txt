@@ -8,3 +8,5 @@ target_include_directories(rins_app PUBLIC ${PROJECT_SOURCE_DIR}/firmware)
 # rins_link: the board link the firmware serves (link_service.h).
 target_link_libraries(rins_app PUBLIC rins_io rins_nav rins_calib rins_hal rins_link rins_fw_common)
 rins_firmware_target(rins_app)
+# A board of a development build accepts the public development link key (link_service.cpp).
+target_compile_definitions(rins_app PRIVATE RINS_DEVELOPMENT_BOARD=$<BOOL:${RINS_DEVELOPMENT_BOARD}>)

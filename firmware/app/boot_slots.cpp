@@ -31,8 +31,11 @@ const char* boot_outcome_name(BootOutcome o) {
   return "?";
 }
 
-BootSlots::BootSlots(hal::Flash& flash, const FlashLayout& layout)
-    : flash_(flash), layout_(layout), log_(flash, layout.boot_sector, kBootMagic) {}
+BootSlots::BootSlots(hal::Flash& flash, const FlashLayout& layout, const std::uint8_t* key, std::size_t key_len)
+    : flash_(flash), layout_(layout), key_len_(key_len > link::kMaxAuthKeyBytes ? link::kMaxAuthKeyBytes : key_len),
+      log_(flash, layout.boot_sector, kBootMagic) {
+  for (std::size_t i = 0; i < sizeof key_; ++i) key_[i] = i < key_len_ ? key[i] : 0u;
+}
 
 std::uint32_t BootSlots::slot_base(int slot) const {
   return layout_.slot_sector[slot == 1 ? 1 : 0] * flash_.sector_size();
@@ -55,22 +58,27 @@ bool BootSlots::save_state() {
 
 bool BootSlots::verify(int slot, link::ImageHeader* h) {
   if (slot < 0 || slot > 1 || layout_.slot_sectors == 0u) return false;
-  std::uint8_t hdr[link::kImageFileHeaderBytes];
+  std::uint8_t hdr[kSlotTagOffset + link::kImageTagBytes];
   const std::uint32_t base = slot_base(slot);
   if (flash_.read(base, hdr, sizeof hdr) != hal::FlashStatus::kOk) return false;
   if (!link::decode_image_file_header(hdr, sizeof hdr, h)) return false;
   if (h->image_bytes == 0u || h->image_bytes > slot_capacity()) return false;
   link::Sha256 sha;
+  link::ImageMac mac(key_, key_len_, *h);
   std::uint8_t buf[256];
   // Bounded: slot_capacity / 256 reads.
   for (std::uint32_t off = 0; off < h->image_bytes; off += sizeof buf) {
     const std::uint32_t n = h->image_bytes - off < sizeof buf ? h->image_bytes - off : static_cast<std::uint32_t>(sizeof buf);
     if (flash_.read(base + kSlotBodyOffset + off, buf, n) != hal::FlashStatus::kOk) return false;
     sha.update(buf, n);
+    mac.update(buf, n);
   }
   std::uint8_t d[link::kSha256DigestBytes];
   sha.finish(d);
-  return link::equal_ct(d, h->digest, link::kSha256DigestBytes);
+  std::uint8_t tag[link::kImageTagBytes];
+  mac.finish(tag);
+  const bool digest_ok = link::equal_ct(d, h->digest, link::kSha256DigestBytes);
+  return link::equal_ct(tag, hdr + kSlotTagOffset, link::kImageTagBytes) && digest_ok;
 }
 
 BootOutcome BootSlots::boot(std::uint32_t builtin_version) {
@@ -167,10 +175,11 @@ bool BootSlots::stage_write(std::uint32_t offset, const std::uint8_t* data, std:
   return true;
 }
 
-bool BootSlots::stage_commit(const link::ImageHeader& h) {
+bool BootSlots::stage_commit(const link::ImageHeader& h, const std::uint8_t tag[link::kImageTagBytes]) {
   if (staging_ < 0 || staged_bytes_ != h.image_bytes) return false;
-  std::uint8_t hdr[link::kImageFileHeaderBytes];
-  if (link::encode_image_file_header(h, hdr) != sizeof hdr) return false;
+  std::uint8_t hdr[kSlotTagOffset + link::kImageTagBytes];
+  if (link::encode_image_file_header(h, hdr) != link::kImageFileHeaderBytes) return false;
+  for (std::size_t i = 0; i < link::kImageTagBytes; ++i) hdr[kSlotTagOffset + i] = tag[i];
   if (flash_.program(slot_base(staging_), hdr, sizeof hdr) != hal::FlashStatus::kOk) return false;
   link::ImageHeader back;
   if (!verify(staging_, &back)) return false;  // what the next boot will check, checked now

@@ -1,10 +1,12 @@
 // Firmware image slots and the boot decision (MCUboot-style, docs/firmware.md "Image slots").
 // Two image slots in flash; a slot: the 64-byte image file header (docs/protocol.md section 5:
-// ImageHeader + reserved + CRC-32) in its first page, the image body from byte kSlotBodyOffset on.
+// ImageHeader + reserved + CRC-32) and the 32-byte image MAC in its first page, the image body from
+// byte kSlotBodyOffset on. An image is verified by header CRC, size, SHA-256 of the body and its MAC
+// (HMAC-SHA256 under the board key, link::ImageMac): one made without the board's key never boots.
 // The boot state (a FlashLog record) names the active (confirmed) slot, a pending slot (committed by
 // an update, to be tried at the next boot) and a trial slot (booted once, not yet confirmed).
 // At boot:
-//   pending slot  -> verify (header CRC, size, SHA-256 of the body): good -> boot it as a trial;
+//   pending slot  -> verify (header CRC, size, SHA-256, MAC): good -> boot it as a trial;
 //                    bad -> never booted, the pending mark is dropped (rejected), the old image runs
 //   trial slot    -> the previous boot of it never confirmed itself: roll back to the active slot
 //   otherwise     -> the active slot (verified again; a corrupt one falls back to the built-in image)
@@ -19,12 +21,14 @@
 
 #include "app/flash_log.h"
 #include "hal/hal.h"
+#include "link/auth.h"
 #include "link/messages.h"
 
 namespace rins {
 namespace app {
 
-constexpr std::uint32_t kSlotBodyOffset = 256;  // header page, then the body
+constexpr std::uint32_t kSlotBodyOffset = 256;  // header page (file header, image MAC), then the body
+constexpr std::uint32_t kSlotTagOffset = 64;    // the image MAC, after the file header
 constexpr std::uint8_t kNoSlot = 0xFFu;
 
 // Sectors of the flash (docs/firmware.md "Flash layout").
@@ -47,7 +51,8 @@ struct BootCounters {
 
 class BootSlots {
  public:
-  BootSlots(hal::Flash& flash, const FlashLayout& layout);
+  // key: the board key the image MAC is checked with (copied, at most link::kMaxAuthKeyBytes).
+  BootSlots(hal::Flash& flash, const FlashLayout& layout, const std::uint8_t* key, std::size_t key_len);
   // The boot decision; builtin_version: the version of the image in the part's boot region (used
   // when no slot image is active). Bounded: one SHA-256 over at most a slot.
   BootOutcome boot(std::uint32_t builtin_version);
@@ -61,10 +66,11 @@ class BootSlots {
   // trial not yet confirmed) or a flash error.
   bool stage_begin(const link::ImageHeader& h);
   bool stage_write(std::uint32_t offset, const std::uint8_t* data, std::size_t n);
-  // Writes the header page (the slot is complete only now) and marks the slot pending.
-  bool stage_commit(const link::ImageHeader& h);
+  // Writes the header page with the image MAC (the slot is complete only now), verifies the slot as
+  // boot() will and marks it pending.
+  bool stage_commit(const link::ImageHeader& h, const std::uint8_t tag[link::kImageTagBytes]);
   int staging_slot() const { return staging_; }
-  // Header and SHA-256 check of a slot (what boot() does before booting it).
+  // Header, SHA-256 and MAC check of a slot (what boot() does before booting it).
   bool verify(int slot, link::ImageHeader* h);
   const BootCounters& counters() const { return c_; }
 
@@ -76,6 +82,8 @@ class BootSlots {
   std::uint32_t slot_base(int slot) const;
   hal::Flash& flash_;
   FlashLayout layout_;
+  std::uint8_t key_[link::kMaxAuthKeyBytes];
+  std::size_t key_len_;
   FlashLog log_;
   State state_;
   std::uint8_t running_ = kNoSlot;

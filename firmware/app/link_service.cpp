@@ -7,6 +7,7 @@
 #include "app/firmware.h"
 #include "common/imu_params.h"
 #include "common/units.h"
+#include "link/dev_key.h"
 #include "nav/attitude.h"
 
 namespace rins {
@@ -15,6 +16,15 @@ namespace app {
 namespace {
 constexpr std::uint32_t kAuthMagic = 0x31434152u;  // "RAC1"
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+bool key_allowed(const LinkConfig& cfg) {
+#if RINS_DEVELOPMENT_BOARD
+  (void)cfg;
+  return true;
+#else
+  return !link::is_development_key(cfg.key, cfg.key_len);
+#endif
+}
 }  // namespace
 
 AttitudeSigma attitude_sigma(const Quat& q, const Mat3& P_phi) {
@@ -41,18 +51,20 @@ AttitudeSigma attitude_sigma(const Quat& q, const Mat3& P_phi) {
 }
 
 LinkService::LinkService(Firmware& fw, const LinkConfig& cfg)
-    : fw_(fw), b_(fw.b_), cfg_(cfg), server_(*this, cfg.key, cfg.key_len, cfg.board_id),
-      slots_(fw.b_.flash, flash_layout(fw.b_.flash.sector_count())),
+    : fw_(fw), b_(fw.b_), cfg_(cfg), key_accepted_(key_allowed(cfg)),
+      server_(*this, cfg.key, key_accepted_ ? cfg.key_len : 0u, cfg.board_id),
+      slots_(fw.b_.flash, flash_layout(fw.b_.flash.sector_count()), cfg.key, key_accepted_ ? cfg.key_len : 0u),
       auth_log_(fw.b_.flash, flash_layout(fw.b_.flash.sector_count()).auth_sector, kAuthMagic) {}
 
 void LinkService::on_boot() {
   booted_ = true;
   outcome_ = slots_.boot(cfg_.builtin_version);
   std::uint8_t p[kLogPayloadBytes];
-  counter_ = 0;
+  mark_ = 0;
   if (auth_log_.load(p)) {
-    for (int i = 0; i < 8; ++i) counter_ |= static_cast<std::uint64_t>(p[i]) << (8 * i);
+    for (int i = 0; i < 8; ++i) mark_ |= static_cast<std::uint64_t>(p[i]) << (8 * i);
   }
+  counter_ = mark_;  // every counter up to the mark may have been used before the restart
   b_.cpu.irq_lock();
   const bool armed = fw_.proc_.path_armed();
   prev_mode_ = fw_.proc_.mode();
@@ -297,7 +309,8 @@ void LinkService::read_params(link::ParamValues* p) {
   for (int i = 0; i < kNumImuParams; ++i) p->value[i] = imu_param_si(cur, i) / imu_param_info(i).si_per_unit;
 }
 
-link::AckCode LinkService::write_params(const link::ParamWrite& w) {
+link::AckCode LinkService::write_params(const link::ParamWrite& w, std::uint32_t* detail) {
+  *detail = 0;
   b_.cpu.irq_lock();
   const Mode m = fw_.proc_.mode();
   ImuParams p = fw_.proc_.compensation().params();
@@ -310,9 +323,15 @@ link::AckCode LinkService::write_params(const link::ParamWrite& w) {
     // nearest double, 1 ulp off.
     imu_param_si(p, idx) = w.value[i] * imu_param_info(idx).si_per_unit;
   }
+  const ParamCheck chk = check_imu_params(p);  // ranges and matrix condition (imu_params.h)
+  if (chk.fault != ParamFault::kNone) {
+    ++c_.param_refused;
+    *detail = static_cast<std::uint32_t>(chk.index);
+    return chk.fault == ParamFault::kSingular ? link::AckCode::kParamSingular : link::AckCode::kParamRange;
+  }
   if (!check_.set(p)) {
     ++c_.param_refused;
-    return link::AckCode::kRejected;  // not invertible / not finite: nothing stored or applied
+    return link::AckCode::kRejected;  // the compensation refuses it: nothing stored or applied
   }
   ParamMeta meta;
   StoredParams sp;
@@ -342,15 +361,24 @@ link::AckCode LinkService::fw_write(std::uint32_t offset, const std::uint8_t* da
   return slots_.stage_write(offset, data, n) ? link::AckCode::kOk : link::AckCode::kRejected;
 }
 
-link::AckCode LinkService::fw_commit(const link::ImageHeader& h) {
-  return slots_.stage_commit(h) ? link::AckCode::kOk : link::AckCode::kRejected;
+link::AckCode LinkService::fw_commit(const link::ImageHeader& h, const std::uint8_t tag[link::kImageTagBytes]) {
+  return slots_.stage_commit(h, tag) ? link::AckCode::kOk : link::AckCode::kRejected;
 }
 
-void LinkService::store_auth_counter(std::uint64_t c) {
+bool LinkService::store_auth_counter(std::uint64_t c) {
   counter_ = c;
+  if (c <= mark_) return true;  // inside the reserved window: nothing to write
+  // Write ahead: the new mark reserves the next kCounterReserve counters (saturating at 2^64 - 1).
+  const std::uint64_t mark = c > ~std::uint64_t{0} - link::kCounterReserve ? ~std::uint64_t{0} : c + link::kCounterReserve;
   std::uint8_t p[kLogPayloadBytes] = {};
-  for (int i = 0; i < 8; ++i) p[i] = static_cast<std::uint8_t>(c >> (8 * i));
-  if (!auth_log_.append(p)) ++c_.counter_store_failures;
+  for (int i = 0; i < 8; ++i) p[i] = static_cast<std::uint8_t>(mark >> (8 * i));
+  if (!auth_log_.append(p)) {
+    ++c_.counter_store_failures;
+    return false;
+  }
+  mark_ = mark;
+  ++c_.counter_mark_writes;
+  return true;
 }
 
 }  // namespace app

@@ -10,11 +10,14 @@
 //   CAL_ABORT         alignment: disarm; self-calibration: stop the path (H), the compensation returns
 //                     to the set the run started from, nothing stored; otherwise kWrongState
 //   params            read: the compensation in use; write (not during self-calibration): refused
-//                     when Compensation::set refuses the set, else stored in the ParamStore (flash,
-//                     source 2) and applied
+//                     when check_imu_params refuses the set (range, singular matrix), else stored in
+//                     the ParamStore (flash, source 2) and applied
 //   firmware update   into the staging image slot (app/boot_slots.h), active after REBOOT when its
-//                     SHA-256 verifies; the new image confirms itself after 1 s of healthy loop
-//   replay counter    in a FlashLog (survives reboots)
+//                     SHA-256 and image MAC verify; the new image confirms itself after 1 s of healthy loop
+//   replay counter    a high-water mark (accepted counter + kCounterReserve) in a FlashLog, written
+//                     only when a counter passes it; after a boot only counters above it are accepted
+//   key               the board key; the public development key only on a development build
+//                     (RINS_DEVELOPMENT_BOARD), otherwise no authenticated command is accepted
 // Firmware code: C++14, no heap, no exceptions; every call bounded. Background context only.
 #pragma once
 
@@ -59,7 +62,7 @@ AttitudeSigma attitude_sigma(const Quat& q_b_n, const Mat3& P_phi);
 struct LinkServiceCounters {
   std::uint32_t passes = 0, rx_bytes = 0, tx_bytes = 0;
   std::uint32_t param_writes = 0, param_refused = 0;
-  std::uint32_t counter_store_failures = 0;
+  std::uint32_t counter_mark_writes = 0, counter_store_failures = 0;
 };
 
 class LinkService final : public link::LinkHandler {
@@ -90,12 +93,15 @@ class LinkService final : public link::LinkHandler {
   link::AckCode reboot() override;
   void fill_results(link::Results* r) override;
   void read_params(link::ParamValues* p) override;
-  link::AckCode write_params(const link::ParamWrite& w) override;
+  link::AckCode write_params(const link::ParamWrite& w, std::uint32_t* detail) override;
   link::AckCode fw_begin(const link::ImageHeader& h) override;
   link::AckCode fw_write(std::uint32_t offset, const std::uint8_t* data, std::size_t n) override;
-  link::AckCode fw_commit(const link::ImageHeader& h) override;
+  link::AckCode fw_commit(const link::ImageHeader& h, const std::uint8_t tag[link::kImageTagBytes]) override;
   std::uint64_t load_auth_counter() override { return counter_; }
-  void store_auth_counter(std::uint64_t c) override;
+  bool store_auth_counter(std::uint64_t c) override;
+  // False when the configured key is the development key and this build is not a development board
+  // (the link then accepts no authenticated command).
+  bool key_accepted() const { return key_accepted_; }
 
  private:
   void on_boot();
@@ -107,13 +113,15 @@ class LinkService final : public link::LinkHandler {
   Firmware& fw_;
   hal::Board& b_;
   LinkConfig cfg_;
+  bool key_accepted_;
   link::LinkServer server_;
   BootSlots slots_;
   FlashLog auth_log_;
   Compensation check_;  // validates a written set before it is stored
   bool booted_ = false;
   BootOutcome outcome_ = BootOutcome::kBuiltIn;
-  std::uint64_t counter_ = 0;
+  std::uint64_t counter_ = 0;  // last accepted counter (RAM)
+  std::uint64_t mark_ = 0;     // persisted high-water mark: no counter <= mark_ is accepted after a boot
   link::CalState cal_ = link::CalState::kNone;
   bool host_abort_ = false;
   double run_start_s_ = 0.0, run_total_s_ = 0.0, run_end_s_ = 0.0;

@@ -1,5 +1,7 @@
 #include "common/imu_params.h"
 
+#include <cmath>
+
 #include "common/units.h"
 
 namespace rins {
@@ -42,6 +44,32 @@ constexpr ImuParamInfo kInfo[kNumImuParams] = {
     {"lever.inner.z", "mm", kMm_m},
     {"timing.accel_lag", "ms", kMs_s},
 };
+
+// Ranges in reporting units (docs/interfaces.md section 3, "Accepted ranges").
+constexpr ImuParamRange kBiasG = {-1000.0, 1000.0};        // deg/h (0.28 deg/s)
+constexpr ImuParamRange kScale = {-10000.0, 10000.0};      // ppm (1 %)
+constexpr ImuParamRange kMisalign = {-3600.0, 3600.0};     // arcsec (1 deg)
+constexpr ImuParamRange kBiasA = {-100000.0, 100000.0};    // ug (0.1 g)
+constexpr ImuParamRange kQuad = {-10000.0, 10000.0};       // ug/g^2
+constexpr ImuParamRange kKw = {-100.0, 100.0};             // (m/s^2)/(rad/s)
+constexpr ImuParamRange kLeverOuter = {-500.0, 500.0};     // mm
+constexpr ImuParamRange kLeverInner = {-200.0, 200.0};     // mm
+constexpr ImuParamRange kLag = {0.0, 20.0};                // ms
+constexpr ImuParamRange kRange[kNumImuParams] = {
+    kBiasG, kBiasG, kBiasG, kScale, kScale, kScale, kMisalign, kMisalign, kMisalign,
+    kBiasA, kBiasA, kBiasA, kScale, kScale, kScale,
+    kMisalign, kMisalign, kMisalign, kMisalign, kMisalign, kMisalign,
+    kQuad, kQuad, kQuad, kKw, kKw, kKw,
+    kLeverOuter, kLeverOuter, kLeverOuter, kLeverInner, kLeverInner, kLeverInner, kLag};
+
+// 1-norm condition number of M (infinity when M is singular or not finite).
+double condition_1(const Mat3& M) {
+  const double det = M.determinant();
+  if (!std::isfinite(det) || det == 0.0) return HUGE_VAL;
+  const Mat3 inv = M.inverse();
+  const double c = M.cwiseAbs().colwise().sum().maxCoeff() * inv.cwiseAbs().colwise().sum().maxCoeff();
+  return std::isfinite(c) ? c : HUGE_VAL;
+}
 
 bool str_eq(const char* a, const char* b) {
   while (*a != '\0' && *a == *b) {
@@ -87,6 +115,40 @@ double& imu_param_si(ImuParams& p, int i) {
 }
 
 double imu_param_si(const ImuParams& p, int i) { return imu_param_si(const_cast<ImuParams&>(p), i); }
+
+const ImuParamRange& imu_param_range(int index) {
+  if (index < 0 || index >= kNumImuParams) index = 0;
+  return kRange[index];
+}
+
+ParamCheck check_imu_params(const ImuParams& p) {
+  ParamCheck r;
+  for (int i = 0; i < kNumImuParams; ++i) {
+    const double v = imu_param_si(p, i);
+    if (!std::isfinite(v) || (v != 0.0 && !std::isnormal(v))) {
+      r.fault = ParamFault::kOutOfRange;
+      r.index = i;
+      return r;
+    }
+  }
+  const Mat3 mats[2] = {Mat3::Identity() + p.S_g, Mat3::Identity() + p.S_a};
+  for (int m = 0; m < 2; ++m) {
+    if (!(condition_1(mats[m]) <= kMaxCompensationCondition)) {
+      r.fault = ParamFault::kSingular;
+      r.index = m;
+      return r;
+    }
+  }
+  for (int i = 0; i < kNumImuParams; ++i) {
+    const double v = imu_param_si(p, i) / kInfo[i].si_per_unit;
+    if (!(v >= kRange[i].min && v <= kRange[i].max)) {
+      r.fault = ParamFault::kOutOfRange;
+      r.index = i;
+      return r;
+    }
+  }
+  return r;
+}
 
 bool imu_params_nominal(const ImuParams& p) {
   for (int i = 0; i < kNumImuParams; ++i)

@@ -46,4 +46,24 @@ double imu_param_si(const ImuParams& p, int index);
 // True when every parameter is zero: the nominal sensor model (no compensation, an uncalibrated IMU).
 bool imu_params_nominal(const ImuParams& p);
 
+// Accepted range of each parameter for a set written from outside (the link's PARAM_WRITE), in its
+// reporting unit, both ends included (docs/interfaces.md section 3): physical bounds of the sensors
+// and the mounting, far outside any real calibration and inside what the compensation handles.
+struct ImuParamRange {
+  double min, max;  // reporting unit
+};
+const ImuParamRange& imu_param_range(int index);
+// Largest 1-norm condition number of I + S_g and I + S_a a checked set may have.
+constexpr double kMaxCompensationCondition = 1e3;
+
+enum class ParamFault : std::uint8_t { kNone, kOutOfRange, kSingular };
+struct ParamCheck {
+  ParamFault fault = ParamFault::kNone;
+  int index = -1;  // kOutOfRange: the parameter; kSingular: 0 = gyro (I + S_g), 1 = accel (I + S_a)
+};
+// A set is accepted when every value is finite and normal or zero (no subnormal), I + S_g and I + S_a
+// are invertible with a condition number <= kMaxCompensationCondition, and every value lies in its
+// range; checked in this order, the first fault is returned. Bounded, no heap.
+ParamCheck check_imu_params(const ImuParams& p);
+
 }  // namespace rins

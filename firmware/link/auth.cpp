@@ -52,9 +52,18 @@ AuthResult auth_verify(const std::uint8_t* key, std::size_t key_len, std::uint8_
   auth_tag(key, key_len, msg_id, payload_ver, board_id, payload, blen, ctr, expect);
   if (!equal_ct(expect, payload + blen + 8, kAuthTagBytes)) return AuthResult::kBadTag;
   if (ctr <= last_counter) return AuthResult::kReplay;
+  if (ctr - last_counter > kMaxCounterStep) return AuthResult::kTooFarAhead;
   *body_len = blen;
   *counter = ctr;
   return AuthResult::kOk;
+}
+
+ImageMac::ImageMac(const std::uint8_t* key, std::size_t key_len, const ImageHeader& h) : mac_(key, key_len) {
+  static const char kDomain[] = "RINS-IMAGE-1";
+  std::uint8_t hdr[kImageFileHeaderBytes];
+  encode_image_file_header(h, hdr);
+  mac_.update(kDomain, sizeof kDomain - 1);
+  mac_.update(hdr, sizeof hdr);
 }
 
 }  // namespace link

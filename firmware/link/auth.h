@@ -1,14 +1,20 @@
-// Authenticated commands (docs/protocol.md section 4): the payload of a command that changes parameters
-// or firmware is   body || counter (u64 LE) || tag (32 bytes)   with
+// Authenticated commands (docs/protocol.md section 4): the payload of a command that changes the
+// board's state is   body || counter (u64 LE) || tag (32 bytes)   with
 //   tag = HMAC-SHA256(key, "RINS-AUTH-1" || msg_id || payload_ver || board_id (u32 LE) ||
 //                          body_len (u16 LE) || body || counter)
-// The board keeps the last accepted counter (persistently, via the handler) and accepts a command only
-// when its tag verifies and its counter is strictly greater: a replayed, reordered or tampered command,
-// or one for another board, is refused. The tag is compared in constant time.
+// The board accepts a command only when its tag verifies and its counter is greater than the last
+// accepted one by 1 .. kMaxCounterStep: a replayed, reordered or tampered command, or one for another
+// board, is refused, and no single command can push the counter so far that later ones are locked out
+// (2^64 / kMaxCounterStep commands would be needed). The tag is compared in constant time.
+// Firmware images carry a MAC of their own (ImageMac): HMAC-SHA256 under the same key over
+// "RINS-IMAGE-1" || image file header (64 bytes) || body.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+
+#include "link/messages.h"
+#include "link/sha256.h"
 
 namespace rins {
 namespace link {
@@ -17,7 +23,13 @@ constexpr std::size_t kAuthTagBytes = 32;
 constexpr std::size_t kAuthTrailerBytes = 8 + kAuthTagBytes;
 constexpr std::size_t kMaxAuthKeyBytes = 64;
 
-enum class AuthResult : std::uint8_t { kOk = 0, kMissing, kBadTag, kReplay };
+// A counter more than this far ahead of the last accepted one is refused (kCounterAhead).
+constexpr std::uint64_t kMaxCounterStep = 65536;
+// The board persists a high-water mark = accepted counter + kCounterReserve and writes flash again
+// only when a counter passes the mark; after a boot it accepts only counters above the mark.
+constexpr std::uint64_t kCounterReserve = 1024;
+
+enum class AuthResult : std::uint8_t { kOk = 0, kMissing, kBadTag, kReplay, kTooFarAhead };
 
 // Computes the tag over the fields above.
 void auth_tag(const std::uint8_t* key, std::size_t key_len, std::uint8_t msg_id, std::uint8_t payload_ver,
@@ -35,6 +47,17 @@ AuthResult auth_verify(const std::uint8_t* key, std::size_t key_len, std::uint8_
                        std::uint8_t payload_ver, std::uint32_t board_id, const std::uint8_t* payload,
                        std::size_t n, std::uint64_t last_counter, std::size_t* body_len,
                        std::uint64_t* counter);
+
+// Streaming image MAC (docs/protocol.md section 5): begin with the image's header, feed the body.
+class ImageMac {
+ public:
+  ImageMac(const std::uint8_t* key, std::size_t key_len, const ImageHeader& h);
+  void update(const std::uint8_t* data, std::size_t n) { mac_.update(data, n); }
+  void finish(std::uint8_t tag[kImageTagBytes]) { mac_.finish(tag); }
+
+ private:
+  HmacSha256 mac_;
+};
 
 }  // namespace link
 }  // namespace rins

@@ -9,10 +9,22 @@ namespace rins {
 namespace link {
 
 bool msg_requires_auth(std::uint8_t msg_id) {
-  return msg_id == static_cast<std::uint8_t>(MsgId::kParamWrite) ||
+  return msg_id == static_cast<std::uint8_t>(MsgId::kCalStart) ||
+         msg_id == static_cast<std::uint8_t>(MsgId::kCalAbort) ||
+         msg_id == static_cast<std::uint8_t>(MsgId::kReboot) ||
+         msg_id == static_cast<std::uint8_t>(MsgId::kParamWrite) ||
          msg_id == static_cast<std::uint8_t>(MsgId::kFwBegin) ||
          msg_id == static_cast<std::uint8_t>(MsgId::kFwChunk) ||
          msg_id == static_cast<std::uint8_t>(MsgId::kFwCommit);
+}
+
+std::uint8_t auth_payload_version(std::uint8_t msg_id) {
+  return msg_id == static_cast<std::uint8_t>(MsgId::kCalStart) ||
+                 msg_id == static_cast<std::uint8_t>(MsgId::kCalAbort) ||
+                 msg_id == static_cast<std::uint8_t>(MsgId::kReboot) ||
+                 msg_id == static_cast<std::uint8_t>(MsgId::kFwCommit)
+             ? 2u
+             : 1u;
 }
 
 const char* ack_code_name(AckCode c) {
@@ -28,6 +40,9 @@ const char* ack_code_name(AckCode c) {
     case AckCode::kBadOffset: return "firmware chunk at the wrong offset";
     case AckCode::kDigestMismatch: return "firmware image digest mismatch";
     case AckCode::kProtocolVersion: return "protocol version mismatch";
+    case AckCode::kCounterAhead: return "command counter too far ahead of the board's";
+    case AckCode::kParamRange: return "parameter out of range";
+    case AckCode::kParamSingular: return "compensation matrix singular";
   }
   return "unknown code";
 }
@@ -295,6 +310,18 @@ bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, FwChunk* m) 
   return r.done();
 }
 
+std::size_t encode(const FwCommit& m, std::uint8_t* out, std::size_t cap) {
+  Writer w(out, cap);
+  w.bytes(m.tag, kImageTagBytes);
+  return finish(w);
+}
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, FwCommit* m) {
+  if (ver != 2) return false;
+  Reader r(p, n);
+  r.bytes(m->tag, kImageTagBytes);
+  return r.done();
+}
+
 // ---- Ack ------------------------------------------------------------------------------------------
 std::size_t encode(const Ack& m, std::uint8_t* out, std::size_t cap) {
   Writer w(out, cap);
@@ -309,7 +336,7 @@ bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Ack* m) {
   m->request = r.u8();
   const std::uint8_t c = r.u8();
   m->detail = r.u32();
-  if (c > static_cast<std::uint8_t>(AckCode::kProtocolVersion)) return false;
+  if (c > kMaxAckCode) return false;
   m->code = static_cast<AckCode>(c);
   return r.done();
 }

@@ -17,16 +17,16 @@ enum class MsgId : std::uint8_t {
   // host -> board requests (the board answers with the response flag set and the same seq)
   kGetStatus = 0x01,      // -> kStatus
   kSetTelemetry = 0x02,   // TelemetryRate -> kAck
-  kCalStart = 0x10,       // -> kAck
-  kCalAbort = 0x11,       // -> kAck
-  kReboot = 0x12,         // -> kAck (sent before the reboot)
+  kCalStart = 0x10,       // AUTH(empty), payload v2 -> kAck
+  kCalAbort = 0x11,       // AUTH(empty), payload v2 -> kAck
+  kReboot = 0x12,         // AUTH(empty), payload v2 -> kAck (sent before the reboot)
   kGetResults = 0x20,     // -> kResults
   kParamRead = 0x30,      // -> kParams
   kParamWrite = 0x31,     // AUTH(ParamWrite) -> kAck
   kGetAuthInfo = 0x38,    // -> kAuthInfo
   kFwBegin = 0x40,        // AUTH(ImageHeader) -> kAck
   kFwChunk = 0x41,        // AUTH(FwChunk) -> kAck (detail32 = bytes received)
-  kFwCommit = 0x42,       // AUTH(empty) -> kAck after the digest check
+  kFwCommit = 0x42,       // AUTH(FwCommit), payload v2 -> kAck after the digest and image-MAC checks
   // board -> host
   kTelemetry = 0x80,      // unsolicited, at the chosen rate
   kStatus = 0x81,
@@ -36,8 +36,12 @@ enum class MsgId : std::uint8_t {
   kAuthInfo = 0x85,
 };
 
-// Commands that change parameters or firmware carry an AUTH trailer (auth.h) and are refused without.
+// Commands that change the board's state (calibration start/abort, reboot, parameters, firmware)
+// carry an AUTH trailer (auth.h) and are refused without.
 bool msg_requires_auth(std::uint8_t msg_id);
+// The payload version of an authenticated command (2 for CAL_START, CAL_ABORT, REBOOT and FW_COMMIT,
+// 1 for the others); the board refuses any other with kPayloadVersion.
+std::uint8_t auth_payload_version(std::uint8_t msg_id);
 
 enum class AckCode : std::uint8_t {
   kOk = 0,
@@ -51,7 +55,11 @@ enum class AckCode : std::uint8_t {
   kBadOffset = 8,           // firmware chunk not at the next offset
   kDigestMismatch = 9,      // image SHA-256 differs from the header's
   kProtocolVersion = 10,    // frame protocol version not spoken by the board
+  kCounterAhead = 12,       // counter more than kMaxCounterStep ahead of the last accepted one
+  kParamRange = 13,         // a parameter outside its range (detail = parameter index)
+  kParamSingular = 14,      // I + S_g (detail 0) or I + S_a (detail 1) singular / ill-conditioned
 };
+constexpr std::uint8_t kMaxAckCode = static_cast<std::uint8_t>(AckCode::kParamSingular);
 const char* ack_code_name(AckCode c);
 
 // Board modes as reported on the link (the app's mode machine maps onto these).
@@ -154,6 +162,11 @@ struct ImageHeader {                     // kFwBegin v1 body; also the first 64 
 };
 constexpr std::size_t kImageFileHeaderBytes = 64;  // ImageHeader (48) + reserved (12) + CRC-32 (4)
 
+constexpr std::size_t kImageTagBytes = 32;  // image MAC (auth.h ImageMac), after the body in a file
+struct FwCommit {                        // kFwCommit v2 body
+  std::uint8_t tag[kImageTagBytes] = {};  // HMAC-SHA256 of the image under the board key
+};
+
 constexpr std::size_t kFwChunkMax = 768;
 struct FwChunk {                         // kFwChunk v1 body
   std::uint32_t offset = 0;              // byte offset in the image body
@@ -178,6 +191,7 @@ std::size_t encode(const AuthInfo& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const TelemetryRate& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const ImageHeader& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const FwChunk& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const FwCommit& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const Ack& m, std::uint8_t* out, std::size_t cap);
 
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, StatusInfo* m);
@@ -189,9 +203,11 @@ bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, AuthInfo* m)
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, TelemetryRate* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, ImageHeader* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, FwChunk* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, FwCommit* m);  // ver 2
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Ack* m);
 
-// Image file header (64 bytes): ImageHeader, 12 reserved zero bytes, CRC-32 of the first 60 bytes.
+// Image file (docs/protocol.md section 5): header (64 bytes: ImageHeader, 12 reserved zero bytes,
+// CRC-32 of the first 60 bytes), the body, the 32-byte image MAC.
 std::size_t encode_image_file_header(const ImageHeader& h, std::uint8_t out[kImageFileHeaderBytes]);
 // False for a wrong magic, CRC or reserved bytes.
 bool decode_image_file_header(const std::uint8_t* p, std::size_t n, ImageHeader* h);

@@ -2,12 +2,15 @@
 
 #include <cstring>
 
+#include "link/dev_key.h"
+
 namespace rins {
 namespace link {
 
 LinkServer::LinkServer(LinkHandler& handler, const std::uint8_t* key, std::size_t key_len,
                        std::uint32_t board_id)
-    : h_(handler), key_len_(key_len > kMaxAuthKeyBytes ? kMaxAuthKeyBytes : key_len), board_id_(board_id) {
+    : h_(handler), key_len_(key_len > kMaxAuthKeyBytes ? kMaxAuthKeyBytes : key_len), board_id_(board_id),
+      fw_mac_(key, key_len_, ImageHeader()) {
   std::memset(key_, 0, sizeof key_);
   if (key_len_ > 0) std::memcpy(key_, key, key_len_);
 }
@@ -103,6 +106,11 @@ void LinkServer::handle(const Frame& f) {
   }
   if (f.hdr.flags & kFlagResponse) return;  // not a request: ignore
   if (msg_requires_auth(f.hdr.msg_id)) {
+    if (key_len_ < kMinAuthKeyBytes) {  // no key (e.g. the development key on a production build)
+      ++stats_.auth_failures;
+      ack(f, AckCode::kAuthFailed);
+      return;
+    }
     std::size_t body_len = 0;
     std::uint64_t counter = 0;
     const AuthResult ar = auth_verify(key_, key_len_, f.hdr.msg_id, f.hdr.payload_ver, board_id_,
@@ -112,13 +120,21 @@ void LinkServer::handle(const Frame& f) {
       ack(f, AckCode::kReplay);
       return;
     }
+    if (ar == AuthResult::kTooFarAhead) {
+      ++stats_.counter_jumps;
+      ack(f, AckCode::kCounterAhead);
+      return;
+    }
     if (ar != AuthResult::kOk) {
       ++stats_.auth_failures;
       ack(f, AckCode::kAuthFailed);
       return;
     }
     // The counter is consumed even if the command is then refused: a captured frame never replays.
-    h_.store_auth_counter(counter);
+    if (!h_.store_auth_counter(counter)) {
+      ack(f, AckCode::kRejected);  // replay protection not persistent: nothing done
+      return;
+    }
     handle_auth(f, f.payload, body_len);
     return;
   }
@@ -150,21 +166,6 @@ void LinkServer::handle(const Frame& f) {
       if (!decode(f.payload, f.hdr.len, ver, &r)) break;
       set_telemetry_rate_hz(r.rate_hz);
       ack(f, AckCode::kOk);
-      return;
-    }
-    case MsgId::kCalStart:
-      if (f.hdr.len != 0) break;
-      ack(f, h_.start_calibration());
-      return;
-    case MsgId::kCalAbort:
-      if (f.hdr.len != 0) break;
-      ack(f, h_.abort_calibration());
-      return;
-    case MsgId::kReboot: {
-      if (f.hdr.len != 0) break;
-      const AckCode c = h_.reboot();
-      if (c == AckCode::kOk) reboot_requested_ = true;
-      ack(f, c);
       return;
     }
     case MsgId::kGetResults: {
@@ -202,15 +203,32 @@ void LinkServer::handle(const Frame& f) {
 
 void LinkServer::handle_auth(const Frame& f, const std::uint8_t* body, std::size_t n) {
   const std::uint8_t ver = f.hdr.payload_ver;
-  if (ver != 1) {
+  if (ver != auth_payload_version(f.hdr.msg_id)) {
     ack(f, AckCode::kPayloadVersion);
     return;
   }
   switch (static_cast<MsgId>(f.hdr.msg_id)) {
+    case MsgId::kCalStart:
+      if (n != 0) break;
+      ack(f, h_.start_calibration());
+      return;
+    case MsgId::kCalAbort:
+      if (n != 0) break;
+      ack(f, h_.abort_calibration());
+      return;
+    case MsgId::kReboot: {
+      if (n != 0) break;
+      const AckCode c = h_.reboot();
+      if (c == AckCode::kOk) reboot_requested_ = true;
+      ack(f, c);
+      return;
+    }
     case MsgId::kParamWrite: {
       ParamWrite w;
       if (!decode(body, n, ver, &w)) break;
-      ack(f, h_.write_params(w));
+      std::uint32_t detail = 0;
+      const AckCode c = h_.write_params(w, &detail);
+      ack(f, c, detail);
       return;
     }
     case MsgId::kFwBegin: {
@@ -222,6 +240,7 @@ void LinkServer::handle_auth(const Frame& f, const std::uint8_t* body, std::size
         fw_hdr_ = hdr;
         fw_received_ = 0;
         fw_sha_.reset();
+        fw_mac_ = ImageMac(key_, key_len_, hdr);
       }
       ack(f, c);
       return;
@@ -240,25 +259,34 @@ void LinkServer::handle_auth(const Frame& f, const std::uint8_t* body, std::size
       const AckCode r = h_.fw_write(c.offset, c.data, c.len);
       if (r == AckCode::kOk) {
         fw_sha_.update(c.data, c.len);
+        fw_mac_.update(c.data, c.len);
         fw_received_ += c.len;
       }
       ack(f, r, fw_received_);
       return;
     }
     case MsgId::kFwCommit: {
-      if (n != 0) break;
+      FwCommit c;
+      if (!decode(body, n, ver, &c)) break;
       if (!fw_active_ || fw_received_ != fw_hdr_.image_bytes) {
         ack(f, AckCode::kWrongState, fw_received_);
         return;
       }
       std::uint8_t digest[kSha256DigestBytes];
       fw_sha_.finish(digest);
+      std::uint8_t tag[kImageTagBytes];
+      fw_mac_.finish(tag);
       fw_active_ = false;
       if (!equal_ct(digest, fw_hdr_.digest, kSha256DigestBytes)) {
         ack(f, AckCode::kDigestMismatch);
         return;
       }
-      ack(f, h_.fw_commit(fw_hdr_), fw_received_);
+      if (!equal_ct(tag, c.tag, kImageTagBytes)) {  // not made with this board's key
+        ++stats_.auth_failures;
+        ack(f, AckCode::kAuthFailed);
+        return;
+      }
+      ack(f, h_.fw_commit(fw_hdr_, c.tag), fw_received_);
       return;
     }
     default:

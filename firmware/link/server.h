@@ -2,8 +2,8 @@
 // (on_rx), calls tick() once per cycle with the board time, and drains take_tx() into the HAL's
 // host-link output. Requests are dispatched to a LinkHandler (implemented by the app); the server does
 // framing, payload versions, authentication with replay protection, the telemetry rate and the
-// firmware-update session (sequential chunks, SHA-256 over the received image). No heap: all buffers
-// are members of fixed size.
+// firmware-update session (sequential chunks, SHA-256 and the image MAC over the received image). No
+// heap: all buffers are members of fixed size.
 #pragma once
 
 #include <cstddef>
@@ -21,18 +21,22 @@ class LinkHandler {
  public:
   virtual void fill_status(StatusInfo* s) = 0;      // mode, calibration progress, fw version
   virtual void fill_telemetry(Telemetry* t) = 0;    // current navigation state and filter estimates
-  virtual AckCode start_calibration() = 0;
-  virtual AckCode abort_calibration() = 0;
-  virtual AckCode reboot() = 0;                     // the ack is sent first (see reboot_requested)
+  virtual AckCode start_calibration() = 0;         // authenticated already
+  virtual AckCode abort_calibration() = 0;         // authenticated already
+  virtual AckCode reboot() = 0;                    // authenticated already; the ack is sent first
   virtual void fill_results(Results* r) = 0;
   virtual void read_params(ParamValues* p) = 0;
-  virtual AckCode write_params(const ParamWrite& w) = 0;  // authenticated already
+  // Authenticated already; *detail: the ack detail (kParamRange: parameter index, kParamSingular: 0 gyro, 1 accel).
+  virtual AckCode write_params(const ParamWrite& w, std::uint32_t* detail) = 0;
   virtual AckCode fw_begin(const ImageHeader& h) = 0;     // erase staging, check target/size
   virtual AckCode fw_write(std::uint32_t offset, const std::uint8_t* data, std::size_t n) = 0;
-  virtual AckCode fw_commit(const ImageHeader& h) = 0;    // digest verified already; activate
-  // Replay-protection counter, persisted by the board (parameter store / flash).
+  // Digest and image MAC verified already; tag: the image MAC, kept with the image. Activate.
+  virtual AckCode fw_commit(const ImageHeader& h, const std::uint8_t tag[kImageTagBytes]) = 0;
+  // Replay protection: the last accepted counter, and the newly accepted one. The board persists
+  // enough (auth.h kCounterReserve) that after a restart no counter at or below c is accepted again;
+  // false when that could not be made persistent (the command is then refused, the counter consumed).
   virtual std::uint64_t load_auth_counter() = 0;
-  virtual void store_auth_counter(std::uint64_t c) = 0;
+  virtual bool store_auth_counter(std::uint64_t c) = 0;
 
  protected:
   ~LinkHandler() = default;
@@ -42,6 +46,7 @@ struct ServerStats {
   std::uint32_t requests = 0;
   std::uint32_t auth_failures = 0;   // missing/bad tag
   std::uint32_t replays = 0;         // stale counter
+  std::uint32_t counter_jumps = 0;   // counter more than kMaxCounterStep ahead (refused)
   std::uint32_t malformed = 0;
   std::uint32_t tx_dropped = 0;      // frames that did not fit the TX buffer
   std::uint32_t telemetry_sent = 0;
@@ -100,6 +105,7 @@ class LinkServer {
   ImageHeader fw_hdr_;
   std::uint32_t fw_received_ = 0;
   Sha256 fw_sha_;
+  ImageMac fw_mac_;
   ServerStats stats_;
 };
 

@@ -2,10 +2,14 @@
 
 #include <cctype>
 #include <chrono>
+#include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 
+#include "common/imu_params.h"
 #include "link/auth.h"
+#include "link/dev_key.h"
 #include "link/sha256.h"
 
 namespace rins::host {
@@ -13,10 +17,37 @@ namespace rins::host {
 using namespace rins::link;
 
 Key default_dev_key() {
-  static const char kText[] = "rins development link key v1";
-  Key k(32);
-  Sha256::hash(kText, sizeof kText - 1, k.data());
+  Key k(kDevKeyBytes);
+  development_key(k.data());
   return k;
+}
+
+const char* dev_key_warning() {
+  return "WARNING: using the public development link key: anyone can command this board and sign "
+         "its firmware. Give every delivered board its own key (rins keygen --out FILE, --key FILE)";
+}
+
+std::vector<std::uint8_t> image_tag(const Key& key, const ImageHeader& h, const std::uint8_t* body) {
+  ImageMac mac(key.data(), key.size(), h);
+  mac.update(body, h.image_bytes);
+  std::vector<std::uint8_t> tag(kImageTagBytes);
+  mac.finish(tag.data());
+  return tag;
+}
+
+std::string ack_detail_text(const Ack& a) {
+  if (a.code == AckCode::kParamRange && a.detail < static_cast<std::uint32_t>(kNumParams)) {
+    const int i = static_cast<int>(a.detail);
+    const ImuParamRange& r = imu_param_range(i);
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "parameter %s out of range [%g, %g] %s (or not finite)", imu_param_info(i).name,
+                  r.min, r.max, imu_param_info(i).unit);
+    return buf;
+  }
+  if (a.code == AckCode::kParamSingular)
+    return a.detail == 0 ? "compensation matrix singular (I + S_g, gyro scale/misalignment)"
+                         : "compensation matrix singular (I + S_a, accel scale/misalignment)";
+  return ack_code_name(a.code);
 }
 
 Key load_key_file(const std::string& path) {
@@ -48,10 +79,11 @@ Key load_key_file(const std::string& path) {
 }
 
 [[noreturn]] void throw_ack(const Ack& a, const std::string& what) {
-  const std::string msg = what + " refused by the board: " + ack_code_name(a.code);
+  const std::string msg = what + " refused by the board: " + ack_detail_text(a);
   switch (a.code) {
     case AckCode::kAuthFailed:
     case AckCode::kReplay:
+    case AckCode::kCounterAhead:
       throw LinkError(LinkErrorKind::kAuthRefused, msg);
     case AckCode::kProtocolVersion:
       throw LinkError(LinkErrorKind::kVersionMismatch,
@@ -192,15 +224,15 @@ void LinkClient::set_telemetry_rate(float hz) {
 }
 
 void LinkClient::start_calibration() {
-  const Ack a = expect_ack(request(MsgId::kCalStart), MsgId::kCalStart);
+  const Ack a = request_auth(MsgId::kCalStart, {});
   if (a.code != AckCode::kOk) throw_ack(a, "calibration start");
 }
 void LinkClient::abort_calibration() {
-  const Ack a = expect_ack(request(MsgId::kCalAbort), MsgId::kCalAbort);
+  const Ack a = request_auth(MsgId::kCalAbort, {});
   if (a.code != AckCode::kOk) throw_ack(a, "calibration abort");
 }
 void LinkClient::reboot() {
-  const Ack a = expect_ack(request(MsgId::kReboot), MsgId::kReboot);
+  const Ack a = request_auth(MsgId::kReboot, {});
   if (a.code != AckCode::kOk) throw_ack(a, "reboot");
 }
 Results LinkClient::results() { return decode_as<Results>(request(MsgId::kGetResults), MsgId::kResults, "results"); }
@@ -209,17 +241,22 @@ ParamValues LinkClient::read_params() {
 }
 
 Ack LinkClient::request_auth(MsgId id, const std::vector<std::uint8_t>& body) {
+  if (!warned_ && is_development_key(key_.data(), key_.size())) {
+    warned_ = true;
+    if (on_warning) on_warning(dev_key_warning());
+  }
   if (!have_counter_) {
     const AuthInfo ai = decode_as<AuthInfo>(request(MsgId::kGetAuthInfo), MsgId::kAuthInfo, "auth info");
     counter_ = ai.last_counter;
     board_id_ = ai.board_id;
     have_counter_ = true;
   }
+  const std::uint8_t ver = auth_payload_version(static_cast<std::uint8_t>(id));
   std::vector<std::uint8_t> p(body.size() + kAuthTrailerBytes);
-  const std::size_t n = auth_wrap(key_.data(), key_.size(), static_cast<std::uint8_t>(id), 1, board_id_, ++counter_,
+  const std::size_t n = auth_wrap(key_.data(), key_.size(), static_cast<std::uint8_t>(id), ver, board_id_, ++counter_,
                                   body.data(), body.size(), p.data(), p.size());
   p.resize(n);
-  return expect_ack(request(id, p), id);
+  return expect_ack(request(id, p, ver), id);
 }
 
 void LinkClient::write_params(const std::vector<std::pair<int, double>>& values) {
@@ -241,10 +278,12 @@ void LinkClient::flash(const std::vector<std::uint8_t>& file, const std::functio
   ImageHeader h;
   if (!decode_image_file_header(file.data(), file.size(), &h))
     throw LinkError(LinkErrorKind::kUsage, "image: not a rins firmware image (bad magic or header CRC)");
-  if (file.size() != kImageFileHeaderBytes + h.image_bytes)
+  if (file.size() != kImageFileHeaderBytes + std::size_t{h.image_bytes} + kImageTagBytes)
     throw LinkError(LinkErrorKind::kUsage, "image: header says " + std::to_string(h.image_bytes) +
-                                               " body bytes, file has " +
-                                               std::to_string(file.size() - kImageFileHeaderBytes));
+                                               " body bytes + " + std::to_string(kImageTagBytes) +
+                                               "-byte MAC, file has " +
+                                               std::to_string(file.size() - kImageFileHeaderBytes) +
+                                               " bytes after the header");
   std::uint8_t d[kSha256DigestBytes];
   Sha256::hash(file.data() + kImageFileHeaderBytes, h.image_bytes, d);
   if (!equal_ct(d, h.digest, kSha256DigestBytes))
@@ -268,7 +307,15 @@ void LinkClient::flash(const std::vector<std::uint8_t>& file, const std::functio
     if (a.detail != off) throw LinkError(LinkErrorKind::kProtocol, "firmware chunk: board is at a different offset");
     if (progress) progress(off, h.image_bytes);
   }
-  a = request_auth(MsgId::kFwCommit, {});
+  FwCommit fc;
+  std::memcpy(fc.tag, file.data() + kImageFileHeaderBytes + h.image_bytes, kImageTagBytes);
+  std::vector<std::uint8_t> cm(kImageTagBytes);
+  cm.resize(encode(fc, cm.data(), cm.size()));
+  a = request_auth(MsgId::kFwCommit, cm);
+  if (a.code == AckCode::kAuthFailed)
+    throw LinkError(LinkErrorKind::kAuthRefused,
+                    "firmware commit refused by the board: the image MAC does not verify (image not made with "
+                    "this board's key: rins --key FILE mkimage)");
   if (a.code != AckCode::kOk) throw_ack(a, "firmware commit");
 }
 

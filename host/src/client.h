@@ -1,6 +1,7 @@
 // LinkClient: the host end of the protocol (docs/protocol.md) over any Transport. Requests carry a
 // sequence number and wait for the response with the same seq; telemetry that arrives meanwhile goes to
-// the telemetry callback. Authenticated commands fetch the board's counter once and then count up.
+// the telemetry callback. Authenticated commands (calibration start/abort, reboot, parameter write,
+// firmware update) fetch the board's last accepted counter once (GET_AUTH_INFO) and count up from it.
 // Every failure is a LinkError (no answer -> kTimeout, or kBadCrc when only corrupt frames arrived;
 // board refusal -> kAuthRefused / kVersionMismatch / kRefused).
 #pragma once
@@ -22,6 +23,12 @@ using Key = std::vector<std::uint8_t>;
 // The development key both rins and rins-emu hil use when no key file is given:
 // SHA-256("rins development link key v1"). Real boards are provisioned with their own key.
 Key default_dev_key();
+// The line both tools print (stderr) whenever the development key is in use.
+const char* dev_key_warning();
+// The image MAC (docs/protocol.md section 5) of an image with header h and body (h.image_bytes bytes).
+std::vector<std::uint8_t> image_tag(const Key& key, const link::ImageHeader& h, const std::uint8_t* body);
+// The board's refusal in words: "parameter gyro.bias.x out of range [-1000, 1000] deg/h", ...
+std::string ack_detail_text(const link::Ack& a);
 // A key file holds 32..64 raw bytes, or 64..128 hex digits (whitespace ignored). Throws LinkError(kUsage).
 Key load_key_file(const std::string& path);
 
@@ -43,13 +50,16 @@ class LinkClient {
   link::ParamValues read_params();
   // Writes (index, value in reporting units) pairs; authenticated.
   void write_params(const std::vector<std::pair<int, double>>& values);
-  // Sends an image file (64-byte header + body); progress(bytes_sent, total). Authenticated.
+  // Sends an image file (64-byte header + body + 32-byte image MAC); progress(bytes_sent, total).
+  // Authenticated.
   void flash(const std::vector<std::uint8_t>& image_file,
              const std::function<void(std::size_t, std::size_t)>& progress = {});
 
   // Waits up to timeout_ms for traffic, dispatching telemetry; returns false when nothing arrived.
   bool poll(int timeout_ms);
   std::function<void(const link::Telemetry&)> on_telemetry;
+  // Called once, before the first authenticated command signed with the development key.
+  std::function<void(const char*)> on_warning;
   // Every good frame received (for `rins record`).
   std::function<void(const RawFrame&, const std::uint8_t* raw, std::size_t raw_len)> on_frame;
 
@@ -75,6 +85,7 @@ class LinkClient {
   std::uint16_t seq_ = 0;
   std::vector<RawFrame> responses_;
   bool have_counter_ = false;
+  bool warned_ = false;
   std::uint64_t counter_ = 0;
   std::uint32_t board_id_ = 0;
 };

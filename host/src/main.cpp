@@ -2,11 +2,15 @@
 // subcommand. Exit status (interfaces.md section 1): 0 ok, 2 bad usage or input, 1 other failures;
 // every failure is one line on stderr.
 #include <CLI/CLI.hpp>
+#include <fcntl.h>
+#include <sys/random.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <fstream>
 #include <iostream>
@@ -31,9 +35,46 @@ struct Globals {
   int timeout_ms = 2000;
 };
 
+Key global_key(const Globals& g) { return g.key_file.empty() ? default_dev_key() : load_key_file(g.key_file); }
+
+void print_warning(const char* w) { std::fprintf(stderr, "rins: %s\n", w); }
+
 LinkClient connect(const Globals& g) {
-  Key key = g.key_file.empty() ? default_dev_key() : load_key_file(g.key_file);
-  return LinkClient(open_transport(g.link), std::move(key), g.timeout_ms);
+  LinkClient c(open_transport(g.link), global_key(g), g.timeout_ms);
+  c.on_warning = print_warning;  // before the first command signed with the development key
+  return c;
+}
+
+// rins keygen: a new random board key (32 bytes from getrandom(2)) as 64 hex digits, mode 0600;
+// an existing file is never overwritten.
+void keygen(const std::string& path) {
+  std::uint8_t k[32];
+  for (std::size_t got = 0; got < sizeof k;) {
+    const ssize_t n = ::getrandom(k + got, sizeof k - got, 0);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error(std::string("getrandom: ") + std::strerror(errno));
+    }
+    got += static_cast<std::size_t>(n);
+  }
+  std::string hex;
+  static const char kHex[] = "0123456789abcdef";
+  for (std::uint8_t b : k) {
+    hex += kHex[b >> 4];
+    hex += kHex[b & 15u];
+  }
+  hex += '\n';
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+  if (fd < 0) {
+    if (errno == EEXIST) throw InputError(path + ": exists (a key is never overwritten)");
+    throw std::runtime_error(path + ": cannot create (" + std::strerror(errno) + ")");
+  }
+  const bool ok = ::write(fd, hex.data(), hex.size()) == static_cast<ssize_t>(hex.size());
+  if (::close(fd) != 0 || !ok) {
+    ::unlink(path.c_str());
+    throw std::runtime_error(path + ": cannot write the key");
+  }
+  std::printf("%s: new 32-byte board key (keep it secret; provision the board with it)\n", path.c_str());
 }
 
 void progress_bar(const char* what, double frac, const std::string& extra) {
@@ -243,7 +284,7 @@ int main(int argc, char** argv) {
       progress_bar("flashing", total ? static_cast<double>(done) / total : 1.0,
                    std::to_string(done) + "/" + std::to_string(total) + " bytes");
     });
-    std::fprintf(stderr, "\nfirmware image accepted (digest verified by the board)\n");
+    std::fprintf(stderr, "\nfirmware image accepted (SHA-256 and MAC verified by the board)\n");
   });
 
   auto* reboot = app.add_subcommand("reboot", "Reboot the board");
@@ -302,7 +343,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "recorded %zu frames to %s\n", frames, rec_file.c_str());
   });
 
-  auto* mk = app.add_subcommand("mkimage", "Wrap a firmware binary into a flashable image (64-byte header + SHA-256)");
+  auto* mk = app.add_subcommand("mkimage", "Wrap a firmware binary into a flashable image (64-byte header with the "
+                                           "SHA-256, body, MAC under --key)");
   std::string mk_in, mk_out, mk_version = "0.1.0";
   std::uint32_t mk_target = 1;
   mk->add_option("BINARY", mk_in)->required()->check(CLI::ExistingFile);
@@ -310,7 +352,10 @@ int main(int argc, char** argv) {
   mk->add_option("--version", mk_version, "firmware version MAJOR.MINOR.PATCH")->capture_default_str();
   mk->add_option("--target", mk_target, "board type id the image is built for")->capture_default_str();
   mk->callback([&] {
+    const Key key = global_key(g);
+    if (g.key_file.empty()) print_warning(dev_key_warning());
     const auto body = read_file_bytes(mk_in);
+    if (body.empty() || body.size() > 0xFFFFFFFFu) throw InputError(mk_in + ": empty or too large for an image");
     link::ImageHeader h;
     h.image_bytes = static_cast<std::uint32_t>(body.size());
     h.fw_version = parse_version(mk_version);
@@ -322,8 +367,17 @@ int main(int argc, char** argv) {
     if (!f) throw std::runtime_error(mk_out + ": cannot write");
     f.write(reinterpret_cast<const char*>(hdr), sizeof hdr);
     f.write(reinterpret_cast<const char*>(body.data()), static_cast<std::streamsize>(body.size()));
-    std::printf("%s: %zu bytes, version %s, target %u\n", mk_out.c_str(), body.size(), mk_version.c_str(), mk_target);
+    const std::vector<std::uint8_t> tag = image_tag(key, h, body.data());
+    f.write(reinterpret_cast<const char*>(tag.data()), static_cast<std::streamsize>(tag.size()));
+    if (!f.flush()) throw std::runtime_error(mk_out + ": cannot write");
+    std::printf("%s: %zu bytes, version %s, target %u, MAC under %s\n", mk_out.c_str(), body.size(), mk_version.c_str(),
+                mk_target, g.key_file.empty() ? "the development key" : g.key_file.c_str());
   });
+
+  auto* kg = app.add_subcommand("keygen", "Write a new random board key (32 bytes, hex) to FILE, mode 0600");
+  std::string kg_out;
+  kg->add_option("--out", kg_out, "key file to create (never overwritten)")->required();
+  kg->callback([&] { keygen(kg_out); });
 
   auto* rep = app.add_subcommand("report", "Calibration report (table + convergence plots, HTML) from DIR");
   ReportOptions ro;

@@ -1,7 +1,9 @@
 // The link service's flash pieces: FlashLog (replay counter, boot state) keeps the newest record
-// across sector changes and power cuts; BootSlots boots a verified new image as a trial, rolls back
-// when it does not confirm itself, never boots an image whose SHA-256 fails and keeps the old one;
-// a written parameter reads back within 1 ulp (the store holds SI doubles).
+// across sector changes and power cuts (also the first append into empty flash and across the
+// sequence-number wrap); BootSlots boots a verified new image as a trial, rolls back when it does not
+// confirm itself, never boots an image whose SHA-256 or MAC fails (unsigned, signed with another key,
+// tampered) and keeps the old one; a written parameter reads back within 1 ulp (the store holds SI
+// doubles).
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -11,6 +13,7 @@
 #include "app/boot_slots.h"
 #include "app/flash_log.h"
 #include "app/link_service.h"
+#include "common/crc32.h"
 #include "common/imu_params.h"
 #include "hal_emu/emu_board.h"
 #include "hal_emu/emu_flash.h"
@@ -38,9 +41,17 @@ bool append_u64(app::FlashLog& log, std::uint64_t v) {
   return log.append(p);
 }
 
+const std::uint8_t kBoardKey[32] = {0x5A, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+                                    16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31};
+
+app::BootSlots slots(hal_emu::EmuFlash& fl) {
+  return app::BootSlots(fl, app::flash_layout(fl.sector_count()), kBoardKey, sizeof kBoardKey);
+}
+
 struct Image {
   link::ImageHeader h;
   std::vector<std::uint8_t> body;
+  std::uint8_t tag[link::kImageTagBytes];
 };
 Image make_image(std::uint32_t version, std::size_t n, std::uint8_t salt) {
   Image im;
@@ -50,6 +61,9 @@ Image make_image(std::uint32_t version, std::size_t n, std::uint8_t salt) {
   im.h.fw_version = version;
   im.h.target_id = app::kEmuTargetId;
   link::Sha256::hash(im.body.data(), n, im.h.digest);
+  link::ImageMac mac(kBoardKey, sizeof kBoardKey, im.h);
+  mac.update(im.body.data(), n);
+  mac.finish(im.tag);
   return im;
 }
 bool upload(app::BootSlots& s, const Image& im) {
@@ -58,7 +72,7 @@ bool upload(app::BootSlots& s, const Image& im) {
     const std::size_t n = std::min<std::size_t>(link::kFwChunkMax, im.body.size() - off);
     if (!s.stage_write(static_cast<std::uint32_t>(off), im.body.data() + off, n)) return false;
   }
-  return s.stage_commit(im.h);
+  return s.stage_commit(im.h, im.tag);
 }
 
 }  // namespace
@@ -110,19 +124,167 @@ TEST(FlashLog, PowerCutAtEveryOperationKeepsOldOrNew) {
   }
 }
 
+TEST(FlashLog, PowerCutDuringTheFirstAppendIntoEmptyFlash) {
+  int none_seen = 0, new_seen = 0;
+  for (std::uint64_t k = 0; k < 3; ++k) {
+    for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+      hal_emu::EmuFlash fl = board_flash();
+      {
+        app::FlashLog log(fl, 2, 0xABCDu);
+        fl.cut_power_at_operation(k, seed);
+        const bool ok = append_u64(log, 1000u);
+        if (k >= 1) {
+          EXPECT_TRUE(ok);  // one program per append: a cut armed later never hits it
+        }
+      }
+      fl.power_on();
+      app::FlashLog fresh(fl, 2, 0xABCDu);
+      bool ok = false;
+      const std::uint64_t v = load_u64(fresh, &ok);
+      ASSERT_TRUE(!ok || v == 1000u) << k << " " << seed << " " << v;
+      none_seen += !ok;
+      new_seen += ok;
+      ASSERT_TRUE(append_u64(fresh, 2000u));
+      app::FlashLog again(fl, 2, 0xABCDu);
+      EXPECT_EQ(load_u64(again, &ok), 2000u);
+    }
+  }
+  EXPECT_GT(none_seen, 0);
+  EXPECT_GT(new_seen, 0);
+}
+
+// Across the sequence-number wrap and a sector change at once: sector 2 full with sequence numbers
+// 0xFFFFFF80 .. 0xFFFFFFFF, the next append erases sector 3 and writes sequence 0 there.
+TEST(FlashLog, PowerCutAcrossTheSequenceNumberWrap) {
+  auto raw_record = [](hal_emu::EmuFlash& fl, std::uint32_t addr, std::uint32_t seq, std::uint64_t v) {
+    std::uint8_t r[app::kLogRecordBytes] = {};
+    const std::uint32_t magic = 0xABCDu;
+    for (int i = 0; i < 4; ++i) r[i] = static_cast<std::uint8_t>(magic >> (8 * i));
+    for (int i = 0; i < 4; ++i) r[4 + i] = static_cast<std::uint8_t>(seq >> (8 * i));
+    for (int i = 0; i < 8; ++i) r[8 + i] = static_cast<std::uint8_t>(v >> (8 * i));
+    const std::uint32_t c = crc32(r, 28);
+    for (int i = 0; i < 4; ++i) r[28 + i] = static_cast<std::uint8_t>(c >> (8 * i));
+    ASSERT_EQ(fl.program(addr, r, sizeof r), hal::FlashStatus::kOk);
+  };
+  int old_seen = 0, new_seen = 0;
+  for (std::uint64_t k = 0; k < 4; ++k) {
+    for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+      hal_emu::EmuFlash fl = board_flash();
+      const std::uint32_t per = fl.sector_size() / app::kLogRecordBytes;
+      for (std::uint32_t i = 0; i < per; ++i)
+        raw_record(fl, 2 * fl.sector_size() + i * app::kLogRecordBytes, 0xFFFFFF80u + i, 500u + i);
+      {
+        app::FlashLog log(fl, 2, 0xABCDu);
+        bool ok = false;
+        ASSERT_EQ(load_u64(log, &ok), 500u + per - 1u);  // seq 0xFFFFFFFF
+        fl.cut_power_at_operation(k, seed);
+        const bool done = append_u64(log, 1000u);
+        if (k >= 2) {
+          EXPECT_TRUE(done);  // erase + program
+        }
+      }
+      fl.power_on();
+      app::FlashLog fresh(fl, 2, 0xABCDu);
+      bool ok = false;
+      const std::uint64_t v = load_u64(fresh, &ok);
+      ASSERT_TRUE(ok) << k << " " << seed;
+      ASSERT_TRUE(v == 500u + per - 1u || v == 1000u) << k << " " << seed << " " << v;
+      if (k >= 2) {
+        EXPECT_EQ(v, 1000u);
+      }
+      old_seen += v != 1000u;
+      new_seen += v == 1000u;
+      // the sequence after the wrap keeps counting: the next record wins over all of sector 2
+      ASSERT_TRUE(append_u64(fresh, 2000u));
+      app::FlashLog again(fl, 2, 0xABCDu);
+      EXPECT_EQ(load_u64(again, &ok), 2000u);
+    }
+  }
+  EXPECT_GT(old_seen, 0);
+  EXPECT_GT(new_seen, 0);
+}
+
+TEST(BootSlots, UnsignedForeignOrTamperedImagesAreNeverBooted) {
+  hal_emu::EmuFlash fl = board_flash();
+  const app::FlashLayout lay = app::flash_layout(fl.sector_count());
+  const std::uint32_t builtin = app::kFirmwareVersion;
+  Image im = make_image(0x090909u, 9000, 9);  // "9.9.9"
+  {
+    // signed with another key: the commit's own verification refuses it, it is never pending
+    app::BootSlots s = slots(fl);
+    s.boot(builtin);
+    Image foreign = im;
+    const std::uint8_t other[32] = {1};
+    link::ImageMac mac(other, sizeof other, foreign.h);
+    mac.update(foreign.body.data(), foreign.body.size());
+    mac.finish(foreign.tag);
+    EXPECT_FALSE(upload(s, foreign));
+  }
+  {
+    app::BootSlots s = slots(fl);
+    EXPECT_EQ(s.boot(builtin), app::BootOutcome::kBuiltIn);
+  }
+  // A random image written straight into a slot (header CRC and SHA-256 right, no MAC / a MAC of
+  // garbage / a header changed after signing) and marked pending behind the firmware's back.
+  for (int variant = 0; variant < 3; ++variant) {
+    std::vector<std::uint8_t> img = fl.raw();
+    const std::uint32_t base = lay.slot_sector[0] * fl.sector_size();
+    link::ImageHeader h = im.h;
+    std::uint8_t tag[link::kImageTagBytes];
+    std::memcpy(tag, im.tag, sizeof tag);
+    if (variant == 0) std::memset(tag, 0xFF, sizeof tag);  // never signed (erased)
+    if (variant == 1) tag[17] ^= 0x01;                    // tampered MAC
+    if (variant == 2) h.fw_version = 0x0A0000u;            // version changed after signing
+    std::uint8_t hdr[link::kImageFileHeaderBytes];
+    link::encode_image_file_header(h, hdr);
+    std::memcpy(img.data() + base, hdr, sizeof hdr);
+    std::memcpy(img.data() + base + app::kSlotTagOffset, tag, sizeof tag);
+    std::memcpy(img.data() + base + app::kSlotBodyOffset, im.body.data(), im.body.size());
+    ASSERT_TRUE(fl.load_image(img));
+    {
+      app::FlashLog state(fl, lay.boot_sector, 0x31534252u);  // "RBS1": active none, pending 0, trial none
+      std::uint8_t p[app::kLogPayloadBytes] = {app::kNoSlot, 0, app::kNoSlot};
+      ASSERT_TRUE(state.append(p));
+    }
+    link::ImageHeader back;
+    app::BootSlots s = slots(fl);
+    EXPECT_FALSE(s.verify(0, &back)) << variant;
+    EXPECT_EQ(s.boot(builtin), app::BootOutcome::kRejected) << variant;
+    EXPECT_EQ(s.running_version(), builtin) << variant;
+    EXPECT_EQ(s.running_slot(), -1) << variant;
+  }
+  // the same bytes with the right MAC: it verifies (so the refusals above are the MAC's doing)
+  {
+    std::vector<std::uint8_t> img = fl.raw();
+    const std::uint32_t base = lay.slot_sector[0] * fl.sector_size();
+    std::uint8_t hdr[link::kImageFileHeaderBytes];
+    link::encode_image_file_header(im.h, hdr);
+    std::memcpy(img.data() + base, hdr, sizeof hdr);
+    std::memcpy(img.data() + base + app::kSlotTagOffset, im.tag, sizeof im.tag);
+    ASSERT_TRUE(fl.load_image(img));
+    link::ImageHeader back;
+    app::BootSlots s = slots(fl);
+    EXPECT_TRUE(s.verify(0, &back));
+    // and under another board's key it does not
+    const std::uint8_t other[32] = {2};
+    app::BootSlots s2(fl, lay, other, sizeof other);
+    EXPECT_FALSE(s2.verify(0, &back));
+  }
+}
+
 TEST(BootSlots, NewImageBootsAsTrialAndRollsBackWithoutConfirm) {
   hal_emu::EmuFlash fl = board_flash();
   const app::FlashLayout lay = app::flash_layout(fl.sector_count());
   EXPECT_EQ(lay.slot_sectors, 28u);
   const std::uint32_t builtin = app::kFirmwareVersion;
   {
-    app::BootSlots s(fl, lay);
+    app::BootSlots s = slots(fl);
     EXPECT_EQ(s.boot(builtin), app::BootOutcome::kBuiltIn);
     EXPECT_EQ(s.running_version(), builtin);
     ASSERT_TRUE(upload(s, make_image(0x010203u, 10000, 1)));
   }
   {
-    app::BootSlots s(fl, lay);  // reboot: the new image on trial
+    app::BootSlots s = slots(fl);  // reboot: the new image on trial
     EXPECT_EQ(s.boot(builtin), app::BootOutcome::kTrial);
     EXPECT_EQ(s.running_version(), 0x010203u);
     EXPECT_TRUE(s.trial());
@@ -131,13 +293,13 @@ TEST(BootSlots, NewImageBootsAsTrialAndRollsBackWithoutConfirm) {
     // no confirm(): it hangs / resets before it runs healthy
   }
   {
-    app::BootSlots s(fl, lay);
+    app::BootSlots s = slots(fl);
     EXPECT_EQ(s.boot(builtin), app::BootOutcome::kRolledBack);
     EXPECT_EQ(s.running_version(), builtin);
     EXPECT_EQ(s.counters().rollbacks, 1u);
   }
   {
-    app::BootSlots s(fl, lay);  // and it stays rolled back
+    app::BootSlots s = slots(fl);  // and it stays rolled back
     EXPECT_EQ(s.boot(builtin), app::BootOutcome::kBuiltIn);
   }
 }
@@ -147,12 +309,12 @@ TEST(BootSlots, ConfirmedImageStaysAndCorruptUpdateIsNeverBooted) {
   const app::FlashLayout lay = app::flash_layout(fl.sector_count());
   const std::uint32_t builtin = app::kFirmwareVersion;
   {
-    app::BootSlots s(fl, lay);
+    app::BootSlots s = slots(fl);
     s.boot(builtin);
     ASSERT_TRUE(upload(s, make_image(0x010203u, 20000, 3)));
   }
   {
-    app::BootSlots s(fl, lay);
+    app::BootSlots s = slots(fl);
     EXPECT_EQ(s.boot(builtin), app::BootOutcome::kTrial);
     EXPECT_TRUE(s.confirm());
     EXPECT_FALSE(s.trial());
@@ -168,13 +330,13 @@ TEST(BootSlots, ConfirmedImageStaysAndCorruptUpdateIsNeverBooted) {
     ASSERT_TRUE(fl.load_image(img));
   }
   {
-    app::BootSlots s(fl, lay);
+    app::BootSlots s = slots(fl);
     EXPECT_EQ(s.boot(builtin), app::BootOutcome::kRejected);
     EXPECT_EQ(s.running_version(), 0x010203u);  // the old image keeps running
     EXPECT_EQ(s.counters().rejected, 1u);
   }
   {
-    app::BootSlots s(fl, lay);
+    app::BootSlots s = slots(fl);
     EXPECT_EQ(s.boot(builtin), app::BootOutcome::kActive);
     EXPECT_EQ(s.running_version(), 0x010203u);
   }
@@ -182,8 +344,7 @@ TEST(BootSlots, ConfirmedImageStaysAndCorruptUpdateIsNeverBooted) {
 
 TEST(BootSlots, RefusesOversizeAndIncompleteUpdates) {
   hal_emu::EmuFlash fl = board_flash();
-  const app::FlashLayout lay = app::flash_layout(fl.sector_count());
-  app::BootSlots s(fl, lay);
+  app::BootSlots s = slots(fl);
   s.boot(app::kFirmwareVersion);
   Image big = make_image(0x010000u, 100, 5);
   big.h.image_bytes = s.slot_capacity() + 1u;
@@ -192,8 +353,8 @@ TEST(BootSlots, RefusesOversizeAndIncompleteUpdates) {
   ASSERT_TRUE(s.stage_begin(im.h));
   ASSERT_TRUE(s.stage_write(0, im.body.data(), 768));
   EXPECT_FALSE(s.stage_write(1000, im.body.data() + 1000, 10));  // not the next offset
-  EXPECT_FALSE(s.stage_commit(im.h));                          // incomplete
-  app::BootSlots after(fl, lay);
+  EXPECT_FALSE(s.stage_commit(im.h, im.tag));                  // incomplete
+  app::BootSlots after = slots(fl);
   EXPECT_EQ(after.boot(app::kFirmwareVersion), app::BootOutcome::kBuiltIn);
   // A board without room for slots (the first 16-sector layout still has 4 sectors per slot).
   EXPECT_EQ(app::flash_layout(16).slot_sectors, 4u);

@@ -3,6 +3,7 @@
 // the old or the new set, complete, never neither.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "app/param_store.h"
@@ -152,4 +153,105 @@ TEST(ParamStore, ThousandsOfRandomPowerCutsNeverLoseBothSets) {
   }
   EXPECT_GT(cuts, 1000);
   EXPECT_GT(completed, 1000);
+}
+
+// The first save into an empty flash, cut at every operation index (50 partial-effect seeds each):
+// afterwards the store is empty or holds the new set, complete, and the next save works.
+TEST(ParamStore, PowerCutDuringTheFirstSaveIntoEmptyFlash) {
+  std::uint64_t n_ops = 0;
+  {
+    hal_emu::EmuFlash fl;
+    ParamStore st(fl);
+    ASSERT_EQ(st.save(make_params(1), ParamMeta()), StoreStatus::kOk);
+    n_ops = fl.operations();
+  }
+  ASSERT_EQ(n_ops, 1u + (app::kParamRecordBytes + 255u) / 256u);
+  int empty_seen = 0, new_seen = 0;
+  for (std::uint64_t k = 0; k <= n_ops; ++k) {
+    for (std::uint64_t seed = 0; seed < 50; ++seed) {
+      hal_emu::EmuFlash fl;
+      ParamStore st(fl);
+      fl.cut_power_at_operation(k, seed);
+      const StoreStatus s = st.save(make_params(1), ParamMeta());
+      fl.power_on();
+      ParamStore after(fl);
+      StoredParams sp;
+      const StoreStatus l = after.load(&sp);
+      ASSERT_TRUE(l == StoreStatus::kEmpty || l == StoreStatus::kOk) << "cut at op " << k;
+      const bool is_new = l == StoreStatus::kOk && same(sp.params, make_params(1)) && sp.seq == 1u;
+      ASSERT_TRUE(l == StoreStatus::kEmpty || is_new) << "cut at op " << k << " seed " << seed;
+      if (k + 1 < n_ops) {
+        EXPECT_EQ(l, StoreStatus::kEmpty);  // the CRC was never programmed
+      }
+      if (k >= n_ops) {
+        EXPECT_EQ(s, StoreStatus::kOk);
+        EXPECT_TRUE(is_new);
+      }
+      empty_seen += l == StoreStatus::kEmpty;
+      new_seen += is_new;
+      ASSERT_EQ(after.save(make_params(2), ParamMeta()), StoreStatus::kOk);
+      ASSERT_EQ(after.load(&sp), StoreStatus::kOk);
+      EXPECT_TRUE(same(sp.params, make_params(2)));
+    }
+  }
+  EXPECT_GT(empty_seen, 0);
+  EXPECT_GT(new_seen, 0);
+}
+
+// A record with a chosen sequence number, programmed straight into slot `slot` (an old board).
+static void put_record(hal_emu::EmuFlash& fl, int slot, const ImuParams& p, std::uint32_t seq) {
+  std::uint8_t rec[app::kParamRecordBytes];
+  ParamStore::encode(p, ParamMeta(), seq, rec);
+  const std::uint32_t base = static_cast<std::uint32_t>(slot) * fl.sector_size();
+  ASSERT_EQ(fl.erase_sector(static_cast<std::uint32_t>(slot)), hal::FlashStatus::kOk);
+  for (std::uint32_t off = 0; off < app::kParamRecordBytes; off += fl.max_program_bytes()) {
+    const std::uint32_t n = std::min(app::kParamRecordBytes - off, fl.max_program_bytes());
+    ASSERT_EQ(fl.program(base + off, rec + off, n), hal::FlashStatus::kOk);
+  }
+}
+
+// Across the sequence-number wrap: copies 0xFFFFFFFE and 0xFFFFFFFF, the next save is seq 0 (newer
+// by the wrap-safe comparison); cut at every operation index: the old (0xFFFFFFFF) or the new set.
+TEST(ParamStore, PowerCutAcrossTheSequenceNumberWrap) {
+  int old_seen = 0, new_seen = 0;
+  for (std::uint64_t k = 0; k <= 3; ++k) {
+    for (std::uint64_t seed = 0; seed < 50; ++seed) {
+      hal_emu::EmuFlash fl;
+      put_record(fl, 0, make_params(1), 0xFFFFFFFEu);
+      put_record(fl, 1, make_params(2), 0xFFFFFFFFu);
+      {
+        ParamStore st(fl);
+        StoredParams sp;
+        ASSERT_EQ(st.load(&sp), StoreStatus::kOk);
+        ASSERT_EQ(sp.seq, 0xFFFFFFFFu);
+        fl.cut_power_at_operation(k, seed);
+        const StoreStatus s = st.save(make_params(3), ParamMeta());
+        if (k >= 3) {
+          EXPECT_EQ(s, StoreStatus::kOk);
+        }
+      }
+      fl.power_on();
+      ParamStore after(fl);
+      StoredParams sp;
+      ASSERT_EQ(after.load(&sp), StoreStatus::kOk) << "cut at op " << k;
+      const bool is_old = same(sp.params, make_params(2)) && sp.seq == 0xFFFFFFFFu;
+      const bool is_new = same(sp.params, make_params(3)) && sp.seq == 0u;
+      ASSERT_TRUE(is_old || is_new) << "cut at op " << k << " seed " << seed;
+      if (k < 2) {
+        EXPECT_TRUE(is_old);
+      }
+      if (k >= 3) {
+        EXPECT_TRUE(is_new);
+      }
+      old_seen += is_old;
+      new_seen += is_new;
+      // and on: the next save is seq 0 or 1 and wins over both
+      ASSERT_EQ(after.save(make_params(4), ParamMeta()), StoreStatus::kOk);
+      ASSERT_EQ(after.load(&sp), StoreStatus::kOk);
+      EXPECT_TRUE(same(sp.params, make_params(4)));
+      EXPECT_EQ(sp.seq, is_new ? 1u : 0u);
+    }
+  }
+  EXPECT_GT(old_seen, 0);
+  EXPECT_GT(new_seen, 0);
 }

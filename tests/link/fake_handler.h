@@ -17,6 +17,8 @@ struct FakeHandler final : LinkHandler {
   int cal_starts = 0, cal_aborts = 0, reboots = 0, param_writes = 0, commits = 0;
   std::vector<std::uint8_t> flash;  // staged image
   ImageHeader committed;
+  std::uint8_t committed_tag[kImageTagBytes] = {};
+  bool persist_ok = true;  // store_auth_counter result
   std::uint32_t target_id = 7;
 
   void fill_status(StatusInfo* s) override { *s = status; }
@@ -38,7 +40,8 @@ struct FakeHandler final : LinkHandler {
   }
   void fill_results(Results* r) override { *r = results; }
   void read_params(ParamValues* p) override { *p = params; }
-  AckCode write_params(const ParamWrite& w) override {
+  AckCode write_params(const ParamWrite& w, std::uint32_t* detail) override {
+    *detail = 0;
     ++param_writes;
     for (int i = 0; i < w.count; ++i) params.value[w.index[i]] = w.value[i];
     return AckCode::kOk;
@@ -53,13 +56,17 @@ struct FakeHandler final : LinkHandler {
     std::memcpy(flash.data() + offset, data, n);
     return AckCode::kOk;
   }
-  AckCode fw_commit(const ImageHeader& h) override {
+  AckCode fw_commit(const ImageHeader& h, const std::uint8_t tag[kImageTagBytes]) override {
     ++commits;
     committed = h;
+    std::memcpy(committed_tag, tag, kImageTagBytes);
     return AckCode::kOk;
   }
   std::uint64_t load_auth_counter() override { return counter; }
-  void store_auth_counter(std::uint64_t c) override { counter = c; }
+  bool store_auth_counter(std::uint64_t c) override {
+    counter = c;
+    return persist_ok;
+  }
 };
 
 }  // namespace rins::link::test

@@ -1,8 +1,9 @@
 // LinkServer with a fake handler: every request type, authentication (unauthenticated, wrong key,
-// tampered, replayed, other board), payload/protocol versions, telemetry rate, firmware update with
-// digest check.
+// tampered, replayed, other board, counter jumps), payload/protocol versions, telemetry rate,
+// firmware update with digest and image-MAC check.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <limits>
 #include <random>
 #include <vector>
@@ -74,10 +75,15 @@ struct Rig {
   std::vector<std::uint8_t> authed(MsgId id, const std::vector<std::uint8_t>& body, std::uint64_t counter,
                                    const std::uint8_t* key = kKey, std::uint32_t board = kBoard) {
     std::vector<std::uint8_t> p(body.size() + kAuthTrailerBytes);
-    const std::size_t n = auth_wrap(key, 32, static_cast<std::uint8_t>(id), 1, board, counter, body.data(),
+    const std::size_t n = auth_wrap(key, 32, static_cast<std::uint8_t>(id),
+                                    auth_payload_version(static_cast<std::uint8_t>(id)), board, counter, body.data(),
                                     body.size(), p.data(), p.size());
     EXPECT_EQ(n, p.size());
     return p;
+  }
+  // An authenticated command at its payload version.
+  Reply auth_request(MsgId id, const std::vector<std::uint8_t>& body, std::uint64_t counter) {
+    return request(id, authed(id, body, counter), auth_payload_version(static_cast<std::uint8_t>(id)));
   }
 };
 
@@ -119,16 +125,80 @@ TEST(LinkServer, StatusCarriesBoardIdentityAndCounters) {
 
 TEST(LinkServer, CommandsReachTheHandler) {
   Rig r;
-  EXPECT_EQ(as_ack(r.request(MsgId::kCalStart)).code, AckCode::kOk);
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kCalStart, {}, 1)).code, AckCode::kOk);
   EXPECT_EQ(r.h.cal_starts, 1);
-  EXPECT_EQ(as_ack(r.request(MsgId::kCalStart)).code, AckCode::kWrongState);  // already running
-  EXPECT_EQ(as_ack(r.request(MsgId::kCalAbort)).code, AckCode::kOk);
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kCalStart, {}, 2)).code, AckCode::kWrongState);  // already running
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kCalAbort, {}, 3)).code, AckCode::kOk);
   EXPECT_EQ(r.h.cal_aborts, 1);
   EXPECT_FALSE(r.s.reboot_requested());
-  EXPECT_EQ(as_ack(r.request(MsgId::kReboot)).code, AckCode::kOk);
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kReboot, {}, 4)).code, AckCode::kOk);
   EXPECT_TRUE(r.s.reboot_requested());
-  EXPECT_EQ(as_ack(r.request(MsgId::kCalStart, {1})).code, AckCode::kMalformed);  // no payload allowed
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kCalStart, {1}, 5)).code, AckCode::kMalformed);  // empty body only
   EXPECT_EQ(as_ack(r.request(static_cast<MsgId>(0x77))).code, AckCode::kUnknownMessage);
+}
+
+TEST(LinkServer, UnauthenticatedCalStartAbortRebootRefused) {
+  Rig r;
+  std::uint8_t other[32] = {9};
+  std::uint64_t ctr = 0;
+  for (MsgId id : {MsgId::kCalStart, MsgId::kCalAbort, MsgId::kReboot}) {
+    ++ctr;
+    // the version-1 form (empty payload, no MAC) and the version-2 form without a trailer
+    EXPECT_EQ(as_ack(r.request(id, {}, 1)).code, AckCode::kAuthFailed);
+    EXPECT_EQ(as_ack(r.request(id, {}, 2)).code, AckCode::kAuthFailed);
+    // wrong key, and a correct tag over payload version 1 (the tag covers the version)
+    EXPECT_EQ(as_ack(r.request(id, r.authed(id, {}, 1, other), 2)).code, AckCode::kAuthFailed);
+    std::vector<std::uint8_t> v1(kAuthTrailerBytes);
+    auth_wrap(kKey, 32, static_cast<std::uint8_t>(id), 1, kBoard, ctr, nullptr, 0, v1.data(), v1.size());
+    EXPECT_EQ(as_ack(r.request(id, v1, 1)).code, AckCode::kPayloadVersion);
+  }
+  EXPECT_EQ(r.h.cal_starts, 0);
+  EXPECT_EQ(r.h.cal_aborts, 0);
+  EXPECT_EQ(r.h.reboots, 0);
+  EXPECT_FALSE(r.s.reboot_requested());
+  // a board without a usable key (none, or the development key refused on a production build)
+  // accepts no authenticated command, not even one tagged with the empty key
+  FakeHandler h;
+  LinkServer keyless(h, nullptr, 0, kBoard);
+  std::vector<std::uint8_t> p(kAuthTrailerBytes);
+  auth_wrap(nullptr, 0, static_cast<std::uint8_t>(MsgId::kReboot), 2, kBoard, 1, nullptr, 0, p.data(), p.size());
+  FrameHeader hdr;
+  hdr.msg_id = static_cast<std::uint8_t>(MsgId::kReboot);
+  hdr.payload_ver = 2;
+  hdr.seq = 1;
+  std::vector<std::uint8_t> f(kMaxFrame);
+  keyless.on_rx(f.data(), encode_frame(hdr, p.data(), p.size(), f.data(), f.size()));
+  EXPECT_EQ(h.reboots, 0);
+  EXPECT_FALSE(keyless.reboot_requested());
+  EXPECT_EQ(keyless.stats().auth_failures, 1u);
+}
+
+TEST(LinkServer, CounterJumpsAreRefusedSoNoCommandLocksTheBoardOut) {
+  Rig r;
+  // the captured-write probe: counter 2^64 - 1, correctly signed, is refused and consumes nothing
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kCalAbort, {}, ~std::uint64_t{0})).code, AckCode::kCounterAhead);
+  EXPECT_EQ(r.h.counter, 0u);
+  EXPECT_EQ(r.h.cal_aborts, 0);
+  // later normal commands still work
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kCalAbort, {}, 1)).code, AckCode::kOk);
+  // exactly the largest step is accepted, one more is not
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kCalAbort, {}, 1 + kMaxCounterStep)).code, AckCode::kOk);
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kCalAbort, {}, 2 + 2 * kMaxCounterStep)).code, AckCode::kCounterAhead);
+  EXPECT_EQ(r.h.counter, 1 + kMaxCounterStep);
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kCalAbort, {}, 2 + kMaxCounterStep)).code, AckCode::kOk);
+  EXPECT_EQ(r.h.cal_aborts, 3);
+  EXPECT_EQ(r.s.stats().counter_jumps, 2u);
+}
+
+TEST(LinkServer, CommandRefusedWhenTheCounterCannotBePersisted) {
+  Rig r;
+  r.h.persist_ok = false;
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kReboot, {}, 1)).code, AckCode::kRejected);
+  EXPECT_EQ(r.h.reboots, 0);
+  EXPECT_FALSE(r.s.reboot_requested());
+  r.h.persist_ok = true;
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kReboot, {}, 1)).code, AckCode::kReplay);  // consumed anyway
+  EXPECT_EQ(as_ack(r.auth_request(MsgId::kReboot, {}, 2)).code, AckCode::kOk);
 }
 
 TEST(LinkServer, ResultsAndParamsRoundTripExactly) {
@@ -296,7 +366,19 @@ TEST(LinkServer, FirmwareUpdateVerifiesDigest) {
     b.resize(encode(c, b.data(), b.size()));
     return as_ack(r.request(MsgId::kFwChunk, r.authed(MsgId::kFwChunk, b, ctr++)));
   };
-  auto commit = [&]() { return as_ack(r.request(MsgId::kFwCommit, r.authed(MsgId::kFwCommit, {}, ctr++))).code; };
+  auto tag_of = [&](const std::vector<std::uint8_t>& img, const std::uint8_t* key) {
+    ImageMac mac(key, 32, hdr);
+    mac.update(img.data(), img.size());
+    FwCommit c;
+    mac.finish(c.tag);
+    return c;
+  };
+  FwCommit tag = tag_of(image, kKey);
+  auto commit = [&]() {
+    std::vector<std::uint8_t> b(kImageTagBytes);
+    b.resize(encode(tag, b.data(), b.size()));
+    return as_ack(r.auth_request(MsgId::kFwCommit, b, ctr++)).code;
+  };
 
   ImageHeader wrong_target = hdr;
   wrong_target.target_id = 8;
@@ -316,6 +398,27 @@ TEST(LinkServer, FirmwareUpdateVerifiesDigest) {
   EXPECT_EQ(r.h.commits, 1);
   EXPECT_EQ(r.h.flash, image);
   EXPECT_EQ(r.h.committed.fw_version, 0x020000u);
+  EXPECT_EQ(0, std::memcmp(r.h.committed_tag, tag.tag, kImageTagBytes));
+  auto upload = [&](const std::vector<std::uint8_t>& img) {
+    ASSERT_EQ(begin(hdr), AckCode::kOk);
+    for (std::uint32_t o = 0; o < img.size();) {
+      const std::size_t n = std::min<std::size_t>(kFwChunkMax, img.size() - o);
+      ASSERT_EQ(chunk(o, n, img).code, AckCode::kOk);
+      o += static_cast<std::uint32_t>(n);
+    }
+  };
+  // the right bytes with the MAC of another key (an image not made for this board), or a MAC with
+  // one bit flipped: refused at commit, never handed to the board
+  const std::uint8_t other[32] = {7};
+  tag = tag_of(image, other);
+  upload(image);
+  EXPECT_EQ(commit(), AckCode::kAuthFailed);
+  tag = tag_of(image, kKey);
+  tag.tag[5] ^= 1;
+  upload(image);
+  EXPECT_EQ(commit(), AckCode::kAuthFailed);
+  EXPECT_EQ(r.h.commits, 1);
+  tag.tag[5] ^= 1;
 
   // an image whose bytes differ from the header's digest is refused at commit
   auto bad = image;
@@ -355,6 +458,11 @@ TEST(Messages, PayloadSizesMatchDocsProtocolMd) {
   EXPECT_EQ(encode(ImageHeader(), buf, sizeof buf), 48u);
   EXPECT_EQ(encode(Ack(), buf, sizeof buf), 6u);
   EXPECT_EQ(encode(AuthInfo(), buf, sizeof buf), 12u);
+  EXPECT_EQ(encode(FwCommit(), buf, sizeof buf), 32u);
+  FwCommit fc;
+  EXPECT_TRUE(decode(buf, 32, 2, &fc));
+  EXPECT_FALSE(decode(buf, 32, 1, &fc));  // version 1 had no body
+  EXPECT_FALSE(decode(buf, 31, 2, &fc));
   // too small a buffer: nothing written, 0 returned
   EXPECT_EQ(encode(Results(), buf, 680), 0u);
   // a truncated or over-long payload never decodes; a v1 board's 603 bytes still do
