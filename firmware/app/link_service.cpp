@@ -319,6 +319,11 @@ link::AckCode LinkService::write_params(const link::ParamWrite& w, std::uint32_t
   for (int i = 0; i < w.count && i < kNumImuParams; ++i) {
     const int idx = w.index[i];
     if (idx < 0 || idx >= kNumImuParams) return link::AckCode::kMalformed;
+    if (!imu_param_value_ok(w.value[i])) {  // e.g. a subnormal that would underflow to 0 in SI
+      ++c_.param_refused;
+      *detail = static_cast<std::uint32_t>(idx);
+      return link::AckCode::kParamRange;
+    }
     // SI in the store: it reads back as the same value or (a unit that is not a power of two) the
     // nearest double, 1 ulp off.
     imu_param_si(p, idx) = w.value[i] * imu_param_info(idx).si_per_unit;

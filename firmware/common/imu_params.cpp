@@ -121,11 +121,12 @@ const ImuParamRange& imu_param_range(int index) {
   return kRange[index];
 }
 
+bool imu_param_value_ok(double v) { return std::isfinite(v) && (v == 0.0 || std::isnormal(v)); }
+
 ParamCheck check_imu_params(const ImuParams& p) {
   ParamCheck r;
   for (int i = 0; i < kNumImuParams; ++i) {
-    const double v = imu_param_si(p, i);
-    if (!std::isfinite(v) || (v != 0.0 && !std::isnormal(v))) {
+    if (!imu_param_value_ok(imu_param_si(p, i))) {
       r.fault = ParamFault::kOutOfRange;
       r.index = i;
       return r;

@@ -65,5 +65,8 @@ struct ParamCheck {
 // are invertible with a condition number <= kMaxCompensationCondition, and every value lies in its
 // range; checked in this order, the first fault is returned. Bounded, no heap.
 ParamCheck check_imu_params(const ImuParams& p);
+// The value test of check_imu_params (finite, and normal or zero); also for a value before its unit
+// conversion (a subnormal in reporting units may underflow to 0 in SI).
+bool imu_param_value_ok(double v);
 
 }  // namespace rins

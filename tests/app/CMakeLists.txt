@@ -47,3 +47,5 @@ if(TARGET rins-emu)
                              RINS_EMU_BIN="$<TARGET_FILE:rins-emu>")
   add_dependencies(app_calibrate_store_test rins-emu)
 endif()
+# The link service in the firmware across restarts: replay mark, parameter checks (fast).
+rins_add_gtest(app_link_service_test SOURCES link_service_test.cpp LIBS rins_app rins_hal_emu rins_nav rins_link)
