@@ -71,6 +71,8 @@ TEST(CanLink, LoopbackIsoTpCarriesTheWholeProtocol) {
   std::vector<std::uint8_t> file(link::kImageFileHeaderBytes);
   link::encode_image_file_header(h, file.data());
   file.insert(file.end(), body.begin(), body.end());
+  const std::vector<std::uint8_t> tag = image_tag(kKey, h, body.data());
+  file.insert(file.end(), tag.begin(), tag.end());
   c.flash(file);
   EXPECT_EQ(board.h.commits, 1);
   EXPECT_EQ(board.h.flash, body);

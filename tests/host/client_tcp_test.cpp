@@ -26,7 +26,8 @@ LinkErrorKind kind_of(const std::function<void()>& f) {
   ADD_FAILURE() << "no LinkError thrown";
   return LinkErrorKind::kIo;
 }
-std::vector<std::uint8_t> image_file(std::size_t n, std::uint32_t target, std::uint32_t seed) {
+std::vector<std::uint8_t> image_file(std::size_t n, std::uint32_t target, std::uint32_t seed,
+                                     const Key& key = TcpBoard::key()) {
   std::mt19937 rng(seed);
   std::vector<std::uint8_t> body(n);
   for (auto& b : body) b = static_cast<std::uint8_t>(rng());
@@ -38,6 +39,8 @@ std::vector<std::uint8_t> image_file(std::size_t n, std::uint32_t target, std::u
   std::vector<std::uint8_t> f(link::kImageFileHeaderBytes);
   link::encode_image_file_header(h, f.data());
   f.insert(f.end(), body.begin(), body.end());
+  const std::vector<std::uint8_t> tag = image_tag(key, h, body.data());
+  f.insert(f.end(), tag.begin(), tag.end());
   return f;
 }
 }  // namespace
@@ -101,8 +104,58 @@ TEST(ClientTcp, FlashWithProgressAndDigestCheck) {
   EXPECT_EQ(kind_of([&] { c.flash(image_file(100, 9, 2)); }), LinkErrorKind::kRefused);
   // corrupted body: the host refuses before sending anything
   auto bad = image_file(100, 7, 3);
-  bad.back() ^= 1;
+  bad[link::kImageFileHeaderBytes + 50] ^= 1;
   EXPECT_EQ(kind_of([&] { c.flash(bad); }), LinkErrorKind::kUsage);
+  // an image made with another key (or a tampered MAC): the board refuses the commit
+  EXPECT_EQ(kind_of([&] { c.flash(image_file(100, 7, 4, Key(32, 0x11))); }), LinkErrorKind::kAuthRefused);
+  auto tampered = image_file(100, 7, 5);
+  tampered.back() ^= 1;
+  EXPECT_EQ(kind_of([&] { c.flash(tampered); }), LinkErrorKind::kAuthRefused);
+  // no MAC at all (an image of the earlier format)
+  auto untagged = image_file(100, 7, 6);
+  untagged.resize(untagged.size() - link::kImageTagBytes);
+  EXPECT_EQ(kind_of([&] { c.flash(untagged); }), LinkErrorKind::kUsage);
+  std::lock_guard<std::mutex> l(b.m);
+  EXPECT_EQ(b.h.commits, 1);
+}
+
+TEST(ClientTcp, CalibrationAndRebootAreSignedAndDevKeyWarned) {
+  TcpBoard b;
+  std::vector<std::string> warnings;
+  {
+    LinkClient c = client(b);
+    c.on_warning = [&](const char* w) { warnings.emplace_back(w); };
+    c.start_calibration();
+    c.abort_calibration();
+    c.reboot();
+    std::lock_guard<std::mutex> l(b.m);
+    EXPECT_EQ(b.h.cal_starts, 1);
+    EXPECT_EQ(b.h.cal_aborts, 1);
+    EXPECT_EQ(b.h.reboots, 1);
+    EXPECT_EQ(b.h.counter, 3u);
+  }  // the emulated board serves one connection at a time
+  EXPECT_TRUE(warnings.empty());  // the board's own key
+  // the development key: warned once, before the first signed command
+  LinkClient d = client(b, default_dev_key());
+  d.on_warning = [&](const char* w) { warnings.emplace_back(w); };
+  EXPECT_EQ(kind_of([&] { d.reboot(); }), LinkErrorKind::kAuthRefused);
+  EXPECT_EQ(kind_of([&] { d.reboot(); }), LinkErrorKind::kAuthRefused);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("WARNING: using the public development link key"), std::string::npos);
+}
+
+TEST(ClientTcp, RefusalsNameTheParameterAndItsRange) {
+  link::Ack a;
+  a.code = link::AckCode::kParamRange;
+  a.detail = 0;
+  EXPECT_EQ(ack_detail_text(a), "parameter gyro.bias.x out of range [-1000, 1000] deg/h (or not finite)");
+  a.detail = 33;
+  EXPECT_EQ(ack_detail_text(a), "parameter timing.accel_lag out of range [0, 20] ms (or not finite)");
+  a.code = link::AckCode::kParamSingular;
+  a.detail = 1;
+  EXPECT_EQ(ack_detail_text(a), "compensation matrix singular (I + S_a, accel scale/misalignment)");
+  a.code = link::AckCode::kCounterAhead;
+  EXPECT_EQ(ack_detail_text(a), "command counter too far ahead of the board's");
 }
 
 TEST(ClientTcp, WrongKeyIsRefusedAuth) {

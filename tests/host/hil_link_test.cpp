@@ -28,11 +28,6 @@ fs::path tmpdir(const std::string& tag) {
   return d;
 }
 
-std::string read_text(const fs::path& p) {
-  std::ifstream f(p);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
 nlohmann::json params_get(const std::string& link) {
   const ProcResult r = run(kRins + " --link " + link + " params get -");
   EXPECT_EQ(r.status, 0) << r.out;
@@ -77,7 +72,12 @@ TEST(HilLink, ParamsSetSurviveRebootAndToolRestart) {
     std::ofstream(d / "bad.json") << R"({"parameters": {"gyro.scale.x": -1000000.0}})";
     r = run(kRins + " --link " + hil.link() + " params set " + (d / "bad.json").string());
     EXPECT_EQ(r.status, 1) << r.out;
-    EXPECT_NE(r.out.find("rejected by the board"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("compensation matrix singular (I + S_g"), std::string::npos) << r.out;
+    // Out of its range (1e30 deg/h): refused naming the parameter and the range.
+    std::ofstream(d / "huge.json") << R"({"parameters": {"gyro.bias.x": 1e30}})";
+    r = run(kRins + " --link " + hil.link() + " params set " + (d / "huge.json").string());
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("parameter gyro.bias.x out of range [-1000, 1000] deg/h"), std::string::npos) << r.out;
     EXPECT_EQ(params_get(hil.link())["gyro.scale.x"]["value"].get<double>(), 0.0);
 
     r = run(kRins + " --link " + hil.link() + " reboot");
