@@ -121,7 +121,9 @@ TEST(HilLink, FlashedImageBootsAfterRebootCorruptOneNever) {
   };
   const std::string v1 = mkimage("v1", "1.2.3", 1), v2 = mkimage("v2", "2.0.0", 2), v3 = mkimage("v3", "3.0.0", 3);
   {
-    HilProcess hil(kEmu, args, (d / "hil1.log").string());
+    // Real time: a signed REBOOT is two requests (GET_AUTH_INFO, then REBOOT), between which emulated
+    // time would run on as fast as the PC allows; "rebooted before it confirms" needs a clock.
+    HilProcess hil(kEmu, args + " --realtime", (d / "hil1.log").string());
     ASSERT_GT(hil.port, 0);
     const std::string L = " --link " + hil.link() + " ";
     EXPECT_NE(status(hil.link()).find("firmware      0.2.0"), std::string::npos);
