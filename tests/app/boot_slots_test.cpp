@@ -48,6 +48,14 @@ app::BootSlots slots(hal_emu::EmuFlash& fl) {
   return app::BootSlots(fl, app::flash_layout(fl.sector_count()), kBoardKey, sizeof kBoardKey);
 }
 
+// The log keeps working after a cut: the next append is what loads.
+void expect_log_keeps_working(hal_emu::EmuFlash& fl, app::FlashLog& log) {
+  ASSERT_TRUE(append_u64(log, 2000u));
+  app::FlashLog again(fl, 2, 0xABCDu);
+  bool ok = false;
+  EXPECT_EQ(load_u64(again, &ok), 2000u);
+}
+
 struct Image {
   link::ImageHeader h;
   std::vector<std::uint8_t> body;
@@ -115,10 +123,7 @@ TEST(FlashLog, PowerCutAtEveryOperationKeepsOldOrNew) {
         const std::uint64_t v = load_u64(fresh, &ok);
         ASSERT_TRUE(ok) << before << " " << k << " " << seed;
         EXPECT_TRUE(v == static_cast<std::uint64_t>(before) || v == 1000u) << v;
-        // And the log stays usable after the cut.
-        ASSERT_TRUE(append_u64(fresh, 2000u));
-        app::FlashLog again(fl, 2, 0xABCDu);
-        EXPECT_EQ(load_u64(again, &ok), 2000u);
+        expect_log_keeps_working(fl, fresh);
       }
     }
   }
@@ -144,9 +149,7 @@ TEST(FlashLog, PowerCutDuringTheFirstAppendIntoEmptyFlash) {
       ASSERT_TRUE(!ok || v == 1000u) << k << " " << seed << " " << v;
       none_seen += !ok;
       new_seen += ok;
-      ASSERT_TRUE(append_u64(fresh, 2000u));
-      app::FlashLog again(fl, 2, 0xABCDu);
-      EXPECT_EQ(load_u64(again, &ok), 2000u);
+      expect_log_keeps_working(fl, fresh);
     }
   }
   EXPECT_GT(none_seen, 0);
@@ -194,10 +197,7 @@ TEST(FlashLog, PowerCutAcrossTheSequenceNumberWrap) {
       }
       old_seen += v != 1000u;
       new_seen += v == 1000u;
-      // the sequence after the wrap keeps counting: the next record wins over all of sector 2
-      ASSERT_TRUE(append_u64(fresh, 2000u));
-      app::FlashLog again(fl, 2, 0xABCDu);
-      EXPECT_EQ(load_u64(again, &ok), 2000u);
+      expect_log_keeps_working(fl, fresh);  // after the wrap: the next record wins over sector 2
     }
   }
   EXPECT_GT(old_seen, 0);

@@ -8,6 +8,7 @@
 
 #include "../io/synth_frames.h"
 #include "app/firmware.h"
+#include "nav_config.h"
 #include "common/units.h"
 #include "hal_emu/emu_board.h"
 #include "nav/attitude.h"
@@ -34,24 +35,7 @@ void moving_imu(std::int64_t n, Vec3* dth, Vec3* dv) {
   *dv = Vec3(I_sin(0.3, 3.0), I_cos(0.2, 1.5), 9.79 * kTs + I_sin(0.1, 5.0));
 }
 
-app::FirmwareConfig nav_config(const SynthConfig& sc) {
-  app::FirmwareConfig cfg;
-  cfg.front_end.piga_counter_bits = sc.counter_bits;
-  cfg.front_end.fog_lsb_rad = sc.fog_lsb_rad;
-  for (double& l : cfg.front_end.piga_lsb_mps) l = sc.piga_lsb_mps;
-  cfg.front_end.max_pulses_per_sample = 5000;
-  cfg.lat_rad = kLat;
-  cfg.lon_rad = kLon;
-  cfg.h_m = kH;
-  cfg.use_store = false;
-  cfg.start_in_navigation = true;
-  cfg.initial_state.lat_rad = kLat;
-  cfg.initial_state.lon_rad = kLon;
-  cfg.initial_state.h_m = kH;
-  cfg.strapdown.h_ref_m = kH;
-  cfg.output_decimation = 20;
-  return cfg;
-}
+app::FirmwareConfig nav_config(const SynthConfig& sc) { return test::nav_config(sc, kLat, kLon, kH); }
 
 struct Rig {
   SynthConfig sc;

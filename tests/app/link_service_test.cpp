@@ -17,6 +17,7 @@
 #include "link/auth.h"
 #include "link/frame.h"
 #include "nav/earth.h"
+#include "nav_config.h"
 
 using namespace rins;
 
@@ -83,18 +84,8 @@ struct Boot {
     }
     src = std::make_unique<test::SynthFrames>(sc, test::static_level_imu(kLat, nav::normal_gravity_mps2(kLat, kH)));
     board.set_frame_source(src.get());
-    app::FirmwareConfig cfg;
-    cfg.front_end.piga_counter_bits = sc.counter_bits;
-    cfg.front_end.fog_lsb_rad = sc.fog_lsb_rad;
-    for (double& l : cfg.front_end.piga_lsb_mps) l = sc.piga_lsb_mps;
-    cfg.front_end.max_pulses_per_sample = 5000;
-    cfg.lat_rad = kLat;
-    cfg.h_m = kH;
+    app::FirmwareConfig cfg = test::nav_config(sc, kLat, 0.0, kH);
     cfg.use_store = true;
-    cfg.start_in_navigation = true;
-    cfg.initial_state.lat_rad = kLat;
-    cfg.initial_state.h_m = kH;
-    cfg.strapdown.h_ref_m = kH;
     fw = std::make_unique<app::Firmware>(board.hal(), cfg, nullptr);
     app::LinkConfig lc;
     std::memcpy(lc.key, kKey, sizeof kKey);
@@ -205,22 +196,17 @@ TEST(LinkService, OutOfRangeAndSingularParameterSetsRefused) {
                    param_write({{4, 10001.0}}, 7, 7),                 // scale above 10 000 ppm
                    param_write({{33, -0.1}}, 8, 8),                   // negative lag
                    param_write({{4, 9999.0}, {6, -3599.0}, {33, 20.0}}, 9, 9)});  // inside: accepted
-  EXPECT_EQ(b.ack(1).code, link::AckCode::kParamRange);
-  EXPECT_EQ(b.ack(1).detail, 0u);
-  EXPECT_EQ(b.ack(2).code, link::AckCode::kParamRange);
-  EXPECT_EQ(b.ack(2).detail, 9u);
-  EXPECT_EQ(b.ack(3).code, link::AckCode::kParamSingular);
-  EXPECT_EQ(b.ack(3).detail, 0u);
-  EXPECT_EQ(b.ack(4).code, link::AckCode::kParamSingular);
-  EXPECT_EQ(b.ack(4).detail, 1u);
-  EXPECT_EQ(b.ack(5).code, link::AckCode::kParamRange);
-  EXPECT_EQ(b.ack(5).detail, 33u);
-  EXPECT_EQ(b.ack(6).code, link::AckCode::kParamRange);
-  EXPECT_EQ(b.ack(6).detail, 6u);
-  EXPECT_EQ(b.ack(7).code, link::AckCode::kParamRange);
-  EXPECT_EQ(b.ack(7).detail, 4u);
-  EXPECT_EQ(b.ack(8).code, link::AckCode::kParamRange);
-  EXPECT_EQ(b.ack(8).detail, 33u);
+  const struct {
+    link::AckCode code;
+    std::uint32_t detail;
+  } expect[8] = {{link::AckCode::kParamRange, 0},     {link::AckCode::kParamRange, 9},
+                 {link::AckCode::kParamSingular, 0},  {link::AckCode::kParamSingular, 1},
+                 {link::AckCode::kParamRange, 33},    {link::AckCode::kParamRange, 6},
+                 {link::AckCode::kParamRange, 4},     {link::AckCode::kParamRange, 33}};
+  for (std::uint16_t seq = 1; seq <= 8; ++seq) {
+    EXPECT_EQ(b.ack(seq).code, expect[seq - 1].code) << seq;
+    EXPECT_EQ(b.ack(seq).detail, expect[seq - 1].detail) << seq;
+  }
   EXPECT_EQ(b.link->counters().param_refused, 8u);
   EXPECT_EQ(b.ack(9).code, link::AckCode::kOk);
   EXPECT_EQ(b.link->counters().param_writes, 1u);

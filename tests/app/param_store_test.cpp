@@ -26,6 +26,14 @@ static bool same(const ImuParams& a, const ImuParams& b) {
     if (imu_param_si(a, i) != imu_param_si(b, i)) return false;
   return true;
 }
+// The store keeps working after a cut: the next save succeeds and is what loads; its sequence number.
+static std::uint32_t save_and_reload(ParamStore& st, double k) {
+  StoredParams sp;
+  EXPECT_EQ(st.save(make_params(k), ParamMeta()), StoreStatus::kOk);
+  EXPECT_EQ(st.load(&sp), StoreStatus::kOk);
+  EXPECT_TRUE(same(sp.params, make_params(k)));
+  return sp.seq;
+}
 
 TEST(ParamStore, EmptyFlashLoadsNothing) {
   hal_emu::EmuFlash fl;
@@ -112,10 +120,7 @@ TEST(ParamStore, PowerCutAtEveryOperationIndexKeepsOldOrNew) {
       }
       old_seen += is_old;
       new_seen += is_new;
-      // The store keeps working after the reboot: the next save succeeds and is loaded.
-      ASSERT_EQ(after.save(make_params(4), ParamMeta()), StoreStatus::kOk);
-      ASSERT_EQ(after.load(&sp), StoreStatus::kOk);
-      EXPECT_TRUE(same(sp.params, make_params(4)));
+      save_and_reload(after, 4);  // the store keeps working after the reboot
     }
   }
   EXPECT_GT(old_seen, 0);
@@ -189,9 +194,7 @@ TEST(ParamStore, PowerCutDuringTheFirstSaveIntoEmptyFlash) {
       }
       empty_seen += l == StoreStatus::kEmpty;
       new_seen += is_new;
-      ASSERT_EQ(after.save(make_params(2), ParamMeta()), StoreStatus::kOk);
-      ASSERT_EQ(after.load(&sp), StoreStatus::kOk);
-      EXPECT_TRUE(same(sp.params, make_params(2)));
+      save_and_reload(after, 2);
     }
   }
   EXPECT_GT(empty_seen, 0);
@@ -245,11 +248,7 @@ TEST(ParamStore, PowerCutAcrossTheSequenceNumberWrap) {
       }
       old_seen += is_old;
       new_seen += is_new;
-      // and on: the next save is seq 0 or 1 and wins over both
-      ASSERT_EQ(after.save(make_params(4), ParamMeta()), StoreStatus::kOk);
-      ASSERT_EQ(after.load(&sp), StoreStatus::kOk);
-      EXPECT_TRUE(same(sp.params, make_params(4)));
-      EXPECT_EQ(sp.seq, is_new ? 1u : 0u);
+      EXPECT_EQ(save_and_reload(after, 4), is_new ? 1u : 0u);  // and on: seq 0 or 1 wins over both
     }
   }
   EXPECT_GT(old_seen, 0);

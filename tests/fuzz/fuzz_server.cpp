@@ -1,7 +1,7 @@
 // libFuzzer target: the board's LinkServer fed arbitrary bytes (and a valid, authenticated frame
 // built from part of the input), with telemetry ticks. Oracles: no crash/UB; the TX buffer stays
-// bounded; the parameter store changes only through a command whose MAC verified (the fake handler's
-// write count never exceeds the number of accepted counters).
+// bounded; the parameter store, the firmware, the calibration and the reboot flag change only through
+// a command whose MAC verified (the fake handler's call count never exceeds the accepted counters).
 #include <cstdint>
 #include <cstdlib>
 #include <vector>
@@ -37,7 +37,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       last = h.counter;
     }
   }
-  // every handler-side change needed one accepted (MAC-verified, fresh) command
-  if (h.param_writes + h.commits > counter_changes) std::abort();
+  // every handler-side change (parameters, firmware, calibration start/abort, reboot) needed one
+  // accepted (MAC-verified, fresh) command
+  if (h.param_writes + h.commits + h.cal_starts + h.cal_aborts + h.reboots > counter_changes) std::abort();
   return 0;
 }
