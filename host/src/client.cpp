@@ -245,18 +245,26 @@ Ack LinkClient::request_auth(MsgId id, const std::vector<std::uint8_t>& body) {
     warned_ = true;
     if (on_warning) on_warning(dev_key_warning());
   }
-  if (!have_counter_) {
-    const AuthInfo ai = decode_as<AuthInfo>(request(MsgId::kGetAuthInfo), MsgId::kAuthInfo, "auth info");
-    counter_ = ai.last_counter;
-    board_id_ = ai.board_id;
-    have_counter_ = true;
+  // Two attempts: a stale counter (the board restarted and moved to its replay mark since this
+  // client read it) is refused without effect; the counter is read again and the command re-signed.
+  Ack a;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    if (!have_counter_) {
+      const AuthInfo ai = decode_as<AuthInfo>(request(MsgId::kGetAuthInfo), MsgId::kAuthInfo, "auth info");
+      counter_ = ai.last_counter;
+      board_id_ = ai.board_id;
+      have_counter_ = true;
+    }
+    const std::uint8_t ver = auth_payload_version(static_cast<std::uint8_t>(id));
+    std::vector<std::uint8_t> p(body.size() + kAuthTrailerBytes);
+    const std::size_t n = auth_wrap(key_.data(), key_.size(), static_cast<std::uint8_t>(id), ver, board_id_,
+                                    ++counter_, body.data(), body.size(), p.data(), p.size());
+    p.resize(n);
+    a = expect_ack(request(id, p, ver), id);
+    if (a.code != AckCode::kReplay && a.code != AckCode::kCounterAhead) break;
+    have_counter_ = false;
   }
-  const std::uint8_t ver = auth_payload_version(static_cast<std::uint8_t>(id));
-  std::vector<std::uint8_t> p(body.size() + kAuthTrailerBytes);
-  const std::size_t n = auth_wrap(key_.data(), key_.size(), static_cast<std::uint8_t>(id), ver, board_id_, ++counter_,
-                                  body.data(), body.size(), p.data(), p.size());
-  p.resize(n);
-  return expect_ack(request(id, p, ver), id);
+  return a;
 }
 
 void LinkClient::write_params(const std::vector<std::pair<int, double>>& values) {

@@ -135,6 +135,20 @@ TEST(ClientTcp, CalibrationAndRebootAreSignedAndDevKeyWarned) {
     EXPECT_EQ(b.h.counter, 3u);
   }  // the emulated board serves one connection at a time
   EXPECT_TRUE(warnings.empty());  // the board's own key
+  {
+    // the board moved on behind this client's back (a restart to its replay mark): the stale
+    // counter is refused without effect, the client reads the counter again and re-signs
+    LinkClient c = client(b);
+    c.abort_calibration();
+    {
+      std::lock_guard<std::mutex> l(b.m);
+      b.h.counter += 5000;
+    }
+    c.abort_calibration();
+    std::lock_guard<std::mutex> l(b.m);
+    EXPECT_EQ(b.h.cal_aborts, 3);
+    EXPECT_EQ(b.h.counter, 5005u);
+  }
   // the development key: warned once, before the first signed command
   LinkClient d = client(b, default_dev_key());
   d.on_warning = [&](const char* w) { warnings.emplace_back(w); };
