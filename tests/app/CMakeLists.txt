@@ -54,3 +54,5 @@ if(TARGET rins_harness)
   rins_add_gtest(app_soak_24h_test SOURCES soak_test.cpp LIBS rins_harness rins_app rins_hal_emu LABELS slow TIMEOUT 3600)
   target_compile_definitions(app_soak_24h_test PRIVATE RINS_SOAK_HOURS=24.0 RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+# The link service in the firmware across restarts: replay mark, parameter checks (fast).
+rins_add_gtest(app_link_service_test SOURCES link_service_test.cpp LIBS rins_app rins_hal_emu rins_nav rins_link)

@@ -28,11 +28,6 @@ fs::path tmpdir(const std::string& tag) {
   return d;
 }
 
-std::string read_text(const fs::path& p) {
-  std::ifstream f(p);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
 nlohmann::json params_get(const std::string& link) {
   const ProcResult r = run(kRins + " --link " + link + " params get -");
   EXPECT_EQ(r.status, 0) << r.out;
@@ -77,7 +72,12 @@ TEST(HilLink, ParamsSetSurviveRebootAndToolRestart) {
     std::ofstream(d / "bad.json") << R"({"parameters": {"gyro.scale.x": -1000000.0}})";
     r = run(kRins + " --link " + hil.link() + " params set " + (d / "bad.json").string());
     EXPECT_EQ(r.status, 1) << r.out;
-    EXPECT_NE(r.out.find("rejected by the board"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("compensation matrix singular (I + S_g"), std::string::npos) << r.out;
+    // Out of its range (1e30 deg/h): refused naming the parameter and the range.
+    std::ofstream(d / "huge.json") << R"({"parameters": {"gyro.bias.x": 1e30}})";
+    r = run(kRins + " --link " + hil.link() + " params set " + (d / "huge.json").string());
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("parameter gyro.bias.x out of range [-1000, 1000] deg/h"), std::string::npos) << r.out;
     EXPECT_EQ(params_get(hil.link())["gyro.scale.x"]["value"].get<double>(), 0.0);
 
     r = run(kRins + " --link " + hil.link() + " reboot");
@@ -121,7 +121,9 @@ TEST(HilLink, FlashedImageBootsAfterRebootCorruptOneNever) {
   };
   const std::string v1 = mkimage("v1", "1.2.3", 1), v2 = mkimage("v2", "2.0.0", 2), v3 = mkimage("v3", "3.0.0", 3);
   {
-    HilProcess hil(kEmu, args, (d / "hil1.log").string());
+    // Real time: a signed REBOOT is two requests (GET_AUTH_INFO, then REBOOT), between which emulated
+    // time would run on as fast as the PC allows; "rebooted before it confirms" needs a clock.
+    HilProcess hil(kEmu, args + " --realtime", (d / "hil1.log").string());
     ASSERT_GT(hil.port, 0);
     const std::string L = " --link " + hil.link() + " ";
     EXPECT_NE(status(hil.link()).find("firmware      0.2.0"), std::string::npos);
