@@ -194,7 +194,7 @@ TEST(LinkService, OutOfRangeAndSingularParameterSetsRefused) {
                    param_write({{33, 25.0}}, 5, 5),                   // timing.accel_lag 25 ms
                    param_write({{6, 3601.0}}, 6, 6),                  // misalignment above 1 deg
                    param_write({{4, 10001.0}}, 7, 7),                 // scale above 10 000 ppm
-                   param_write({{33, -0.1}}, 8, 8),                   // negative lag
+                   param_write({{33, -25.0}}, 8, 8),                 // lag -25 ms
                    param_write({{4, 9999.0}, {6, -3599.0}, {33, 20.0}}, 9, 9)});  // inside: accepted
   const struct {
     link::AckCode code;

@@ -20,6 +20,8 @@
 #include <thread>
 #include <vector>
 
+#include "link/auth.h"
+#include "link/dev_key.h"
 #include "link/frame.h"
 #include "link/messages.h"
 #include "proc.h"
@@ -47,6 +49,23 @@ std::vector<std::uint8_t> frame(link::MsgId id, std::uint16_t seq, const std::ve
   h.seq = seq;
   std::vector<std::uint8_t> out(link::kMaxFrame);
   out.resize(link::encode_frame(h, payload.data(), payload.size(), out.data(), out.size()));
+  return out;
+}
+
+// A state-changing request signed with the development key for rins-emu hil's default board id.
+std::vector<std::uint8_t> signed_frame(link::MsgId id, std::uint16_t seq, std::uint64_t counter) {
+  std::uint8_t key[link::kDevKeyBytes];
+  link::development_key(key);
+  const std::uint8_t ver = link::auth_payload_version(static_cast<std::uint8_t>(id));
+  std::vector<std::uint8_t> p(link::kAuthTrailerBytes);
+  link::auth_wrap(key, sizeof key, static_cast<std::uint8_t>(id), ver, 0xE0B0A4D1u, counter, nullptr, 0, p.data(),
+                  p.size());
+  link::FrameHeader h;
+  h.msg_id = static_cast<std::uint8_t>(id);
+  h.payload_ver = ver;
+  h.seq = seq;
+  std::vector<std::uint8_t> out(link::kMaxFrame);
+  out.resize(link::encode_frame(h, p.data(), p.size(), out.data(), out.size()));
   return out;
 }
 
@@ -289,7 +308,7 @@ TEST(HilBridge, SecondWriterIsBusyAndCalibrateWaitAttaches) {
   RawClient a(hil.port), b(hil.port);
   ASSERT_GE(a.fd, 0);
   ASSERT_GE(b.fd, 0);
-  a.send(frame(link::MsgId::kCalStart, 1));
+  a.send(signed_frame(link::MsgId::kCalStart, 1, 1));
   ASSERT_GT(a.step(2, 1).t_s, -1.0);
   EXPECT_EQ(a.ack(1, 2000).code, link::AckCode::kOk);  // a holds the calibration
   // b's writes: answered at once (the board is not stepped), nothing reaches the board
@@ -314,13 +333,14 @@ TEST(HilBridge, SecondWriterIsBusyAndCalibrateWaitAttaches) {
   stepper.join();
   EXPECT_EQ(ab.status, 3) << ab.out;
   EXPECT_NE(ab.out.find("board busy: calibration running (started by another client)"), std::string::npos) << ab.out;
-  EXPECT_EQ(count_lines(ab.out), 1) << ab.out;
+  EXPECT_EQ(count_lines(ab.out), 2) << ab.out;  // the development-key warning and the one failure line
+  EXPECT_EQ(ab.out.rfind("rins: WARNING: using the public development link key", 0), 0u) << ab.out;
   EXPECT_EQ(w.status, 0) << w.out;
   EXPECT_NE(w.out.find("attaching"), std::string::npos) << w.out;
   EXPECT_NE(w.out.find("100.0%"), std::string::npos) << w.out;
   // The calibration is over: the lock is gone, b may write again (CAL_ABORT in navigation: the
   // firmware's own answer, wrong state).
-  b.send(frame(link::MsgId::kCalAbort, 50));
+  b.send(signed_frame(link::MsgId::kCalAbort, 50, 2));
   b.step(51, 2);
   EXPECT_EQ(b.ack(50, 2000).code, link::AckCode::kWrongState);
   fs::remove_all(d);
