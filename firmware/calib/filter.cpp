@@ -98,6 +98,9 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
   T_acc_s_ = 0.0;
   cycle_in_step_ = 0;
   stage_ = 0;
+  n_pieces_ = kPropPieces + 1 + (cfg_.use_velocity_measurement ? 6 : 3) + 2;
+  per_pass_ = (n_pieces_ + cfg_.cycles_per_step - 1) / cfg_.cycles_per_step;
+  recovered_ = false;
   bad_in_row_ = 0;
   gated_in_row_ = 0;
   diag_ = CalibDiagnostics();
@@ -188,16 +191,80 @@ double CalibrationFilter::param_sigma(int i) const {
   return v > 0.0 ? std::sqrt(v) : 0.0;
 }
 
-void CalibrationFilter::propagate_structured(const PhiA& A, const PhiB& B, CovMat* Pp) {
+void CalibrationFilter::phi_column_kinds(const PhiRows& Phin, signed char* kind) {
+  for (int k = 0; k < kNumStates; ++k) {
+    int nonzero = 0, unit_row = -1;
+    for (int r = 0; r < kNumNavStates; ++r)
+      if (Phin(r, k) != 0.0) {
+        ++nonzero;
+        if (Phin(r, k) == 1.0) unit_row = r;
+      }
+    kind[k] = static_cast<signed char>(
+        nonzero == 0 ? kColZero : (nonzero == 1 && unit_row >= 0 ? unit_row : kColGeneral));
+  }
+}
+
+void CalibrationFilter::phi_rows_times_cov(const PhiRows& Phin, const signed char* kind,
+                                           const CovMat& P, int c0, int c1, PhiRows* T) {
+  constexpr int n = kNumNavStates;
+  for (int c = c0; c < c1; ++c) {
+    double t[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    const double* pc = P.data() + c * kNumStates;  // column c of P
+    for (int k = 0; k < kNumStates; ++k) {
+      if (kind[k] != kColGeneral) continue;
+      const double p = pc[k];
+      const double* f = Phin.data() + k * n;  // column k of Phi_n
+      for (int r = 0; r < n; ++r) t[r] += f[r] * p;
+    }
+    for (int r = 0; r < n; ++r) (*T)(r, c) = t[r];
+    for (int k = 0; k < kNumStates; ++k)  // unit columns e_kind[k]
+      if (kind[k] != kColZero && kind[k] != kColGeneral) (*T)(kind[k], c) += pc[k];
+  }
+}
+
+void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const signed char* kind,
+                                             const PhiRows& T, CovMat* Pp) {
+  constexpr int n = kNumNavStates;
   CovMat& P = *Pp;
-  const MatRC<kNumNavStates, kNumCalStates> Pnc_new =
-      A * P.block<kNumNavStates, kNumCalStates>(0, kCalBase) +
-      B * P.block<kNumCalStates, kNumCalStates>(kCalBase, kCalBase);
-  const PhiA X = A * P.block<kNumNavStates, kNumNavStates>(0, 0) +
-                 B * P.block<kNumCalStates, kNumNavStates>(kCalBase, 0);
-  P.block<kNumNavStates, kNumNavStates>(0, 0) = X * A.transpose() + Pnc_new * B.transpose();
-  P.block<kNumNavStates, kNumCalStates>(0, kCalBase) = Pnc_new;
-  P.block<kNumCalStates, kNumNavStates>(kCalBase, 0) = Pnc_new.transpose();
+  // P_nn = Phi_n P Phi_n^T = T Phi_n^T, symmetric: column q (the columns of T are contiguous; all
+  // 9 rows, which vectorise, of which rows 0..q are kept and mirrored).
+  for (int q = 0; q < n; ++q) {
+    double v[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    for (int k = 0; k < kNumStates; ++k) {
+      if (kind[k] != kColGeneral) continue;
+      const double f = Phin(q, k);
+      const double* t = T.data() + k * n;  // column k of T
+      for (int r = 0; r < n; ++r) v[r] += t[r] * f;
+    }
+    for (int k = 0; k < kNumStates; ++k) {  // a unit column e_q adds column k of T
+      if (kind[k] != q) continue;
+      const double* t = T.data() + k * n;
+      for (int r = 0; r < n; ++r) v[r] += t[r];
+    }
+    for (int r = 0; r <= q; ++r) {
+      P(r, q) = v[r];
+      P(q, r) = v[r];
+    }
+  }
+  // P_nc = (Phi P)_nc (the cal rows of Phi are the identity's), P_cn its transpose, P_cc unchanged.
+  for (int c = kCalBase; c < kNumStates; ++c)
+    for (int r = 0; r < n; ++r) {
+      P(r, c) = T(r, c);
+      P(c, r) = T(r, c);
+    }
+}
+
+void CalibrationFilter::propagate_structured(const PhiA& A, const PhiB& B, CovMat* P) {
+  PhiRows Phin;
+  Phin.leftCols<kNumNavStates>() = A;
+  Phin.rightCols<kNumCalStates>() = B;
+  signed char kind[kNumStates];
+  phi_column_kinds(Phin, kind);
+  PhiRows T;
+  for (int part = 0; part < kPropPieces; ++part)
+    phi_rows_times_cov(Phin, kind, *P, part * kNumStates / kPropPieces,
+                       (part + 1) * kNumStates / kPropPieces, &T);
+  propagate_write_back(Phin, kind, T, P);
 }
 
 void CalibrationFilter::propagate_dense(const PhiA& A, const PhiB& B, CovMat* P) {
@@ -227,11 +294,17 @@ bool CalibrationFilter::joseph_scalar_update(CovMat* Pp, StateVec* x,
   if (nu_norm != nullptr) *nu_norm = nu / std::sqrt(s);
   if (nu * nu > gate_sigma * gate_sigma * s) return false;
   const StateVec k = a / s;
+  const StateVec sk = s * k;
   // Joseph form (I - k h) P (I - k h)^T + r k k^T, expanded with hP = a^T (P symmetric):
-  //   P - k a^T - a k^T + s k k^T      (valid for any gain k; symmetric by construction)
-  P.noalias() -= k * a.transpose();
-  P.noalias() -= a * k.transpose();
-  P.noalias() += (s * k) * k.transpose();
+  //   P - k a^T - a k^T + s k k^T      (valid for any gain k; symmetric: upper half, mirrored)
+  for (int j = 0; j < kNumStates; ++j)
+    for (int i = 0; i <= j; ++i) {
+      double v = P(i, j) - k(i) * a(j);
+      v -= a(i) * k(j);
+      v += sk(i) * k(j);
+      P(i, j) = v;
+      P(j, i) = v;
+    }
   *x += k * nu;
   if (nis != nullptr) *nis += nu * nu / s;
   return true;
@@ -297,56 +370,59 @@ void CalibrationFilter::apply_floors_and_clamps() {
   }
 }
 
-void CalibrationFilter::slice_propagate_cross() {
-  // State prediction: after the last feedback the nav residual is zero, the retained calibration
-  // residuals x_c make the nav error B x_c over the epoch (A x_n kept for generality).
-  x_.head<kNumNavStates>() = A_lat_ * x_.head<kNumNavStates>() + B_lat_ * x_.tail<kNumCalStates>();
-  if (cfg_.dense_propagation) {
-    propagate_dense(A_lat_, B_lat_, &P_);
-    return;
-  }
-  Pnc_new_ = A_lat_ * P_.block<kNumNavStates, kNumCalStates>(0, kCalBase) +
-             B_lat_ * P_.block<kNumCalStates, kNumCalStates>(kCalBase, kCalBase);
-}
-
-void CalibrationFilter::slice_propagate_nav() {
-  if (!cfg_.dense_propagation) {
-    const PhiA X = A_lat_ * P_.block<kNumNavStates, kNumNavStates>(0, 0) +
-                   B_lat_ * P_.block<kNumCalStates, kNumNavStates>(kCalBase, 0);
-    P_.block<kNumNavStates, kNumNavStates>(0, 0) = X * A_lat_.transpose() + Pnc_new_ * B_lat_.transpose();
-    P_.block<kNumNavStates, kNumCalStates>(0, kCalBase) = Pnc_new_;
-    P_.block<kNumCalStates, kNumNavStates>(kCalBase, 0) = Pnc_new_.transpose();
-  }
-  add_process_noise(T_lat_s_);
-  // Symmetrise the nav block (the only part the propagation touched asymmetrically).
-  const PhiA S = 0.5 * (P_.block<kNumNavStates, kNumNavStates>(0, 0) +
-                        P_.block<kNumNavStates, kNumNavStates>(0, 0).transpose());
-  P_.block<kNumNavStates, kNumNavStates>(0, 0) = S;
-}
-
-void CalibrationFilter::slice_update() {
-  const double r[6] = {cfg_.vel_meas_sigma_mps, cfg_.vel_meas_sigma_mps, cfg_.vel_meas_sigma_mps,
-                       cfg_.pos_meas_sigma_m,   cfg_.pos_meas_sigma_m,   cfg_.pos_meas_sigma_m};
-  double nis = 0.0;
-  bool any_gated = false;
-  const int first_row = cfg_.use_velocity_measurement ? 0 : 3;  // rows 0-2 velocity, 3-5 position
-  for (int i = 0; i < first_row; ++i) diag_.last_nu_norm[i] = 0.0;
-  for (int i = first_row; i < 6; ++i) {
-    int cols[kNumStates];
-    int n = 0;
-    for (int c = 0; c < kNumStates; ++c)
-      if (H_(i, c) != 0.0 && active_[c]) cols[n++] = c;
-    const MatRC<1, kNumStates> h = H_.row(i);
-    if (joseph_scalar_update(&P_, &x_, h, cols, n, z_(i), r[i] * r[i], cfg_.innovation_gate_sigma,
-                             &nis, &diag_.last_nu_norm[i]))
-      ++diag_.updates;
-    else {
-      ++diag_.gated;
-      any_gated = true;
+void CalibrationFilter::piece_propagate(int part) {
+  if (part == 0) {
+    // State prediction: after the last feedback the nav residual is zero, the retained calibration
+    // residuals x_c make the nav error B x_c over the epoch (A x_n kept for generality).
+    x_.head<kNumNavStates>() = Phin_lat_.leftCols<kNumNavStates>() * x_.head<kNumNavStates>() +
+                               Phin_lat_.rightCols<kNumCalStates>() * x_.tail<kNumCalStates>();
+    if (cfg_.dense_propagation) {
+      const PhiA A = Phin_lat_.leftCols<kNumNavStates>();
+      const PhiB B = Phin_lat_.rightCols<kNumCalStates>();
+      propagate_dense(A, B, &P_);
+      return;
     }
+    phi_column_kinds(Phin_lat_, kind_);
   }
-  diag_.last_nis = nis;
-  gated_in_row_ = any_gated ? gated_in_row_ + 1 : 0;
+  if (cfg_.dense_propagation) return;
+  phi_rows_times_cov(Phin_lat_, kind_, P_, part * kNumStates / kPropPieces,
+                     (part + 1) * kNumStates / kPropPieces, &T_);
+}
+
+void CalibrationFilter::piece_write_back() {
+  if (!cfg_.dense_propagation) propagate_write_back(Phin_lat_, kind_, T_, &P_);
+  add_process_noise(T_lat_s_);
+  // Symmetrise the nav block (the process noise is added symmetrically up to rounding).
+  for (int j = 0; j < kNumNavStates; ++j)
+    for (int i = 0; i < j; ++i) {
+      const double v = 0.5 * (P_(i, j) + P_(j, i));
+      P_(i, j) = v;
+      P_(j, i) = v;
+    }
+}
+
+void CalibrationFilter::piece_update_row(int i, bool last) {
+  const double r = i < 3 ? cfg_.vel_meas_sigma_mps : cfg_.pos_meas_sigma_m;
+  if (i == (cfg_.use_velocity_measurement ? 0 : 3)) {  // first row of the epoch (0-2 velocity)
+    upd_nis_ = 0.0;
+    upd_any_gated_ = false;
+    for (int j = 0; j < i; ++j) diag_.last_nu_norm[j] = 0.0;
+  }
+  int cols[kNumStates];
+  int n = 0;
+  for (int c = 0; c < kNumStates; ++c)
+    if (H_(i, c) != 0.0 && active_[c]) cols[n++] = c;
+  const MatRC<1, kNumStates> h = H_.row(i);
+  if (joseph_scalar_update(&P_, &x_, h, cols, n, z_(i), r * r, cfg_.innovation_gate_sigma, &upd_nis_,
+                           &diag_.last_nu_norm[i]))
+    ++diag_.updates;
+  else {
+    ++diag_.gated;
+    upd_any_gated_ = true;
+  }
+  if (!last) return;
+  diag_.last_nis = upd_nis_;
+  gated_in_row_ = upd_any_gated_ ? gated_in_row_ + 1 : 0;
   if (cfg_.gated_epochs_divergence > 0 && gated_in_row_ >= cfg_.gated_epochs_divergence) {
     // Divergence: the innovations are persistently beyond what P allows. Re-open the nav block.
     for (int s = 0; s < kNumNavStates; ++s) {
@@ -360,8 +436,8 @@ void CalibrationFilter::slice_update() {
   }
 }
 
-void CalibrationFilter::slice_finish() {
-  fb_ = NavFeedback();
+void CalibrationFilter::piece_check() {
+  recovered_ = false;
   if (!covariance_ok()) {
     P_ = P_good_;
     x_.setZero();
@@ -373,23 +449,38 @@ void CalibrationFilter::slice_finish() {
       ++diag_.covariance_resets;
       bad_in_row_ = 0;
     }
+    recovered_ = true;
     return;
   }
   bad_in_row_ = 0;
-  // Full symmetrisation (cheap) and floors/clamps.
-  P_ = 0.5 * (P_ + P_.transpose()).eval();
+  // Full symmetrisation (in place) and the lever-split projection.
+  for (int j = 0; j < kNumStates; ++j)
+    for (int i = 0; i < j; ++i) {
+      const double v = 0.5 * (P_(i, j) + P_(j, i));
+      P_(i, j) = v;
+      P_(j, i) = v;
+    }
   if (cfg_.lever_split_unobservable) project_lever_split();
+}
+
+void CalibrationFilter::piece_snapshot() {
+  if (recovered_) return;
   apply_floors_and_clamps();
   P_good_ = P_;
   // Which calibration residuals are fed back now (the others stay in x_c; the nav error they made
   // since the epoch, B_acc x_c, stays in the nav and is predicted at the next epoch by B_lat x_c).
-  VecN<kNumCalStates> xc = x_.tail<kNumCalStates>();
-  bool fed_c[kNumCalStates];
   for (int j = 0; j < kNumCalStates; ++j) {
     const int s = kCalBase + j;
-    fed_c[j] = active_[s] && (cfg_.feedback_sigma_ratio >= 1e3 || feedback_due(s));
-    if (!fed_c[j]) xc(j) = 0.0;
+    fed_c_[j] = active_[s] && (cfg_.feedback_sigma_ratio >= 1e3 || feedback_due(s));
   }
+}
+
+void CalibrationFilter::finish_isr() {
+  fb_ = NavFeedback();
+  if (recovered_) return;
+  VecN<kNumCalStates> xc = x_.tail<kNumCalStates>();
+  for (int j = 0; j < kNumCalStates; ++j)
+    if (!fed_c_[j]) xc(j) = 0.0;
   // Carry the posterior nav error to the current cycle and hand it to the strapdown.
   const VecN<kNumNavStates> xn = x_.head<kNumNavStates>();
   const VecN<kNumNavStates> xn_now = A_acc_ * xn + B_acc_ * xc;
@@ -401,14 +492,14 @@ void CalibrationFilter::slice_finish() {
   bool any = false;
   for (int i = 0; i < kNumCalStates; ++i) {
     const int s = state_of_imu_param(i);
-    if (active_[s] && fed_c[s - kCalBase] && x_(s) != 0.0) {
+    if (active_[s] && fed_c_[s - kCalBase] && x_(s) != 0.0) {
       imu_param_si(est_, i) += x_(s);
       any = true;
     }
   }
   x_.head<kNumNavStates>().setZero();
   for (int j = 0; j < kNumCalStates; ++j)
-    if (fed_c[j]) x_(kCalBase + j) = 0.0;
+    if (fed_c_[j]) x_(kCalBase + j) = 0.0;
   xc_good_ = x_.tail<kNumCalStates>();
   if (any) {
     // Keep S_g lower triangular (the upper entries are not states).
@@ -417,6 +508,21 @@ void CalibrationFilter::slice_finish() {
   }
   fb_.params_changed = any;
   update_linearisation_point();
+}
+
+void CalibrationFilter::run_piece(int p) {
+  const int first_row = cfg_.use_velocity_measurement ? 0 : 3;
+  const int upd0 = kPropPieces + 1, n_rows = 6 - first_row;
+  if (p < kPropPieces)
+    piece_propagate(p);
+  else if (p == kPropPieces)
+    piece_write_back();
+  else if (p < upd0 + n_rows)
+    piece_update_row(first_row + (p - upd0), p == upd0 + n_rows - 1);
+  else if (p == upd0 + n_rows)
+    piece_check();
+  else
+    piece_snapshot();
 }
 
 bool CalibrationFilter::on_cycle_isr(const ErrorModelPoint& pt, const MeasurementPoint& mp,
@@ -464,22 +570,23 @@ bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementP
   }
 
   bool produced = false;
-  if (stage_ == 4) {  // the update is done: feedback now, carried through this cycle's Phi
-    slice_finish();
+  const int done = n_pieces_ + 1;
+  if (stage_ == done) {  // the update is done: feedback now, carried through this cycle's Phi
+    finish_isr();
     stage_ = 0;
     produced = true;
   }
   if (++cycle_in_step_ >= cfg_.cycles_per_step) {
     cycle_in_step_ = 0;
-    if (stage_ != 0) {  // previous epoch not finished: finish it now (bounded: <= 3 slices)
+    if (stage_ != 0) {  // previous epoch not finished: finish it now (bounded: <= n_pieces_ pieces)
       ++diag_.late_slices;
-      while (stage_ != 0 && stage_ != 4) background_slice();
-      slice_finish();
+      while (stage_ != 0 && stage_ != done) run_piece(stage_++ - 1);
+      finish_isr();
       stage_ = 0;
       produced = true;
     }
-    A_lat_ = A_acc_;
-    B_lat_ = B_acc_;
+    Phin_lat_.leftCols<kNumNavStates>() = A_acc_;
+    Phin_lat_.rightCols<kNumCalStates>() = B_acc_;
     T_lat_s_ = T_acc_s_;
     Q2_lat_ = Q2_acc_;
     Q2_acc_.setZero();
@@ -501,10 +608,8 @@ bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementP
     ++diag_.epochs;
     stage_ = 1;
     if (!cfg_.time_sliced) {
-      slice_propagate_cross();
-      slice_propagate_nav();
-      slice_update();
-      slice_finish();
+      for (int p = 0; p < n_pieces_; ++p) run_piece(p);
+      finish_isr();
       stage_ = 0;
       produced = true;
     }
@@ -513,12 +618,9 @@ bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementP
 }
 
 bool CalibrationFilter::background_slice() {
-  switch (stage_) {
-    case 1: slice_propagate_cross(); stage_ = 2; return true;
-    case 2: slice_propagate_nav(); stage_ = 3; return true;
-    case 3: slice_update(); stage_ = 4; return false;
-    default: return false;
-  }
+  const int done = n_pieces_ + 1;
+  for (int i = 0; i < per_pass_ && stage_ != 0 && stage_ != done; ++i) run_piece(stage_++ - 1);
+  return stage_ != 0 && stage_ != done;
 }
 
 bool CalibrationFilter::cycle(const ErrorModelPoint& pt, const MeasurementPoint& mp, double T_s) {

@@ -5,17 +5,23 @@
 //    integrated into the transition matrix, Phi <- (I + F T) Phi, kept in block form
 //    Phi = [[A, B], [0, I]] (A 9x9 nav-nav, B 9x34 nav-cal): ~3.5k multiply-adds per cycle;
 //  - at an epoch (every N cycles): Phi and the measurement (z, H) are latched, Phi restarts;
-//  - the following cycles each run one bounded slice (PSINS "TDUpdate" idea):
-//      slice 1: P_nc <- A P_nc + B P_cc                       (9x34, ~13k MACs)
-//      slice 2: P_nn <- (A P_nn + B P_cn) A^T + P_nc' B^T, + Q, symmetrise
-//      slice 3: 3 (position rows; 6 with use_velocity_measurement) sequential scalar Joseph-form
-//               updates (sparse rows of H)
-//      slice 4: guards (finite, positive variances), floors/clamps, feedback
-//    (time_sliced = false runs all slices in the epoch cycle).
-//  - feedback (closed loop): the posterior nav errors, carried to the current cycle through the
-//    partial Phi accumulated since the epoch, are handed to the strapdown (feedback()), and the
-//    calibration residuals are added to the estimates (estimate()); the state is then zero. The app
-//    re-derives its compensation matrices when feedback().params_changed is set.
+//  - the following background passes each run bounded pieces of the epoch's work (time-distributed
+//    update, PSINS "TDUpdate" idea), in this order (kPropPieces + 1 + rows + 2 pieces):
+//      T = Phi_n P (Phi_n = [A B], the nav rows of Phi; 9x43), kPropPieces blocks of its columns,
+//          skipping the all-zero and adding the unit columns of Phi_n (<= 5.6k MACs each);
+//      P_nn <- T Phi_n^T (upper half, mirrored), P_nc <- T_c, + Q, symmetrise the nav block;
+//      one sequential scalar Joseph update per measurement row (3 position rows; 6 with
+//          use_velocity_measurement), upper half of P, mirrored;
+//      guards (finite, positive variances), full symmetrisation, lever-split projection;
+//      floors/clamps, snapshot of the good covariance, which residuals are fed back;
+//    each background_slice() runs pieces_per_pass() = ceil(pieces / N) of them (1 when N >= pieces), so
+//    the last one is done before the next epoch; the feedback comes in the ISR after it
+//    (time_sliced = false runs all pieces in the epoch cycle).
+//  - feedback (closed loop), in the ISR after the last piece: the posterior nav errors, carried to
+//    the current cycle through the partial Phi accumulated since the epoch, are handed to the
+//    strapdown (feedback()), and the calibration residuals are added to the estimates (estimate());
+//    the state is then zero. The app re-derives its compensation matrices when
+//    feedback().params_changed is set.
 // Divergence guards (docs/calibration-model.md section 7): a non-finite or non-positive variance
 // after an update restores the covariance snapshot of the last good epoch and drops the epoch
 // (counted); three in a row re-initialise the covariance from the prior (counted). Innovations beyond
@@ -42,6 +48,7 @@ using StateVec = VecN<kNumStates>;
 using CovMat = MatRC<kNumStates, kNumStates>;
 using PhiA = MatRC<kNumNavStates, kNumNavStates>;
 using PhiB = MatRC<kNumNavStates, kNumCalStates>;
+using PhiRows = MatRC<kNumNavStates, kNumStates>;  // the nav rows [A B] of Phi
 
 struct CalibConfig {
   CalibModel model = CalibModel::kPaper;
@@ -193,22 +200,44 @@ class CalibrationFilter {
   const CalibConfig& config() const { return cfg_; }
 
   // Building blocks (public for tests and benchmarks).
+  // P <- Phi P Phi^T with Phi = [[A, B], [0, I]]: the pieces below in sequence (the sliced filter
+  // runs the same pieces, so its propagation equals this one bit for bit).
   static void propagate_structured(const PhiA& A, const PhiB& B, CovMat* P);
   static void propagate_dense(const PhiA& A, const PhiB& B, CovMat* P);
-  // Sequential scalar Joseph update with row h (only columns in cols[0..ncols) non-zero).
+  // Kind of each column k of Phi_n: kColZero (B's lever-arm columns stay exactly zero), the row r
+  // of a unit column e_r (A's longitude column: no error dynamics depend on longitude), kColGeneral.
+  static constexpr signed char kColZero = -1, kColGeneral = kNumNavStates;
+  static void phi_column_kinds(const PhiRows& Phin, signed char* kind);
+  // T(:, c) = Phi_n P(:, c) for c in [c0, c1), by column kinds (the general columns summed in
+  // order, then the unit ones added).
+  static void phi_rows_times_cov(const PhiRows& Phin, const signed char* kind, const CovMat& P,
+                                 int c0, int c1, PhiRows* T);
+  // From T = Phi_n P (all columns): P_nn = T Phi_n^T (upper half, mirrored), P_nc = T_c, P_cn = T_c^T.
+  static void propagate_write_back(const PhiRows& Phin, const signed char* kind, const PhiRows& T,
+                                   CovMat* P);
+  // Sequential scalar Joseph update with row h (only columns in cols[0..ncols) non-zero), P
+  // symmetric: its upper half is updated and mirrored.
   // Returns false (and leaves P, x unchanged) when gated or the innovation variance is not positive.
   static bool joseph_scalar_update(CovMat* P, StateVec* x, const MatRC<1, kNumStates>& h,
                                    const int* cols, int ncols, double z, double r, double gate_sigma,
                                    double* nis, double* nu_norm = nullptr);
+  // Column blocks of T = Phi_n P, one background piece each.
+  static constexpr int kPropPieces = 3;
+  // Background pieces per epoch and how many one background_slice() runs (ceil(pieces / N)).
+  int pieces_per_epoch() const { return n_pieces_; }
+  int pieces_per_pass() const { return per_pass_; }
 
  private:
   bool isr_common(const ErrorModelPoint& pt, const MeasurementPoint* mp, const MeasVec* z,
                   const MeasMat* H, double T_s);
   void init_covariance();
-  void slice_propagate_cross();
-  void slice_propagate_nav();
-  void slice_update();
-  void slice_finish();
+  void run_piece(int p);
+  void piece_propagate(int part);
+  void piece_write_back();
+  void piece_update_row(int row, bool last);
+  void piece_check();
+  void piece_snapshot();
+  void finish_isr();
   void add_process_noise(double Tf_s);
   bool covariance_ok() const;
   void apply_floors_and_clamps();
@@ -236,15 +265,23 @@ class CalibrationFilter {
   VecN<kNumCalStates> xc_good_;  // retained calibration residuals of the last good epoch
   bool fed_[kNumStates];          // feedback of this state enabled (latched)
   // Phi accumulation since the last epoch, and the latched one of the epoch being processed.
-  PhiA A_acc_, A_lat_;
-  PhiB B_acc_, B_lat_;
+  PhiA A_acc_;
+  PhiB B_acc_;
+  PhiRows Phin_lat_;  // [A B] of the epoch being processed
+  PhiRows T_;         // Phi_n P of the epoch being processed
+  signed char kind_[kNumStates];  // phi_column_kinds of Phin_lat_
   double T_acc_s_ = 0.0, T_lat_s_ = 0.0;
   Mat3 Q2_acc_ = Mat3::Zero(), Q2_lat_ = Mat3::Zero();  // second-order velocity noise (n frame)
-  MatRC<kNumNavStates, kNumCalStates> Pnc_new_;
   MeasVec z_;
   MeasMat H_;
   int cycle_in_step_ = 0;
-  int stage_ = 0;  // 0 idle, 1..4 slices pending
+  int stage_ = 0;     // 0 idle, p + 1: piece p pending, n_pieces_ + 1: feedback due in the ISR
+  int n_pieces_ = 0;  // kPropPieces + 1 + measurement rows + 2
+  int per_pass_ = 1;
+  double upd_nis_ = 0.0;
+  bool upd_any_gated_ = false;
+  bool recovered_ = false;         // the epoch was dropped (covariance restored)
+  bool fed_c_[kNumCalStates];      // calibration residuals fed back at this epoch's feedback
   int bad_in_row_ = 0;
   int gated_in_row_ = 0;  // consecutive epochs with a gated scalar
   bool epoch_ok_ = true;

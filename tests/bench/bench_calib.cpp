@@ -1,6 +1,8 @@
 // Benchmarks of the self-calibration (issue 5, "must show" 6):
-//  - the covariance time update: block-structured (only the 9 nav rows of Phi differ from I) vs a
-//    dense 43x43 Phi P Phi^T, in the same run;
+//  - the covariance time update: block-structured (only the 9 nav rows of Phi differ from I, their
+//    all-zero columns skipped, the symmetric nav block's upper half) vs a dense 43x43 Phi P Phi^T,
+//    in the same run; Arg 0: the Phi of one 20-cycle epoch of the filter's F on a rotating base
+//    (its lever-arm columns are zero), Arg 1: a fully dense random Phi;
 //  - one epoch's measurement update: 3 sequential scalar Joseph updates (position rows, the
 //    default) and 6 (with the velocity rows, the target replay's configuration);
 //  - one navigation cycle of the filter's ISR part (F rows + Phi accumulation);
@@ -8,6 +10,8 @@
 //    calibrate runs): 2100 s of 4 kHz frames -> emulated board -> app::Firmware (EMIF reader, front
 //    end, compensation, alignment, strapdown, the 43-state filter) (scenarios/paper-table2.toml), one core.
 #include <benchmark/benchmark.h>
+
+#include <cmath>
 
 #include <memory>
 #include <random>
@@ -23,11 +27,50 @@ using namespace rins::calib;
 
 namespace {
 
+// Phi of one epoch (20 cycles of 5 ms) of the filter's F: inner axis turning at 9 deg/s on a static
+// base at 28 deg N, a calibrated (non-zero) estimate set.
+void epoch_phi(PhiA* A, PhiB* B) {
+  const double L = 0.49, T = 0.005, rate = 9.0 * 3.141592653589793 / 180.0;
+  ImuParams est;
+  est.S_g(0, 0) = 2e-4;
+  est.S_g(1, 0) = 1e-4;
+  est.S_a(0, 1) = -1e-4;
+  est.S_a(2, 2) = 3e-4;
+  est.b_g_radps = Vec3(1e-7, -2e-7, 3e-7);
+  est.b_a_mps2 = Vec3(1e-3, 2e-3, -1e-3);
+  est.Kw_mps2_per_radps = Vec3(2.0, -1.0, 3.0);
+  est.lever_outer_m = Vec3(0.03, -0.02, 0.04);
+  est.lever_inner_m = Vec3(0.01, 0.01, -0.02);
+  est.accel_lag_s = 2e-4;
+  CompensationMatrices m;
+  make_compensation_matrices(est, &m);
+  A->setIdentity();
+  B->setZero();
+  const Vec3 wie(0.0, 7.292115e-5 * std::cos(L), 7.292115e-5 * std::sin(L));
+  for (int k = 0; k < 20; ++k) {
+    const Mat3 C = nav::rot_z(rate * T * (k + 0.5)).transpose();
+    ErrorModelPoint pt;
+    pt.C_b_n = C;
+    pt.lat_rad = L;
+    pt.w_ib_b_radps = Vec3(0.0, 0.0, rate) + C.transpose() * wie;
+    pt.wdot_ib_b_radps2 = Vec3(0.0, 0.0, 0.0);
+    stationary_base_forces(C, L, 0.0, pt.w_ib_b_radps, pt.wdot_ib_b_radps2, m, &pt.f_b_mps2,
+                           &pt.f1_b_mps2);
+    NavRows F;
+    nav_error_rows(pt, m, &F);
+    const PhiA Fnn = F.block<kNumNavStates, kNumNavStates>(0, 0);
+    const PhiB Fnc = F.block<kNumNavStates, kNumCalStates>(0, kCalBase);
+    const PhiB Bn = *B + T * (Fnn * *B + Fnc);
+    *A = *A + T * (Fnn * *A);
+    *B = Bn;
+  }
+}
+
 struct Fixture {
   CovMat P;
   PhiA A;
   PhiB B;
-  Fixture() {
+  explicit Fixture(bool dense_phi = true) {
     std::mt19937_64 rng(5);
     std::normal_distribution<double> n(0.0, 1.0);
     CovMat M;
@@ -38,30 +81,37 @@ struct Fixture {
       for (int j = 0; j < kNumNavStates; ++j) A(i, j) = (i == j) + 1e-3 * n(rng);
       for (int j = 0; j < kNumCalStates; ++j) B(i, j) = 1e-3 * n(rng);
     }
+    if (!dense_phi) epoch_phi(&A, &B);
   }
 };
 
+// Per iteration: P restored, then kSteps steps (the restore, a 43x43 copy, is amortised over them;
+// items_per_second = steps per second).
+constexpr int kSteps = 8;
+
 void BM_CovPropagateStructured(benchmark::State& st) {
-  Fixture f;
+  Fixture f(st.range(0) != 0);
   CovMat P = f.P;
   for (auto _ : st) {
-    CalibrationFilter::propagate_structured(f.A, f.B, &P);
-    benchmark::DoNotOptimize(P.data());
     P = f.P;
+    for (int i = 0; i < kSteps; ++i) CalibrationFilter::propagate_structured(f.A, f.B, &P);
+    benchmark::DoNotOptimize(P.data());
   }
+  st.SetItemsProcessed(st.iterations() * kSteps);
 }
-BENCHMARK(BM_CovPropagateStructured);
+BENCHMARK(BM_CovPropagateStructured)->Arg(0)->Arg(1);
 
 void BM_CovPropagateDense(benchmark::State& st) {
-  Fixture f;
+  Fixture f(st.range(0) != 0);
   CovMat P = f.P;
   for (auto _ : st) {
-    CalibrationFilter::propagate_dense(f.A, f.B, &P);
-    benchmark::DoNotOptimize(P.data());
     P = f.P;
+    for (int i = 0; i < kSteps; ++i) CalibrationFilter::propagate_dense(f.A, f.B, &P);
+    benchmark::DoNotOptimize(P.data());
   }
+  st.SetItemsProcessed(st.iterations() * kSteps);
 }
-BENCHMARK(BM_CovPropagateDense);
+BENCHMARK(BM_CovPropagateDense)->Arg(0)->Arg(1);
 
 // Arg: the first measurement row (3: position rows only, 0: velocity and position rows).
 void BM_EpochUpdate(benchmark::State& st) {

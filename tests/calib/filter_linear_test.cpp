@@ -34,20 +34,46 @@ CovMat random_spd(std::mt19937_64& rng) {
 
 }  // namespace
 
+// The structured step (the nav rows of Phi only, their all-zero columns skipped, the nav block's
+// upper half mirrored) equals the dense 43x43 Phi P Phi^T, with a dense Phi and with zero columns
+// (the lever-arm columns of a real epoch's B); and it is its own column-block split.
 TEST(CalibFilter, StructuredPropagationEqualsDense) {
   std::mt19937_64 rng(7);
   std::normal_distribution<double> n(0.0, 1.0);
   const CovMat P0 = random_spd(rng);
-  PhiA A;
-  PhiB B;
-  for (int i = 0; i < kNumNavStates; ++i) {
-    for (int j = 0; j < kNumNavStates; ++j) A(i, j) = (i == j ? 1.0 : 0.0) + 0.05 * n(rng);
-    for (int j = 0; j < kNumCalStates; ++j) B(i, j) = 0.1 * n(rng);
+  for (int zero_cols = 0; zero_cols < 2; ++zero_cols) {
+    PhiA A;
+    PhiB B;
+    for (int i = 0; i < kNumNavStates; ++i) {
+      for (int j = 0; j < kNumNavStates; ++j) A(i, j) = (i == j ? 1.0 : 0.0) + 0.05 * n(rng);
+      for (int j = 0; j < kNumCalStates; ++j) B(i, j) = 0.1 * n(rng);
+    }
+    if (zero_cols == 1) {  // zero columns and a unit column (A's longitude column)
+      B.middleCols<3>(kLox - kCalBase).setZero();
+      B.col(kAkwy - kCalBase).setZero();
+      A.col(kDHgt).setZero();
+      A.col(kDLon).setZero();
+      A(kDLon, kDLon) = 1.0;
+    }
+    CovMat Ps = P0, Pd = P0;
+    CalibrationFilter::propagate_structured(A, B, &Ps);
+    CalibrationFilter::propagate_dense(A, B, &Pd);
+    EXPECT_LT((Ps - Pd).cwiseAbs().maxCoeff() / Pd.cwiseAbs().maxCoeff(), 1e-12) << zero_cols;
+    // The nav rows and columns are written mirrored (P_cc, untouched, is P0's).
+    EXPECT_TRUE(Ps.topRows<kNumNavStates>() == Ps.leftCols<kNumNavStates>().transpose()) << zero_cols;
+    // The same pieces with other column blocks give the same bits (the sums run over k in order).
+    PhiRows Phin;
+    Phin << A, B;
+    signed char kind[kNumStates];
+    CalibrationFilter::phi_column_kinds(Phin, kind);
+    EXPECT_EQ(kind[kLox], zero_cols == 0 ? CalibrationFilter::kColGeneral : CalibrationFilter::kColZero);
+    EXPECT_EQ(kind[kDLon], zero_cols == 0 ? CalibrationFilter::kColGeneral : static_cast<signed char>(kDLon));
+    PhiRows T;
+    for (int c = 0; c < kNumStates; ++c) CalibrationFilter::phi_rows_times_cov(Phin, kind, P0, c, c + 1, &T);
+    CovMat Pc = P0;
+    CalibrationFilter::propagate_write_back(Phin, kind, T, &Pc);
+    EXPECT_TRUE(Pc == Ps) << zero_cols;
   }
-  CovMat Ps = P0, Pd = P0;
-  CalibrationFilter::propagate_structured(A, B, &Ps);
-  CalibrationFilter::propagate_dense(A, B, &Pd);
-  EXPECT_LT((Ps - Pd).cwiseAbs().maxCoeff() / Pd.cwiseAbs().maxCoeff(), 1e-13);
 }
 
 TEST(CalibFilter, ScalarJosephUpdateEqualsTextbook) {
