@@ -4,7 +4,7 @@
 # Fails when the image links dynamic memory or C++ exception support (firmware rule: no heap, no
 # exceptions), or when it does not fit the board's memories; writes flash/RAM use as JSON and prints
 # them. Flash = .vectors + .text + .rodata + .ARM.exidx + .init_array + .data (load image);
-# RAM = .data + .bss + .stack.
+# RAM = .data + .bss + .stack; static RAM = .data + .bss.
 execute_process(COMMAND ${NM} --defined-only -g -C --no-demangle ${IMAGE}
                 OUTPUT_VARIABLE syms RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
@@ -42,6 +42,7 @@ if(NOT rc EQUAL 0)
 endif()
 set(flash 0)
 set(ram 0)
+set(static_ram 0)
 string(REPLACE "\n" ";" lines "${sizes}")
 foreach(line IN LISTS lines)
   if(line MATCHES "^(\\.[A-Za-z_.]+) +([0-9]+) +([0-9]+)")
@@ -52,16 +53,22 @@ foreach(line IN LISTS lines)
     elseif(sec STREQUAL ".data")
       math(EXPR flash "${flash} + ${sz}")
       math(EXPR ram "${ram} + ${sz}")
-    elseif(sec MATCHES "^\\.(bss|stack)$")
+      math(EXPR static_ram "${static_ram} + ${sz}")
+    elseif(sec STREQUAL ".bss")
+      math(EXPR ram "${ram} + ${sz}")
+      math(EXPR static_ram "${static_ram} + ${sz}")
+    elseif(sec STREQUAL ".stack")
       math(EXPR ram "${ram} + ${sz}")
     endif()
   endif()
 endforeach()
 get_filename_component(name ${IMAGE} NAME)
-message(STATUS "${name}: flash ${flash} bytes, RAM ${ram} bytes (incl. stack); "
+message(STATUS "${name}: flash ${flash} bytes, RAM ${ram} bytes (incl. stack; static .data + .bss "
+               "${static_ram} bytes); "
                "no heap/exception/RTTI/stdio symbols")
 if(flash GREATER FLASH_BYTES OR ram GREATER RAM_BYTES)
   message(FATAL_ERROR "check_image: ${name} does not fit: flash ${flash}/${FLASH_BYTES}, "
                       "RAM ${ram}/${RAM_BYTES}")
 endif()
-file(WRITE ${REPORT} "{\"image\": \"${name}\", \"flash_bytes\": ${flash}, \"ram_bytes\": ${ram}}\n")
+file(WRITE ${REPORT} "{\"image\": \"${name}\", \"flash_bytes\": ${flash}, \"ram_bytes\": ${ram}, "
+                     "\"static_ram_bytes\": ${static_ram}}\n")

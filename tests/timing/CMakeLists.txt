@@ -1,6 +1,6 @@
 # tests/timing: the 200 Hz cycle's instruction-count budget on the Cortex-M7 image (docs/timing.md).
 #   timing_m7_budget                    app::Firmware on the replay board: worst cycle of every mode
-#                                       <= 25 % of 5 ms at 480 MHz (400,000 instructions at CPI 1.5)
+#                                       <= 10 % of 5 ms at 480 MHz (160,000 instructions at CPI 1.5)
 #                                       and no mode's stage > 10 % over tests/timing/baseline.json
 #   timing_m7_budget_fails_when_slowed  the same check on rins-m7-replay-slowed must fail (budget)
 #   timing_m7_growth_fails_when_slowed  ... on rins-m7-replay-slowed-growth must fail (baseline)

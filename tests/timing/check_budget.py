@@ -7,7 +7,7 @@ rins-target-scenario (92 s: coarse and fine alignment, the rotation path with th
 navigation), reads the image's per-mode, per-stage SysTick figures and converts them to instruction
 counts. Fails when
   (a) the worst 200 Hz cycle (ISR + the background pass after it) of any mode exceeds the budget:
-      25 % of the 5 ms cycle at 480 MHz = 600,000 cycles, i.e. 400,000 instructions at the assumed
+      10 % of the 5 ms cycle at 480 MHz = 240,000 cycles, i.e. 160,000 instructions at the assumed
       1.5 cycles per instruction (docs/timing.md; the figure at CPI 2.0 is printed as well), or
   (b) the worst of any stage in any mode grows by more than 10 % (at least 20 instructions) over
       tests/timing/baseline.json ("mode.stage" keys; modes the run does not reach are not checked).
@@ -17,9 +17,13 @@ Usage: check_budget.py GEN ELF WORKDIR BASELINE.json [--expect-fail budget|growt
 --expect-fail REASON inverts the verdict: exit 0 only if the check fails for that reason (used to
 prove the test catches a deliberately slowed build). --scenario-s shortens the recording (default: the
 whole scenario; the slowed builds use 10 s, coarse alignment only, to keep the test time small).
+Also prints the image's static RAM (.data + .bss, arm-none-eabi-size), split into the replay's frame
+buffers (the replay board with its RAM FIFO, the recording reader's work buffer) and the rest (the
+firmware), against 128 KiB, and the stack reserve with its painted peak.
 """
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -27,13 +31,16 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import m7  # noqa: E402
 
 CYCLE_S = 5e-3
-BUDGET_FRACTION = 0.25
+BUDGET_FRACTION = 0.10
 M7_CLOCK_HZ = 480e6
 C6748_CLOCK_HZ = 456e6
 CPI_ASSUMED = 1.5
 CPI_PESSIMISTIC = 2.0
-BUDGET_CYCLES = BUDGET_FRACTION * CYCLE_S * M7_CLOCK_HZ          # 600,000
-BUDGET_INSTRUCTIONS = BUDGET_CYCLES / CPI_ASSUMED                # 400,000
+BUDGET_CYCLES = BUDGET_FRACTION * CYCLE_S * M7_CLOCK_HZ          # 240,000
+BUDGET_INSTRUCTIONS = BUDGET_CYCLES / CPI_ASSUMED                # 160,000
+FIRMWARE_RAM_LIMIT = 128 * 1024  # static RAM of the firmware beside the frame buffers
+# Static objects of the replay image that hold frames, not firmware state (targets/replay/replay.cpp).
+REPLAY_BUFFER_SYMBOLS = ("g_board_mem", "g_rec_work")
 GROWTH_LIMIT = 1.10
 SCENARIO_S = "92"
 
@@ -67,14 +74,35 @@ def measure(gen, elf, work, scenario_s):
     return res
 
 
+def static_ram(elf):
+    """.data + .bss of the image and the part in the replay's frame buffers (None without binutils)."""
+    size, nm = shutil.which("arm-none-eabi-size"), shutil.which("arm-none-eabi-nm")
+    if size is None or nm is None:
+        return None
+    sec = {}
+    for line in subprocess.run([size, "-A", elf], check=True, capture_output=True, text=True).stdout.splitlines():
+        f = line.split()
+        if len(f) >= 2 and f[0].startswith(".") and f[1].isdigit():
+            sec[f[0]] = int(f[1])
+    buffers = 0
+    for line in subprocess.run([nm, "-S", elf], check=True, capture_output=True, text=True).stdout.splitlines():
+        f = line.split()
+        if len(f) == 4 and f[2] in "bBdD" and any(s in f[3] for s in REPLAY_BUFFER_SYMBOLS):
+            buffers += int(f[1], 16)
+    data_bss = sec.get(".data", 0) + sec.get(".bss", 0)
+    return {"data_bss_bytes": data_bss, "replay_buffer_bytes": buffers,
+            "firmware_data_bss_bytes": data_bss - buffers, "stack_reserve_bytes": sec.get(".stack", 0)}
+
+
 def verdict(res, baseline):
     """Returns a list of (reason, message) violations."""
     v = []
     for mode, r in res["modes"].items():
         worst = r["cycle"]["worst_instructions"]
         if worst > BUDGET_INSTRUCTIONS:
-            v.append(("budget", "%s: worst 200 Hz cycle %d instructions > budget %d (25 %% of 5 ms at "
-                      "480 MHz, CPI %.1f)" % (mode, worst, BUDGET_INSTRUCTIONS, CPI_ASSUMED)))
+            v.append(("budget", "%s: worst 200 Hz cycle %d instructions > budget %d (%d %% of 5 ms at "
+                      "480 MHz, CPI %.1f)" % (mode, worst, BUDGET_INSTRUCTIONS, round(100 * BUDGET_FRACTION),
+                                              CPI_ASSUMED)))
     for key, b in baseline.get("worst_instructions", {}).items():
         mode, _, name = key.partition(".")
         m = res["modes"].get(mode, {}).get(name, {}).get("worst_instructions")
@@ -122,6 +150,14 @@ def main(argv):
            100.0 * worst * CPI_ASSUMED / M7_CLOCK_HZ / CYCLE_S, CPI_ASSUMED,
            100.0 * worst * CPI_PESSIMISTIC / M7_CLOCK_HZ / CYCLE_S, CPI_PESSIMISTIC,
            res["stack_peak_bytes"]))
+    ram = static_ram(elf)
+    if ram is not None:
+        res["static_ram"] = ram
+        print("  static RAM (.data + .bss) %d bytes: firmware %d bytes (%s 128 KiB), replay frame buffers "
+              "(board FIFO, recording reader) %d bytes; stack reserve %d bytes, painted peak %d bytes" %
+              (ram["data_bss_bytes"], ram["firmware_data_bss_bytes"],
+               "<=" if ram["firmware_data_bss_bytes"] <= FIRMWARE_RAM_LIMIT else ">",
+               ram["replay_buffer_bytes"], ram["stack_reserve_bytes"], res["stack_peak_bytes"]))
     if "--report" in opts:
         with open(opts[opts.index("--report") + 1], "w") as f:
             json.dump(res, f, indent=2)
