@@ -14,8 +14,9 @@
 //          use_velocity_measurement), upper half of P, mirrored;
 //      guards (finite, positive variances), full symmetrisation, lever-split projection;
 //      floors/clamps, snapshot of the good covariance, which residuals are fed back;
-//    each background_slice() runs pieces_per_pass() = ceil(pieces / N) of them (1 when N >= pieces), so
-//    the last one is done before the next epoch; the feedback comes in the ISR after it
+//    each background_slice() runs pieces_per_pass() = ceil(pieces / N) of them (1 when
+//    N >= pieces), so the last one is done before the next epoch; the feedback comes in the ISR
+//    after it
 //    (time_sliced = false runs all pieces in the epoch cycle).
 //  - feedback (closed loop), in the ISR after the last piece: the posterior nav errors, carried to
 //    the current cycle through the partial Phi accumulated since the epoch, are handed to the
@@ -158,7 +159,7 @@ struct CalibDiagnostics {
   uint32_t floors_applied = 0;       // variances raised to their floor
   uint32_t clamps_applied = 0;       // variances scaled down to their ceiling
   uint32_t bad_inputs = 0;           // cycles with non-finite input (skipped)
-  uint32_t late_slices = 0;          // slices forced into the ISR by the next epoch
+  uint32_t late_slices = 0;          // epochs whose pieces were forced into the ISR by the next one
   uint32_t divergence_inflations = 0;// runs of gated epochs treated as divergence (nav P re-opened)
   double last_nis = 0.0;             // normalised innovation squared of the last epoch (6 dof)
   // Normalised innovations nu / sqrt(h P h^T + r) of the last epoch's sequential scalar updates
@@ -178,9 +179,10 @@ class CalibrationFilter {
   // Equivalent to on_cycle_isr() followed by one background_slice().
   bool cycle(const ErrorModelPoint& pt, const MeasurementPoint& mp, double T_s);
   // The same split for an app with an ISR and a background loop: on_cycle_isr() integrates F,
-  // latches epochs and applies a finished update (cheap, bounded); background_slice() runs one
-  // pending slice (propagation / update) and returns true while more are pending. A slice still
-  // pending at the next epoch is run synchronously in the ISR (counted as late_slices).
+  // latches epochs and applies a finished update (cheap, bounded); background_slice() runs the
+  // next pieces_per_pass() pending pieces of the epoch's work and returns true while more are
+  // pending. Pieces still pending at the next epoch are run synchronously in the ISR (the epoch
+  // counted in late_slices).
   bool on_cycle_isr(const ErrorModelPoint& pt, const MeasurementPoint& mp, double T_s);
   bool background_slice();
   // The same as on_cycle_isr() with the epoch's measurement given (z = H X + noise), for simulations.
