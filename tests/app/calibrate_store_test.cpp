@@ -121,7 +121,8 @@ Booted boot_from(const std::string& image_path) {
 TEST(CalibrateStore, CalibrateThenRunBootsWithTheCalibratedEstimatesAndTwoRunsKeepTwoCopies) {
   const std::string F = tmpdir() + "/flash.bin", d1 = tmpdir() + "/cal1", d2 = tmpdir() + "/cal2";
   fs::remove(F);
-  const CmdResult c1 = run("calibrate --scenario " + kScn + " --out " + d1 + " --flash " + F);
+  // One boot per calibrate (--passes 1): one stored set per command, which this test counts.
+  const CmdResult c1 = run("calibrate --scenario " + kScn + " --out " + d1 + " --passes 1 --flash " + F);
   ASSERT_EQ(c1.status, 0) << c1.out << c1.err;
   EXPECT_NE(c1.out.find("stored parameter set seq 1 (run 1) in " + F), std::string::npos) << c1.out;
   const ImuParams e1 = json_estimates(d1 + "/calibration.json");
@@ -139,7 +140,7 @@ TEST(CalibrateStore, CalibrateThenRunBootsWithTheCalibratedEstimatesAndTwoRunsKe
 
   // Second calibration, other noise seed, booting from the stored set: seq 2 newest, seq 1 still
   // valid as the second copy.
-  const CmdResult c2 = run("calibrate --scenario " + kScn + " --out " + d2 + " --seed 12 --flash " + F);
+  const CmdResult c2 = run("calibrate --scenario " + kScn + " --out " + d2 + " --seed 12 --passes 1 --flash " + F);
   ASSERT_EQ(c2.status, 0) << c2.out << c2.err;
   EXPECT_NE(c2.out.find("stored parameter set seq 2 (run 2)"), std::string::npos) << c2.out;
   EXPECT_NE(c2.out.find("previous set kept"), std::string::npos) << c2.out;
