@@ -29,8 +29,7 @@ CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_
   s.accel_lag_s = 1.0 * kMs_s;
   // Bias instability (flicker) in a Markov filter (docs/calibration-model.md section 5): its fast
   // part as extra white noise, its slow part as a bias random walk, an upper bound of the flicker's
-  // Allan variance (FlickerBound). Chosen by 30-run Monte Carlos on the Table 2 scenario, seeds 1-30
-  // and 101-130 (the development measurements in the git history of docs/calibration-results.md).
+  // Allan variance (FlickerBound).
   const double fg = 0.664 * gyro_bi_radps, fa = 0.664 * accel_bi_mps2;
   c.gyro_arw_rad_per_sqrt_s = std::sqrt(gyro_arw * gyro_arw + flicker_white_var_s(gyro_bound) * fg * fg);
   c.accel_vrw_mps_per_sqrt_s =
@@ -319,11 +318,8 @@ void CalibrationFilter::add_process_noise(double Tf) {
   }
   // The velocity noise integrated over the epoch also moves the position (white acceleration noise
   // through the double integrator): cov(p, v) = q T^2 / 2, var(p) = q T^3 / 3 per axis, in the
-  // position states' units (rad of latitude/longitude, m of height). Without these terms the filter
-  // believed the position to a few um (velocity measured to 1e-6 m/s every epoch) while the
-  // within-epoch integral of the VRW moves it by ~0.4 um per epoch: position innovations walked to
-  // 10 sigma in a static minute, the gate then froze the filter (measured: zero truth, VRW only,
-  // lever states off: 91 412 gated scalars; with the terms: none).
+  // position states' units (rad of latitude/longitude, m of height); why: docs/calibration-model.md
+  // section 5 (process noise).
   {
     const int vi[3] = {kDvN, kDvE, kDvU};  // (lat <- north, lon <- east, h <- up)
     const double qpv = qa * Tf / 2.0, qpp = qa * Tf * Tf / 3.0;

@@ -66,13 +66,8 @@ struct CalibConfig {
   double gyro_bias_rw_radps_per_sqrt_s = 0.0;               // bias instability as a random walk
   double accel_bias_rw_mps2_per_sqrt_s = 0.0;
   double vel_meas_sigma_mps = 1e-5;  // quantisation (PIGA pulse), model residuals
-  // The velocity rows of the measurement (paper eq. (23)). Off by default: the strapdown velocity
-  // carries the PIGA pulse remainder, a bounded but slowly varying (sawtooth) error that is not the
-  // white R_v the update assumes; with it the filter was overconfident (noise-free Table 2: accel
-  // scale y -11 sigma), and with sensor noise the velocity rows made gyro scale x inconsistent even
-  // without the remainder (10 runs, RMS(e/s): 2.1-3.0 with it, 3.7-3.9 without; position rows 0.97).
-  // The position rows carry the same kinematics integrated, which averages the remainder out:
-  // position-only is consistent (the git history of docs/calibration-results.md).
+  // The velocity rows of the measurement (paper eq. (23)); off by default, the position rows only
+  // (why: docs/calibration-model.md "Which rows are used").
   bool use_velocity_measurement = false;
   double pos_meas_sigma_m = 1e-4;
   double innovation_gate_sigma = 30.0;  // reject a scalar innovation beyond this many sigma
@@ -98,10 +93,7 @@ struct CalibConfig {
   int gated_epochs_divergence = 20;
   // true: F and H at the midpoint between the applied estimates and the best estimates (applied +
   // residuals not yet fed back), the secant slope of f(applied) - f(true) to second order. Off by
-  // default: the second-order error it was introduced for (noise-free Table 2, accel scale y
-  // -11 sigma) was the PIGA remainder in the velocity rows, not linearisation (without the remainder,
-  // or with position rows only, the applied set gives max 0.2 sigma in 2 passes), and with noise
-  // the estimate-dependent Jacobians made the filter less consistent (the git history of docs/calibration-results.md).
+  // default (why: docs/calibration-model.md section 5).
   bool midpoint_linearisation = false;
   bool feed_back_lever_arms = true;  // false: lever-arm residuals stay in the state (diagnostics)
   // Time constant (s) of the reference attitude F and H are evaluated at (calib::ReferenceAttitude,
@@ -123,10 +115,8 @@ struct FlickerBound {
   double tangent_s;  // s, where the model touches factor * f^2
   double factor;     // >= 1: the model's Allan variance / the floor's, at tangent_s
 };
-// Both: the tightest bound, touching the floor at 100 s (about one stage of the path). With F/H at the
-// strapdown attitude the accelerometers needed twice the floor at 50 s to cover the noise-driven
-// gyro.scale.x systematic; with the reference attitude (reference_attitude_tau_s) they do not
-// (the development measurements in the git history of docs/calibration-results.md).
+// Both: the tightest bound, touching the floor at 100 s (about one stage of the path); why:
+// docs/calibration-model.md section 5.
 constexpr FlickerBound kGyroFlickerBound = {100.0, 1.0};
 constexpr FlickerBound kAccelFlickerBound = {100.0, 1.0};
 // White-noise N^2 and random-walk q (per s) of a bound, in units of f^2.

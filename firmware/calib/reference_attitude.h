@@ -2,10 +2,9 @@
 // section 5): the gimbal attitude (body -> turntable base, from the encoders or the commanded
 // profile) carried by an estimate of the base attitude, C_ref = C_t_n_hat C_b_t. The base attitude
 // estimate is the strapdown's, C_b_n C_b_t^T, low-passed on SO(3) with a time constant tau_s, so
-// that the noise-driven attitude corrections of every epoch do not move F and H (they made the
-// filter read information into weakly observable directions: gyro.scale.x RMS(e/s) 5.9 -> 1.0,
-// the git history of docs/calibration-results.md), while the real convergence of the attitude (mrad in heading
-// in the first stages) is followed. The base is stationary, so its true attitude is constant.
+// that the noise-driven attitude corrections of every epoch do not move F and H, while the real
+// convergence of the attitude is followed (why: docs/calibration-model.md section 5). The base is
+// stationary, so its true attitude is constant.
 // Firmware code: C++14, no heap, bounded.
 #pragma once
 
