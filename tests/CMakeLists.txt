@@ -29,3 +29,7 @@ if(RINS_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
+
+# No tracked file names a path outside the repository (docs/interfaces.md: the project stands on its own).
+add_test(NAME repo_no_outside_paths COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/no_outside_paths.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(repo_no_outside_paths PROPERTIES LABELS fast)

@@ -395,6 +395,10 @@ void write_header(std::ostream& h, const fs::path& dir, const nlohmann::json& ca
     const double v = num(fl, k);
     return std::isfinite(v) ? std::to_string(static_cast<long long>(v)) : "-";
   };
+  // calibration.json "warnings" (e.g. one pass from nominal parameters): above everything else.
+  if (cal.contains("warnings") && cal["warnings"].is_array())
+    for (const auto& w : cal["warnings"])
+      if (w.is_string()) h << "<p class='warning'><b>Warning:</b> " << html_escape(w.get<std::string>()) << "</p>\n";
   h << "<table class='meta'>\n<tr><th>source</th><td><code>" << html_escape(fs::absolute(dir).string())
     << "</code></td></tr>\n";
   h << "<tr><th>model</th><td>" << html_escape(str(cal, "model").empty() ? "-" : str(cal, "model")) << "</td></tr>\n";
@@ -541,7 +545,7 @@ ReportSummary write_report(const ReportOptions& opt) {
        "body{font-family:sans-serif;margin:2em;max-width:1320px}table{border-collapse:collapse;font-size:90%}"
        "td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}td:first-child,th:first-child{text-align:left}"
        "table.meta td{text-align:left}tr.bad td{background:#fdd}tr.split td{color:#888}th{background:#eef}"
-       "tr.sub th{background:#f6f6f6;text-align:left}img{max-width:100%;border:1px solid #ddd;margin:6px 0}"
+       "tr.sub th{background:#f6f6f6;text-align:left}p.warning{background:#fdd;border:1px solid #c00;padding:6px}img{max-width:100%;border:1px solid #ddd;margin:6px 0}"
        "</style></head><body>\n<h1>IMU self-calibration report</h1>\n";
   write_header(h, dir, cal, truth, sum, have_conv ? &ax : nullptr);
   h << "<h2>Estimated parameters (Table 2 style)</h2>\n";

@@ -199,3 +199,19 @@ TEST(Report, WithoutTruthAndBadInput) {
   }
   fs::remove_all(d);
 }
+
+// A result calibration.json flags (one pass from nominal parameters) is flagged at the top of the page.
+TEST(Report, WarningsOfTheResultAreShownAtTheTop) {
+  const fs::path d = make_report_dir(true, "warn", 1);
+  nlohmann::json cal = nlohmann::json::parse(slurp(d / "calibration.json"));
+  cal["warnings"] = {kNominalStartWarning};
+  std::ofstream(d / "calibration.json") << cal.dump(1);
+  ReportOptions o;
+  o.dir = d.string();
+  o.plots = false;
+  const std::string html = slurp(write_report(o).html_path);
+  const auto w = html.find("<p class='warning'><b>Warning:</b> self-calibration from nominal");
+  ASSERT_NE(w, std::string::npos);
+  EXPECT_LT(w, html.find("<table class='meta'>"));
+  fs::remove_all(d);
+}

@@ -2,7 +2,7 @@
 // filter's models assume (calib/error_model.h): the base measurement at the exact truth state must be
 // zero, and the regressor forces of F (stationary_base_forces) must match the truth specific force.
 // Also the per-cycle rate estimates of the calibrate runner (cycle mean + half-cycle extrapolation)
-// against the exact rate at the measurement instant. Findings: /work/notes/calib-diagnosis.md.
+// against the exact rate at the measurement instant. Findings: docs/calibration-model.md.
 #include <gtest/gtest.h>
 
 #include <cstdio>

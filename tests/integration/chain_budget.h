@@ -4,7 +4,7 @@
 //   stage 2: FrameGenerator (quantization, FIR FOG delay, counters) -> decode -> io::FrontEnd ->
 //            nav::Strapdown (no compensation: zero errors, so compensation is the identity)
 //   stage 3: io::FrontEnd aligned samples vs the exact truth increments of the same interval
-// Findings and figures: /work/notes/calib-diagnosis.md. Host code (C++17).
+// Findings and figures: docs/calibration-model.md. Host code (C++17).
 #pragma once
 
 #include <cmath>

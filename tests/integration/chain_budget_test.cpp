@@ -1,5 +1,5 @@
 // Whole-chain error budget on the Table 1 path with zero sensor errors and zero noise
-// (chain_budget.h; findings in /work/notes/calib-diagnosis.md).
+// (chain_budget.h; findings in docs/calibration-model.md).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -32,7 +32,7 @@ TEST(ChainBudget, Stage1ExactIncrementsNav) {
   emu::TruthModel truth(s);
   const NavBudget b = run_nav(truth, truth_source(truth, s.total_duration_s()), 0.0);
   print_nav("stage1 exact", b);
-  // Measured 2.1e-7 m/s, 2.2e-8 m/s, < 5e-5 arcsec (docs: /work/notes/calib-diagnosis.md).
+  // Measured 2.1e-7 m/s, 2.2e-8 m/s, < 5e-5 arcsec (docs: docs/calibration-model.md).
   EXPECT_EQ(b.stages.size(), 18u);
   EXPECT_LT(b.max_v_err_h_mps, 1e-6);
   EXPECT_LT(b.max_v_err_u_mps, 1e-6);

@@ -1,6 +1,6 @@
 // Fast whole-chain fidelity check (also run under ASan): a 26 s timeline with two 90 deg rotations
 // (20 deg/s, 20 deg/s^2), zero sensor errors and noise, stages 1-3 of chain_budget.h. The full
-// 2100 s Table 1 budget is chain_budget_test (slow). Findings: /work/notes/calib-diagnosis.md.
+// 2100 s Table 1 budget is chain_budget_test (slow). Findings: docs/calibration-model.md.
 #include <gtest/gtest.h>
 
 #include "chain_budget.h"
