@@ -34,6 +34,7 @@ void FrontEnd::reset() {
   last_seq_ = 0;
   last_time_us_ = 0;
   last_enc_outer_ = last_enc_inner_ = 0;
+  enc_held_samples_ = 0;
   for (int i = 0; i < 3; ++i) last_raw_fog_[i] = raw_fog_run_[i] = 0;
   c_ = FrontEndCounters();
 }
@@ -77,8 +78,10 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
     }
     e.time_us = f.time_us;
     e.flags = 0;
-    // Encoder step since the last plausible reading, at most max_encoder_step per sample of the span.
-    const std::uint64_t step_bound = static_cast<std::uint64_t>(cfg_.max_encoder_step) * static_cast<std::uint64_t>(span < 1 ? 1 : span);
+    // Encoder step since the last plausible reading, at most max_encoder_step per sample since it (so a
+    // real move during a stale or implausible stretch is accepted once the gimbal could have made it).
+    const std::uint64_t enc_span = static_cast<std::uint64_t>(span < 1 ? 1 : span) + enc_held_samples_;
+    const std::uint64_t step_bound = static_cast<std::uint64_t>(cfg_.max_encoder_step) * enc_span;
     const auto step = [](std::uint32_t a, std::uint32_t b) {
       const std::uint32_t diff = a - b;
       return static_cast<std::uint64_t>(diff < 0x80000000u ? diff : 0u - diff);
@@ -88,9 +91,14 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
       e.enc_inner = last_enc_inner_;
       e.flags |= kSampleEncoderStale | kSampleImplausible;
       ++c_.encoder_implausible_samples;
+      enc_held_samples_ = enc_span < kMaxEncHeldSamples ? static_cast<std::uint32_t>(enc_span) : kMaxEncHeldSamples;
     } else {
       e.enc_outer = f.enc_outer;
       e.enc_inner = f.enc_inner;
+      // A reading the FPGA flags stale (or too old) is not fresh: the hold keeps counting through it.
+      const bool fresh = (f.flags & kFlagEncoderStale) == 0u && f.enc_outer_age_us <= cfg_.encoder_max_age_us &&
+                         f.enc_inner_age_us <= cfg_.encoder_max_age_us;
+      enc_held_samples_ = fresh ? 0u : (enc_span < kMaxEncHeldSamples ? static_cast<std::uint32_t>(enc_span) : kMaxEncHeldSamples);
     }
     if (overrange) e.flags |= kSamplePigaOverrange;
     if (ambiguous && missing_run_ > 0) e.flags |= kSamplePulseAmbiguous;

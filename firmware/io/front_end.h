@@ -17,7 +17,8 @@
 //    an implausible one: a count above max_fog_counts_per_sample (the FOG's rate range), or a channel
 //    stuck on one raw value for fog_stuck_samples samples in a row (longer than its noise allows).
 //  - An encoder angle that moved more than max_encoder_step per sample since the last plausible
-//    reading is implausible: the sample is flagged encoder-stale and keeps the last plausible angle.
+//    reading (samples counted from that reading) is implausible: the sample is flagged encoder-stale
+//    and keeps the last plausible angle; a real move is accepted once the gimbal could have made it.
 //  - A cycle with more than max_bridged_per_cycle bridged samples, a resync, an ambiguous counter
 //    difference or a priming delay line is INVALID (navigation still propagates it with the bridged
 //    data; the calibration filter must not use it). A cycle with 1..max bridged samples is valid and
@@ -147,6 +148,8 @@ class FrontEnd {
   std::uint32_t last_time_us_ = 0;
   std::int32_t last_fog_[3] = {0, 0, 0};
   std::uint32_t last_enc_outer_ = 0, last_enc_inner_ = 0;
+  static constexpr std::uint32_t kMaxEncHeldSamples = 1u << 20;  // saturation of the count below
+  std::uint32_t enc_held_samples_ = 0;  // samples since the last plausible encoder reading, before this one
   std::int32_t last_raw_fog_[3] = {0, 0, 0};  // stuck detection: last raw count and its run length
   std::int32_t raw_fog_run_[3] = {0, 0, 0};
   std::int64_t fog_total_[3] = {0, 0, 0};

@@ -22,7 +22,7 @@ TEST(EndToEnd, HilCalibrationEqualsOfflineCalibration) {
   fs::create_directories(d);
   const std::string seed = "7";
 
-  ProcResult off = run(emu + " calibrate --scenario " + scenario + " --seed " + seed + " --out " + (d / "offline").string());
+  ProcResult off = run(emu + " calibrate --scenario " + scenario + " --seed " + seed + " --passes 1 --out " + (d / "offline").string());
   ASSERT_EQ(off.status, 0) << off.out;
   {
     HilProcess hil(emu, "--scenario " + scenario + " --seed " + seed, (d / "hil.log").string());

@@ -574,3 +574,31 @@ TEST(FrontEnd, EncoderStepAboveTheRateRangeKeepsTheLastPlausibleAngle) {
       }
   EXPECT_TRUE(seen);
 }
+
+// The gimbal turns while the FPGA flags the encoders stale (held angle): the first fresh reading
+// after the stale stretch is far from the held one but within what the gimbal could turn in that
+// time, so it is accepted at once (the hold counts samples since the last fresh reading).
+TEST(FrontEnd, EncoderMoveDuringAStaleStretchIsAcceptedWhenFreshAgain) {
+  Damaged d(identity(kFrames));
+  io::FrontEndConfig fc = d.c.fe.config();
+  fc.max_encoder_step = 1u << 20;  // 8.8e-2 deg per sample
+  ASSERT_TRUE(d.c.fe.configure(fc));
+  std::uint32_t held = 0;
+  d.src->edit(4999, [&held](FpgaFrame& f) { held = f.enc_outer; });
+  for (std::uint64_t k = 5000; k < kFrames; ++k)
+    d.src->edit(k, [&held, k](FpgaFrame& f) {
+      if (k < 5800) {  // 800 samples stale: the FPGA holds the angle of frame 4999
+        f.enc_outer = held;
+        f.flags |= kFlagEncoderStale;
+      } else {
+        f.enc_outer += 1u << 29;  // the gimbal turned 45 deg meanwhile (< 800 x 8.8e-2 deg)
+      }
+    });
+  d.c.run(static_cast<int>(kFrames / 20));
+  EXPECT_EQ(d.c.fe.counters().encoder_implausible_samples, 0u);
+  bool moved = false;
+  for (const auto& cy : d.c.out)
+    for (const auto& smp : cy.s)
+      if (smp.enc_outer - held == (1u << 29) || smp.enc_outer - held > (1u << 29)) moved = true;
+  EXPECT_TRUE(moved);
+}
