@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "proc.h"
@@ -236,7 +237,16 @@ TEST(HilLink, CalibrationThroughTheLinkEqualsCalibrateAndRunBitForBit) {
 
 TEST(HilLink, AbortRestoresTheStartingSetAndNavigationStartsANewPath) {
   const fs::path d = tmpdir("abort");
-  HilProcess hil(kEmu, "--scenario " + kScenario, (d / "hil.log").string());
+  // The short scenario with 300 s stages (a 910 s path): the board's time runs while any client is
+  // connected, so the path must outlast the commands between the start and the abort below.
+  std::ifstream in(kScenario);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string key = "stage_period_s = 30";
+  ASSERT_NE(text.find(key), std::string::npos);
+  text.replace(text.find(key), key.size(), "stage_period_s = 300");
+  const fs::path scn = d / "long-path.toml";
+  std::ofstream(scn) << text;
+  HilProcess hil(kEmu, "--scenario " + scn.string(), (d / "hil.log").string());
   ASSERT_GT(hil.port, 0);
   const std::string L = " --link " + hil.link() + " ";
   // Alignment: CAL_START arms the path, CAL_ABORT disarms it; fine alignment then goes to navigation.
@@ -260,7 +270,8 @@ TEST(HilLink, AbortRestoresTheStartingSetAndNavigationStartsANewPath) {
   int fed = 0;
   for (const auto& [name, v] : during.items()) fed += v["value"].get<double>() != 0.0;
   EXPECT_GT(fed, 0);
-  ASSERT_EQ(run(kRins + L + "calibrate --abort").status, 0);
+  r = run(kRins + L + "calibrate --abort");
+  ASSERT_EQ(r.status, 0) << r.out;
   ASSERT_EQ(run(kRins + L + "watch --rate-hz 1 --count 2").status, 0);
   st = status(hil.link());
   EXPECT_NE(st.find("mode          navigating"), std::string::npos) << st;
