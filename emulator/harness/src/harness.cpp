@@ -242,13 +242,15 @@ Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
                                  s.board.fog_delay_s, o.rate_hz);
   sc_cfg_ = make_selfcal_config(s);
   duration_s_ = o.duration_s > 0.0 ? o.duration_s : default_boot_duration_s(s, o.selfcal);
-  if (o.duration_s <= 0.0 && !o.recording.empty()) {  // a recording runs to its end
+  if (!o.recording.empty()) {  // the header's rates; by default a recording runs to its end
     try {
       const RecordingReader probe(o.recording);
-      if (probe.header().frame_rate_hz != 4000)
-        throw HarnessInputError(o.recording + ": frame rate " + std::to_string(probe.header().frame_rate_hz) +
-                                " Hz in the header; the firmware runs 4000 Hz frames");
-      duration_s_ = static_cast<double>(probe.frames_in_file()) / probe.header().frame_rate_hz;
+      const rec::FileHeader& h = probe.header();
+      if (h.frame_rate_hz != 4000u || h.nav_rate_hz != 200u)
+        throw HarnessInputError(o.recording + ": offset 0: header frame_rate_hz " + std::to_string(h.frame_rate_hz) +
+                                ", nav_rate_hz " + std::to_string(h.nav_rate_hz) +
+                                ": the firmware runs 4000 Hz frames and 200 Hz cycles");
+      if (o.duration_s <= 0.0) duration_s_ = static_cast<double>(probe.frames_in_file()) / h.frame_rate_hz;
     } catch (const RecordingError& e) {
       throw HarnessInputError(o.recording + ": " + e.what() + " (offset " + std::to_string(e.offset()) + ")");
     }
@@ -371,11 +373,7 @@ void Harness::boot() {
     } catch (const RecordingError& e) {
       throw HarnessInputError(e.what());  // names the file and the offset
     }
-    const rec::FileHeader& h = B.rec->header();
-    if (h.frame_rate_hz != 4000u || h.nav_rate_hz != 200u)
-      throw HarnessInputError(opt_.recording + ": offset 0: header frame_rate_hz " + std::to_string(h.frame_rate_hz) +
-                              ", nav_rate_hz " + std::to_string(h.nav_rate_hz) +
-                              ": the firmware runs 4000 Hz frames and 200 Hz cycles");
+    const rec::FileHeader& h = B.rec->header();  // rates checked by the constructor
     cfg = make_firmware_config(s_, h.fog_lsb_rad, h.piga_lsb_mps, h.piga_counter_bits, h.fog_delay_s, opt_.rate_hz);
     io::FrontEnd probe;
     if (!probe.configure(cfg.front_end))
