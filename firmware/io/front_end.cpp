@@ -12,6 +12,7 @@ bool FrontEnd::configure(const FrontEndConfig& cfg) {
   if (cfg.max_pulses_per_sample <= 0 || cfg.max_pulses_per_sample > probe.max_unambiguous()) return false;
   if (!(cfg.fog_lsb_rad > 0.0)) return false;
   if (cfg.max_fog_counts_per_sample <= 0 || cfg.max_encoder_step == 0u || cfg.fog_stuck_samples < 0) return false;
+  if (cfg.max_hold_samples < 0 || cfg.max_hold_samples > kMaxHoldSamples) return false;
   for (int i = 0; i < 3; ++i)
     if (!(cfg.piga_lsb_mps[i] > 0.0)) return false;
   cfg_ = cfg;
@@ -26,7 +27,9 @@ void FrontEnd::reset() {
     last_fog_[i] = 0;
     fog_total_[i] = 0;
     piga_out_[i] = 0;
+    piga_extra_[i] = rate_acc_[i] = rate_pulses_[i] = run_held_[i] = credit_pulses_[i] = 0;
   }
+  rate_acc_samples_ = rate_samples_ = credit_samples_ = 0;
   line_len_ = 0;
   line_head_ = 0;
   missing_run_ = 0;
@@ -43,6 +46,34 @@ std::int64_t FrontEnd::piga_in_line(int axis) const {
   std::int64_t s = 0;
   for (int k = 0; k < line_len_; ++k) s += line_[(line_head_ + k) % (kMaxFogDelay + 1)].pulses[axis];
   return s;
+}
+
+namespace {
+std::int64_t floor_div(std::int64_t a, std::int64_t b) {  // b > 0
+  const std::int64_t q = a / b;
+  return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+}  // namespace
+
+void FrontEnd::note_rate(const std::int64_t d[3], int span) {
+  if (span < 1 || span > kSamplesPerCycle) return;  // keeps |pulses| x samples far inside int64
+  for (int i = 0; i < 3; ++i) rate_acc_[i] += d[i];
+  rate_acc_samples_ += span;
+  if (rate_acc_samples_ < kSamplesPerCycle) return;
+  for (int i = 0; i < 3; ++i) {
+    rate_pulses_[i] = rate_acc_[i];
+    rate_acc_[i] = 0;
+  }
+  rate_samples_ = rate_acc_samples_;
+  rate_acc_samples_ = 0;
+}
+
+std::int32_t FrontEnd::held_pulses(int axis) const {
+  // Sample k of the run gets floor((k+1) P / N) - floor(k P / N): the rate P / N, quantisation kept.
+  const std::int64_t k = missing_run_;
+  if (rate_samples_ == 0 || k >= cfg_.max_hold_samples) return 0;
+  const std::int64_t p = rate_pulses_[axis];
+  return static_cast<std::int32_t>(floor_div((k + 1) * p, rate_samples_) - floor_div(k * p, rate_samples_));
 }
 
 void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
@@ -65,17 +96,46 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
       if (bound > counter_[i].max_unambiguous()) ambiguous = true;
       if (d[i] > bound || d[i] < -bound) overrange = true;
     }
-    // Spread d over the missing entries still in the line (the newest missing_run_ ones) + this one.
-    int fill = missing_run_ < line_len_ ? missing_run_ : line_len_;
-    const int parts = fill + 1;
-    for (int i = 0; i < 3; ++i) {
-      const std::int64_t share = d[i] / parts;  // truncation toward zero; remainder on this sample
-      for (int k = 0; k < fill; ++k) {
-        LineEntry& m = line_[(line_head_ + line_len_ - 1 - k) % kRing];
-        m.pulses[i] = static_cast<std::int32_t>(share);
+    const int gap = span - 1;  // frames lost since the last present one
+    if (have_last_ && missing_run_ > gap) {
+      // The stream stalled: no counter covers the missing time. Samples the stream ran ahead before
+      // (credit) cover the first ones: their pulses replace the held ones (the difference on this
+      // sample); the held rates of the rest stay (extrapolated).
+      const std::int64_t stalled = missing_run_ - gap;
+      const std::int64_t covered = credit_samples_ < stalled ? credit_samples_ : stalled;
+      for (int i = 0; i < 3; ++i) {
+        const std::int64_t paid = credit_samples_ > 0 ? credit_pulses_[i] * covered / credit_samples_ : 0;
+        const std::int64_t held = run_held_[i] * covered / missing_run_;
+        credit_pulses_[i] -= paid;
+        piga_extra_[i] += run_held_[i] - held;
+        e.pulses[i] = static_cast<std::int32_t>(d[i] + paid - held);
       }
-      e.pulses[i] = static_cast<std::int32_t>(d[i] - share * fill);
+      credit_samples_ -= static_cast<std::int32_t>(covered);
+      c_.extrapolated_samples += static_cast<std::uint32_t>(stalled - covered);
+    } else {
+      // Frames lost: d carries their pulses. What the missing samples still in the line (the newest
+      // missing_run_ ones) held is replaced, what those that left it handed out is deducted, and the
+      // rest is spread evenly over them and this one.
+      // A gap longer than the missing run (a forward jump: the stream runs ahead of the cycle clock)
+      // covers samples still to come: their share of d is kept as credit for the stall that follows.
+      const int fill = missing_run_ < line_len_ ? missing_run_ : line_len_;
+      const int parts = fill + 1;
+      const std::int64_t ahead = gap - missing_run_;
+      const bool credit = ahead > 0 && credit_samples_ + ahead <= cfg_.max_hold_samples;
+      if (credit) credit_samples_ += static_cast<std::int32_t>(ahead);
+      for (int i = 0; i < 3; ++i) {
+        std::int64_t in_line = 0;
+        for (int k = 0; k < fill; ++k) in_line += line_[(line_head_ + line_len_ - 1 - k) % kRing].pulses[i];
+        const std::int64_t later = credit ? d[i] * ahead / (gap + 1) : 0;
+        credit_pulses_[i] += later;
+        const std::int64_t rest = d[i] - later - (run_held_[i] - in_line);
+        const std::int64_t share = rest / parts;  // truncation toward zero; remainder on this sample
+        for (int k = 0; k < fill; ++k) line_[(line_head_ + line_len_ - 1 - k) % kRing].pulses[i] = static_cast<std::int32_t>(share);
+        e.pulses[i] = static_cast<std::int32_t>(rest - share * fill);
+      }
     }
+    for (int i = 0; i < 3; ++i) run_held_[i] = 0;
+    if (!overrange && !ambiguous) note_rate(d, span);
     e.time_us = f.time_us;
     e.flags = 0;
     // Encoder step since the last plausible reading, at most max_encoder_step per sample since it (so a
@@ -140,14 +200,22 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
     last_enc_inner_ = e.enc_inner;
     missing_run_ = 0;
   } else {
-    for (int i = 0; i < 3; ++i) e.pulses[i] = 0;  // filled when the next frame arrives
+    // The last rate until the next frame tells whether frames were lost (then it is replaced).
+    for (int i = 0; i < 3; ++i) {
+      e.pulses[i] = held_pulses(i);
+      run_held_[i] += e.pulses[i];
+    }
+    if (rate_samples_ > 0) {  // no rate yet before the first frames: nothing to hold
+      if (missing_run_ < cfg_.max_hold_samples) ++c_.held_samples;
+      else ++c_.hold_exceeded_samples;
+    }
     e.enc_outer = last_enc_outer_;
     e.enc_inner = last_enc_inner_;
     last_time_us_ += 250u;  // nominal sample period, us
     e.time_us = last_time_us_;
     e.flags = kSamplePigaBridged;
     fog_flags |= kSampleFogBridged;
-    ++missing_run_;
+    if (missing_run_ < (1 << 30)) ++missing_run_;  // saturates after ~3 days without a frame
   }
   // Push into the delay line; pop the entry that is fog_delay_samples old.
   line_[(line_head_ + line_len_) % kRing] = e;

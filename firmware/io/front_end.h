@@ -9,10 +9,19 @@
 // timing.accel_lag state.
 //
 // Recovery rule (documented, tested):
-//  - A missing slot is bridged: its FOG increment holds the last good one, its PIGA pulses are filled
-//    in when the next frame arrives: the counter difference across the gap (which carries all pulses)
-//    is spread evenly over the missing samples still in the delay line and that frame, remainder on the
-//    frame. No pulse is ever lost: sum of output pulses + pulses in the line == counter total.
+//  - A missing slot is bridged: its FOG increment holds the last good one, its PIGA pulses are first
+//    the last measured rate (pulses per sample of the last >= 20 samples of present frames, for at
+//    most max_hold_samples missing samples in a row, 0 beyond). When the next frame arrives and its
+//    sequence gap covers the missing samples (frames lost), the counter difference across the gap
+//    (which carries all pulses) minus what the missing samples already handed out is spread evenly
+//    over the missing samples still in the delay line and that frame, remainder on the frame: no pulse
+//    is lost. When the gap is shorter than the run of missing samples (the stream stalled: a
+//    duplicated or swapped recording block, a resync behind the clock), no counter covers that time:
+//    the held rates stay (extrapolated, counted in piga_extrapolated) and the difference goes on the
+//    frame. A gap longer than the run (a forward jump: the stream ran ahead of the cycle clock, e.g. a
+//    swapped block) keeps the share of the samples it ran ahead by as credit (at most
+//    max_hold_samples), which replaces the held rates of the stall that follows (the late block).
+//    Invariant: output pulses + pulses in the line + credit == counter total + extrapolated pulses.
 //  - A FOG sample whose status word is not valid is bridged the same way (hold last good), and so is
 //    an implausible one: a count above max_fog_counts_per_sample (the FOG's rate range), or a channel
 //    stuck on one raw value for fog_stuck_samples samples in a row (longer than its noise allows).
@@ -37,6 +46,7 @@ namespace io {
 constexpr int kFogDelaySamples = 16;  // 4 ms at 4 kHz, docs/conventions.md
 constexpr int kMaxFogDelay = 32;
 constexpr double kSamplePeriod_s = 250e-6;
+constexpr int kMaxHoldSamples = 4096;  // 1 s; keeps the hold's pulse products inside int64
 
 enum SampleFlag : std::uint16_t {
   kSampleFogBridged = 1u << 0,     // FOG increment held (missing frame or FOG status invalid)
@@ -79,6 +89,9 @@ struct FrontEndConfig {
   std::int32_t max_fog_counts_per_sample = 0x7FFFFFFF;
   std::uint32_t max_encoder_step = 0xFFFFFFFFu;
   std::int32_t fog_stuck_samples = 0;
+  // Missing samples in a row that hold the last PIGA rate (512 = 128 ms: a duplicated or swapped
+  // 256-frame recording block); 0..kMaxHoldSamples. Beyond it they carry no pulses.
+  std::int32_t max_hold_samples = 512;
 };
 
 struct AlignedSample {
@@ -111,6 +124,9 @@ struct FrontEndCounters {
   std::uint32_t fog_implausible_samples = 0;      // FOG count above the rate range (per sample, any axis)
   std::uint32_t fog_stuck_samples = 0;            // FOG channel stuck (per sample, any axis)
   std::uint32_t encoder_implausible_samples = 0;  // encoder step above the gimbal's rate range
+  std::uint32_t held_samples = 0;                 // missing samples given the last PIGA rate
+  std::uint32_t extrapolated_samples = 0;         // of those, not covered by a counter difference (stall)
+  std::uint32_t hold_exceeded_samples = 0;        // missing beyond max_hold_samples in a row (no pulses)
 };
 
 class FrontEnd {
@@ -126,6 +142,11 @@ class FrontEnd {
   std::int64_t piga_total_out(int axis) const { return piga_out_[axis]; }
   std::int64_t piga_in_line(int axis) const;
   std::int64_t piga_counted(int axis) const { return counter_[axis].total(); }
+  // Pulses handed to missing samples that no counter difference covered (stalls).
+  // (pending: those of the current run, until the next frame shows whether frames were lost).
+  std::int64_t piga_extrapolated(int axis) const { return piga_extra_[axis] + run_held_[axis]; }
+  // Counted pulses not yet handed out: a forward jump's share for the samples it ran ahead by.
+  std::int64_t piga_credit(int axis) const { return credit_pulses_[axis]; }
   const FrontEndConfig& config() const { return cfg_; }
   const FrontEndCounters& counters() const { return c_; }
 
@@ -136,6 +157,8 @@ class FrontEnd {
     std::uint16_t seq, flags;
   };
   void push_slot(const Slot& s, AlignedSample* out);
+  void note_rate(const std::int64_t d[3], int span);
+  std::int32_t held_pulses(int axis) const;
 
   FrontEndConfig cfg_;
   PulseCounter counter_[3];
@@ -154,6 +177,13 @@ class FrontEnd {
   std::int32_t raw_fog_run_[3] = {0, 0, 0};
   std::int64_t fog_total_[3] = {0, 0, 0};
   std::int64_t piga_out_[3] = {0, 0, 0};
+  std::int64_t piga_extra_[3] = {0, 0, 0};
+  // Last PIGA rate: pulses over samples of >= kSamplesPerCycle samples of present frames.
+  std::int64_t rate_acc_[3] = {0, 0, 0}, rate_pulses_[3] = {0, 0, 0};
+  std::int32_t rate_acc_samples_ = 0, rate_samples_ = 0;
+  std::int64_t run_held_[3] = {0, 0, 0};  // pulses held by the current run of missing samples
+  std::int64_t credit_pulses_[3] = {0, 0, 0};  // counted pulses of samples the stream ran ahead by
+  std::int32_t credit_samples_ = 0;
   FrontEndCounters c_;
 };
 

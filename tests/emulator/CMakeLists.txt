@@ -31,4 +31,10 @@ if(TARGET rins-emu)
            COMMAND sh -c "d=$(mktemp -d) && ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/damage/damage_corpus.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml ${CMAKE_CURRENT_SOURCE_DIR}/damage/manifest.csv $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(emulator_damage_corpus PROPERTIES LABELS fast TIMEOUT 600
                        ENVIRONMENT "ASAN_OPTIONS=abort_on_error=1")
+  # Navigation across a duplicated and a swapped block: velocity vs the clean run within the bound
+  # derived in damage/bridge_velocity.py, < 1 % of the cycles invalid.
+  add_test(NAME emulator_bridge_velocity
+           COMMAND sh -c "d=$(mktemp -d) && ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/damage/bridge_velocity.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml $d; rc=$?; rm -rf $d; exit $rc")
+  set_tests_properties(emulator_bridge_velocity PROPERTIES LABELS fast TIMEOUT 300
+                       ENVIRONMENT "ASAN_OPTIONS=abort_on_error=1")
 endif()

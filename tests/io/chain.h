@@ -60,9 +60,13 @@ struct Chain {
   void run(int cycles) {
     for (int k = 0; k < cycles; ++k) cycle();
   }
-  // Every pulse counted is either handed out or still in the delay line.
+  // Every pulse counted is handed out, still in the delay line or credit of a forward jump; beyond
+  // them only the pulses extrapolated over stalls (0 when frames were only lost).
   void expect_pulses_conserved() const {
-    for (int i = 0; i < 3; ++i) EXPECT_EQ(fe.piga_total_out(i) + fe.piga_in_line(i), fe.piga_counted(i)) << i;
+    for (int i = 0; i < 3; ++i)
+      EXPECT_EQ(fe.piga_total_out(i) + fe.piga_in_line(i) + fe.piga_credit(i),
+                fe.piga_counted(i) + fe.piga_extrapolated(i))
+          << i;
   }
   std::int64_t pulses_emitted_by_source_up_to(std::uint64_t frames, int axis) const {
     std::int64_t s = 0;

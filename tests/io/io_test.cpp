@@ -415,6 +415,13 @@ struct Damaged {
     for (const auto& cy : c.out) n += cy.valid() || (cy.flags & io::kCyclePriming) != 0u ? 0 : 1;
     return n;
   }
+  // Sum of the z pulses handed out over the first `cycles` cycles.
+  std::int64_t z_pulses(std::size_t cycles) const {
+    std::int64_t n = 0;
+    for (std::size_t k = 0; k < cycles && k < c.out.size(); ++k)
+      for (const auto& s : c.out[k].s) n += s.piga_pulses[2];
+    return n;
+  }
   // The last `tail` cycles are complete and valid: the reader follows the stream again.
   void expect_recovered(std::size_t tail) const {
     ASSERT_GT(c.out.size(), tail);
@@ -447,6 +454,15 @@ TEST(LatchReader, DuplicatedBlockIsDroppedAndTheReaderResyncsBehindIt) {
   EXPECT_LE(d.invalid_cycles(), 16);  // the 64 ms of duplicates (13 cycles) + the resync
   d.expect_recovered(100);
   d.c.expect_pulses_conserved();
+  // The 64 ms stall holds the last rate: z has a constant 245 pulses per sample (2.45e-3 m/s, a
+  // static base's gravity), so the damaged run hands out exactly as many z pulses as the clean one
+  // (the held rate is exact for a constant one). Without the hold: 256 x 245 (0.63 m/s) short.
+  Damaged clean(identity(kFrames));
+  clean.c.run(static_cast<int>(o.size() / 20));
+  const std::size_t n = clean.c.out.size() - 20;
+  EXPECT_EQ(d.c.fe.counters().extrapolated_samples, kBlock);
+  EXPECT_EQ(d.z_pulses(n), clean.z_pulses(n));
+  EXPECT_NEAR(static_cast<double>(d.c.fe.piga_extrapolated(2)), 245.0 * kBlock, 1.0);
 }
 
 TEST(LatchReader, SwappedBlocksResyncForwardThenBack) {
@@ -464,6 +480,12 @@ TEST(LatchReader, SwappedBlocksResyncForwardThenBack) {
   EXPECT_LE(d.invalid_cycles(), 20);
   d.expect_recovered(100);
   d.c.expect_pulses_conserved();
+  // The second block comes first: the counter difference across the first one is its credit, paid
+  // out during the stall while the first block arrives late: z pulses exactly as in the clean run.
+  Damaged clean(identity(kFrames));
+  clean.c.run(static_cast<int>(o.size() / 20));
+  const std::size_t n = clean.c.out.size() - 20;
+  EXPECT_EQ(d.z_pulses(n), clean.z_pulses(n));
 }
 
 TEST(LatchReader, BackwardJumpOfTheCounterResyncs) {
