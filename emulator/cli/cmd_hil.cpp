@@ -142,8 +142,10 @@ class Bridge {
     app::LinkService* l = h_.link();
     if (!reported_boot_ && l->booted()) {
       reported_boot_ = true;
-      std::fprintf(stderr, "hil: boot %d: firmware %s (%s)\n", h_.boots_started(),
-                   version_text(l->slots().running_version()).c_str(), app::boot_outcome_name(l->boot_outcome()));
+      const app::KeySource ks = l->key_source();
+      std::fprintf(stderr, "hil: boot %d: firmware %s (%s), link key: %s\n", h_.boots_started(),
+                   version_text(l->slots().running_version()).c_str(), app::boot_outcome_name(l->boot_outcome()),
+                   ks == app::KeySource::kStored ? "stored (KEY_SET)" : (ks == app::KeySource::kFactory ? "factory" : "none"));
     }
     if (l->counters().counter_mark_writes != mark_writes_) {
       // The replay mark is written rarely (docs/protocol.md section 4): the file follows at once, so a
@@ -203,7 +205,7 @@ bool is_write(std::uint8_t id) {
   return id == static_cast<std::uint8_t>(MsgId::kCalStart) || id == static_cast<std::uint8_t>(MsgId::kCalAbort) ||
          id == static_cast<std::uint8_t>(MsgId::kParamWrite) || id == static_cast<std::uint8_t>(MsgId::kFwBegin) ||
          id == static_cast<std::uint8_t>(MsgId::kFwChunk) || id == static_cast<std::uint8_t>(MsgId::kFwCommit) ||
-         id == static_cast<std::uint8_t>(MsgId::kReboot);
+         id == static_cast<std::uint8_t>(MsgId::kReboot) || id == static_cast<std::uint8_t>(MsgId::kKeySet);
 }
 
 using WallClock = std::chrono::steady_clock;

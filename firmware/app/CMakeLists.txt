@@ -1,7 +1,7 @@
 # firmware/app: the 200 Hz loop, mode machine, rotation-path scheduler, compensation, parameter
 # store (docs/firmware.md). Firmware rules apply.
 add_library(rins_app STATIC compensation.cpp param_store.cpp rotation_scheduler.cpp cycle_processor.cpp firmware.cpp
-            self_calibration.cpp flash_log.cpp boot_slots.cpp link_service.cpp)
+            self_calibration.cpp flash_log.cpp boot_slots.cpp key_store.cpp link_service.cpp)
 rins_public_include_dir(rins_app ${PROJECT_SOURCE_DIR}/firmware)
 # rins_calib: app::Compensation delegates to calib::SensorCompensation (one implementation of the
 # compensation formulas, the one the calibration filter runs with).

@@ -32,8 +32,12 @@ const char* boot_outcome_name(BootOutcome o) {
 }
 
 BootSlots::BootSlots(hal::Flash& flash, const FlashLayout& layout, const std::uint8_t* key, std::size_t key_len)
-    : flash_(flash), layout_(layout), key_len_(key_len > link::kMaxAuthKeyBytes ? link::kMaxAuthKeyBytes : key_len),
-      log_(flash, layout.boot_sector, kBootMagic) {
+    : flash_(flash), layout_(layout), key_len_(0), log_(flash, layout.boot_sector, kBootMagic) {
+  set_key(key, key_len);
+}
+
+void BootSlots::set_key(const std::uint8_t* key, std::size_t key_len) {
+  key_len_ = key_len > link::kMaxAuthKeyBytes ? link::kMaxAuthKeyBytes : key_len;
   for (std::size_t i = 0; i < sizeof key_; ++i) key_[i] = i < key_len_ ? key[i] : 0u;
 }
 

@@ -36,10 +36,11 @@ struct FlashLayout {
   std::uint32_t param_sector = 0;   // app::ParamStore, 2 sectors
   std::uint32_t auth_sector = 2;    // replay counter log, 2 sectors
   std::uint32_t boot_sector = 4;    // boot state log, 2 sectors
+  std::uint32_t key_sector = 6;     // app::KeyStore (the board's link key), 2 sectors
   std::uint32_t slot_sector[2] = {8, 8};
   std::uint32_t slot_sectors = 0;   // per slot; 0: no room for image slots
 };
-// Sectors 0..7 as above (6, 7 reserved); the rest split into two equal slots.
+// Sectors 0..7 as above; the rest split into two equal slots.
 FlashLayout flash_layout(std::uint32_t sector_count);
 
 enum class BootOutcome : std::uint8_t { kBuiltIn, kActive, kTrial, kRolledBack, kRejected, kActiveCorrupt };
@@ -62,6 +63,8 @@ class BootSlots {
   // The running trial image marks itself good: it becomes the active slot.
   bool confirm();
   std::uint32_t slot_capacity() const;  // bytes of body per slot
+  // The key image MACs are verified with from now on (the key store at boot, a KEY_SET).
+  void set_key(const std::uint8_t* key, std::size_t key_len);
   // Update into the staging slot (neither active nor running). False: refused (no slots, too large,
   // trial not yet confirmed) or a flash error.
   bool stage_begin(const link::ImageHeader& h);

@@ -17,12 +17,15 @@ namespace {
 constexpr std::uint32_t kAuthMagic = 0x31434152u;  // "RAC1"
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-bool key_allowed(const LinkConfig& cfg) {
+// A key the board may use: 32..64 bytes, and not the public development key unless this is a
+// development build.
+bool key_allowed(const std::uint8_t* key, std::size_t len) {
+  if (len < link::kMinAuthKeyBytes || len > link::kMaxAuthKeyBytes) return false;
 #if RINS_DEVELOPMENT_BOARD
-  (void)cfg;
+  (void)key;
   return true;
 #else
-  return !link::is_development_key(cfg.key, cfg.key_len);
+  return !link::is_development_key(key, len);
 #endif
 }
 }  // namespace
@@ -51,13 +54,27 @@ AttitudeSigma attitude_sigma(const Quat& q, const Mat3& P_phi) {
 }
 
 LinkService::LinkService(Firmware& fw, const LinkConfig& cfg)
-    : fw_(fw), b_(fw.b_), cfg_(cfg), key_accepted_(key_allowed(cfg)),
+    : fw_(fw), b_(fw.b_), cfg_(cfg), key_accepted_(key_allowed(cfg.key, cfg.key_len)),
       server_(*this, cfg.key, key_accepted_ ? cfg.key_len : 0u, cfg.board_id),
       slots_(fw.b_.flash, flash_layout(fw.b_.flash.sector_count()), cfg.key, key_accepted_ ? cfg.key_len : 0u),
-      auth_log_(fw.b_.flash, flash_layout(fw.b_.flash.sector_count()).auth_sector, kAuthMagic) {}
+      auth_log_(fw.b_.flash, flash_layout(fw.b_.flash.sector_count()).auth_sector, kAuthMagic),
+      keys_(fw.b_.flash, flash_layout(fw.b_.flash.sector_count()).key_sector),
+      key_source_(key_accepted_ ? KeySource::kFactory : KeySource::kNone) {}
 
 void LinkService::on_boot() {
   booted_ = true;
+  // The stored key (the last KEY_SET) replaces the factory key, also for the image MAC at this boot.
+  std::uint8_t k[link::kMaxAuthKeyBytes];
+  std::size_t n = 0;
+  if (keys_.load(k, &n) == StoreStatus::kOk && key_allowed(k, n)) {
+    std::memcpy(cfg_.key, k, sizeof k);
+    cfg_.key_len = n;
+    server_.set_key(k, n);
+    slots_.set_key(k, n);
+    key_accepted_ = true;
+    key_source_ = KeySource::kStored;
+  }
+  std::memset(k, 0, sizeof k);
   outcome_ = slots_.boot(cfg_.builtin_version);
   std::uint8_t p[kLogPayloadBytes];
   mark_ = 0;
@@ -370,6 +387,23 @@ link::AckCode LinkService::fw_write(std::uint32_t offset, const std::uint8_t* da
 
 link::AckCode LinkService::fw_commit(const link::ImageHeader& h, const std::uint8_t tag[link::kImageTagBytes]) {
   return slots_.stage_commit(h, tag) ? link::AckCode::kOk : link::AckCode::kRejected;
+}
+
+link::AckCode LinkService::set_key(const std::uint8_t* key, std::size_t key_len) {
+  // Authenticated under the key in force (the server checked it); the development key is never
+  // stored on a production board, and a key that is not stored is not used.
+  if (!key_allowed(key, key_len) || keys_.save(key, key_len) != StoreStatus::kOk) {
+    ++c_.key_set_refused;
+    return link::AckCode::kRejected;
+  }
+  std::memcpy(cfg_.key, key, key_len);
+  for (std::size_t i = key_len; i < sizeof cfg_.key; ++i) cfg_.key[i] = 0u;
+  cfg_.key_len = key_len;
+  slots_.set_key(key, key_len);
+  key_accepted_ = true;
+  key_source_ = KeySource::kStored;
+  ++c_.key_sets;
+  return link::AckCode::kOk;
 }
 
 bool LinkService::store_auth_counter(std::uint64_t c) {

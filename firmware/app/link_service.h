@@ -16,8 +16,10 @@
 //                     SHA-256 and image MAC verify; the new image confirms itself after 1 s of healthy loop
 //   replay counter    a high-water mark (accepted counter + kCounterReserve) in a FlashLog, written
 //                     only when a counter passes it; after a boot only counters above it are accepted
-//   key               the board key; the public development key only on a development build
-//                     (RINS_DEVELOPMENT_BOARD), otherwise no authenticated command is accepted
+//   key               the board key: the KeyStore's (flash, written by KEY_SET) when it holds one, else
+//                     the factory key of LinkConfig (built into the image / given at first flash); the
+//                     public development key only on a development build (RINS_DEVELOPMENT_BOARD),
+//                     otherwise no authenticated command is accepted and KEY_SET never stores it
 // Firmware code: C++14, no heap, no exceptions; every call bounded. Background context only.
 #pragma once
 
@@ -28,6 +30,7 @@
 #include "app/compensation.h"
 #include "app/cycle_processor.h"
 #include "app/flash_log.h"
+#include "app/key_store.h"
 #include "hal/hal.h"
 #include "link/server.h"
 
@@ -63,7 +66,11 @@ struct LinkServiceCounters {
   std::uint32_t passes = 0, rx_bytes = 0, tx_bytes = 0;
   std::uint32_t param_writes = 0, param_refused = 0;
   std::uint32_t counter_mark_writes = 0, counter_store_failures = 0;
+  std::uint32_t key_sets = 0, key_set_refused = 0;
 };
+
+// Where the key in force came from.
+enum class KeySource : std::uint8_t { kNone, kFactory, kStored };
 
 // The link's mode code (link::LinkMode) of a firmware mode.
 std::uint8_t link_mode_of(Mode m);
@@ -100,11 +107,13 @@ class LinkService final : public link::LinkHandler {
   link::AckCode fw_begin(const link::ImageHeader& h) override;
   link::AckCode fw_write(std::uint32_t offset, const std::uint8_t* data, std::size_t n) override;
   link::AckCode fw_commit(const link::ImageHeader& h, const std::uint8_t tag[link::kImageTagBytes]) override;
+  link::AckCode set_key(const std::uint8_t* key, std::size_t key_len) override;
   std::uint64_t load_auth_counter() override { return counter_; }
   bool store_auth_counter(std::uint64_t c) override;
   // False when the configured key is the development key and this build is not a development board
   // (the link then accepts no authenticated command).
   bool key_accepted() const { return key_accepted_; }
+  KeySource key_source() const { return key_source_; }
 
  private:
   void on_boot();
@@ -120,6 +129,8 @@ class LinkService final : public link::LinkHandler {
   link::LinkServer server_;
   BootSlots slots_;
   FlashLog auth_log_;
+  KeyStore keys_;
+  KeySource key_source_;
   Compensation check_;  // validates a written set before it is stored
   bool booted_ = false;
   BootOutcome outcome_ = BootOutcome::kBuiltIn;

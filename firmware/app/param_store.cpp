@@ -108,6 +108,18 @@ StoreStatus ParamStore::load(StoredParams* out) {
   return best < 0 ? StoreStatus::kEmpty : StoreStatus::kOk;
 }
 
+StoreStatus program_record(hal::Flash& flash, std::uint32_t sector, const std::uint8_t* rec, std::uint32_t len) {
+  hal::FlashStatus fs = flash.erase_sector(sector);
+  const std::uint32_t page = flash.max_program_bytes() == 0 ? 1u : flash.max_program_bytes();
+  const std::uint32_t base = sector * flash.sector_size();
+  for (std::uint32_t off = 0; fs == hal::FlashStatus::kOk && off < len; off += page) {
+    const std::uint32_t n = len - off < page ? len - off : page;
+    fs = flash.program(base + off, rec + off, n);
+  }
+  if (fs == hal::FlashStatus::kOk) return StoreStatus::kOk;
+  return fs == hal::FlashStatus::kPowerLost ? StoreStatus::kPowerLost : StoreStatus::kFlashError;
+}
+
 StoreStatus ParamStore::save(const ImuParams& p, const ParamMeta& meta) {
   ++c_.saves;
   StoredParams cur;
@@ -121,17 +133,10 @@ StoreStatus ParamStore::save(const ImuParams& p, const ParamMeta& meta) {
   const std::uint32_t seq = best < 0 ? 1u : cur.seq + 1u;
   std::uint8_t rec[kParamRecordBytes];
   encode(p, meta, seq, rec);
-  const std::uint32_t sector = first_ + static_cast<std::uint32_t>(target);
-  hal::FlashStatus fs = flash_.erase_sector(sector);
-  const std::uint32_t page = flash_.max_program_bytes() == 0 ? 1u : flash_.max_program_bytes();
-  const std::uint32_t base = sector * flash_.sector_size();
-  for (std::uint32_t off = 0; fs == hal::FlashStatus::kOk && off < kParamRecordBytes; off += page) {
-    const std::uint32_t n = kParamRecordBytes - off < page ? kParamRecordBytes - off : page;
-    fs = flash_.program(base + off, rec + off, n);
-  }
-  if (fs != hal::FlashStatus::kOk) {
+  st = program_record(flash_, first_ + static_cast<std::uint32_t>(target), rec, kParamRecordBytes);
+  if (st != StoreStatus::kOk) {
     ++c_.save_failures;
-    return fs == hal::FlashStatus::kPowerLost ? StoreStatus::kPowerLost : StoreStatus::kFlashError;
+    return st;
   }
   // Verify by reading back.
   StoredParams back;

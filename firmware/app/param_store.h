@@ -46,6 +46,10 @@ constexpr std::uint16_t kParamFormat = 1;
 constexpr std::uint32_t kParamPayloadBytes = 24 + 8 * kNumImuParams;
 constexpr std::uint32_t kParamRecordBytes = 12 + kParamPayloadBytes + 4;
 
+// The program step of a two-copy save (ParamStore, KeyStore): erases `sector` and programs the
+// record rec[0..len) page by page from its start (the CRC, in the last bytes, is programmed last).
+StoreStatus program_record(hal::Flash& flash, std::uint32_t sector, const std::uint8_t* rec, std::uint32_t len);
+
 class ParamStore {
  public:
   explicit ParamStore(hal::Flash& flash, std::uint32_t first_sector = 0) : flash_(flash), first_(first_sector) {}

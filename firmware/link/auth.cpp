@@ -58,6 +58,35 @@ AuthResult auth_verify(const std::uint8_t* key, std::size_t key_len, std::uint8_
   return AuthResult::kOk;
 }
 
+void key_wrap(const std::uint8_t* key, std::size_t key_len, std::uint32_t board_id, std::uint64_t counter,
+              const std::uint8_t in[kKeyWrapBytes], std::uint8_t out[kKeyWrapBytes]) {
+  static const char kDomain[] = "RINS-KEYWRAP-1";
+  for (std::size_t b = 0; b < kKeyWrapBytes / kSha256DigestBytes; ++b) {
+    std::uint8_t pre[13];
+    Writer w(pre, sizeof pre);
+    w.u32(board_id);
+    w.u64(counter);
+    w.u8(static_cast<std::uint8_t>(b));
+    std::uint8_t ks[kSha256DigestBytes];
+    HmacSha256 h(key, key_len);
+    h.update(kDomain, sizeof kDomain - 1);
+    h.update(pre, w.size());
+    h.finish(ks);
+    for (std::size_t i = 0; i < kSha256DigestBytes; ++i) {
+      const std::size_t k = b * kSha256DigestBytes + i;
+      out[k] = static_cast<std::uint8_t>(in[k] ^ ks[i]);
+    }
+  }
+}
+
+std::uint32_t key_check(const std::uint8_t* key, std::size_t key_len) {
+  static const char kDomain[] = "RINS-KEYCHECK-1";
+  std::uint8_t t[kSha256DigestBytes];
+  HmacSha256::mac(key, key_len, kDomain, sizeof kDomain - 1, t);
+  Reader r(t, 4);
+  return r.u32();
+}
+
 ImageMac::ImageMac(const std::uint8_t* key, std::size_t key_len, const ImageHeader& h) : mac_(key, key_len) {
   static const char kDomain[] = "RINS-IMAGE-1";
   std::uint8_t hdr[kImageFileHeaderBytes];

@@ -48,6 +48,16 @@ AuthResult auth_verify(const std::uint8_t* key, std::size_t key_len, std::uint8_
                        std::size_t n, std::uint64_t last_counter, std::size_t* body_len,
                        std::uint64_t* counter);
 
+// KEY_SET (docs/protocol.md section 4a): the new key, zero-padded to kKeyWrapBytes, travels
+// encrypted under the current key: out = in XOR (HMAC-SHA256(key, "RINS-KEYWRAP-1" || board_id (u32) ||
+// counter (u64) || block (u8)) for blocks 0, 1). The counter is never used twice under one key, so the
+// keystream is never reused; the same call unwraps.
+void key_wrap(const std::uint8_t* key, std::size_t key_len, std::uint32_t board_id, std::uint64_t counter,
+              const std::uint8_t in[kKeyWrapBytes], std::uint8_t out[kKeyWrapBytes]);
+// Key check value: the first 4 bytes (LE) of HMAC-SHA256(key, "RINS-KEYCHECK-1"); the board acks a
+// KEY_SET with it, so the host knows the board holds exactly the key it sent.
+std::uint32_t key_check(const std::uint8_t* key, std::size_t key_len);
+
 // Streaming image MAC (docs/protocol.md section 5): begin with the image's header, feed the body.
 class ImageMac {
  public:

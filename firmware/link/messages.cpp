@@ -15,7 +15,8 @@ bool msg_requires_auth(std::uint8_t msg_id) {
          msg_id == static_cast<std::uint8_t>(MsgId::kParamWrite) ||
          msg_id == static_cast<std::uint8_t>(MsgId::kFwBegin) ||
          msg_id == static_cast<std::uint8_t>(MsgId::kFwChunk) ||
-         msg_id == static_cast<std::uint8_t>(MsgId::kFwCommit);
+         msg_id == static_cast<std::uint8_t>(MsgId::kFwCommit) ||
+         msg_id == static_cast<std::uint8_t>(MsgId::kKeySet);
 }
 
 std::uint8_t auth_payload_version(std::uint8_t msg_id) {
@@ -316,6 +317,20 @@ bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, FwChunk* m) 
   if (!r.ok() || m->len == 0 || m->len > kFwChunkMax) return false;
   m->data = r.cursor();
   r.skip(m->len);
+  return r.done();
+}
+
+std::size_t encode(const KeySet& m, std::uint8_t* out, std::size_t cap) {
+  Writer w(out, cap);
+  w.u8(m.key_len);
+  w.bytes(m.wrapped, kKeyWrapBytes);
+  return finish(w);
+}
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, KeySet* m) {
+  if (ver != 1) return false;
+  Reader r(p, n);
+  m->key_len = r.u8();
+  r.bytes(m->wrapped, kKeyWrapBytes);
   return r.done();
 }
 

@@ -24,6 +24,7 @@ enum class MsgId : std::uint8_t {
   kParamRead = 0x30,      // -> kParams
   kParamWrite = 0x31,     // AUTH(ParamWrite) -> kAck
   kGetAuthInfo = 0x38,    // -> kAuthInfo
+  kKeySet = 0x39,         // AUTH(KeySet) -> kAck (detail = key check value of the new key)
   kFwBegin = 0x40,        // AUTH(ImageHeader) -> kAck
   kFwChunk = 0x41,        // AUTH(FwChunk) -> kAck (detail32 = bytes received)
   kFwCommit = 0x42,       // AUTH(FwCommit), payload v2 -> kAck after the digest and image-MAC checks
@@ -39,7 +40,7 @@ enum class MsgId : std::uint8_t {
   kEmuTime = 0xF0,        // bridge-level answer to kEmuStep
 };
 
-// Commands that change the board's state (calibration start/abort, reboot, parameters, firmware)
+// Commands that change the board's state (calibration start/abort, reboot, parameters, firmware, key)
 // carry an AUTH trailer (auth.h) and are refused without.
 bool msg_requires_auth(std::uint8_t msg_id);
 // The payload version of an authenticated command (2 for CAL_START, CAL_ABORT, REBOOT and FW_COMMIT,
@@ -156,6 +157,12 @@ struct AuthInfo {                        // kAuthInfo v1
   std::uint64_t last_counter = 0;        // the next command must use a larger counter
 };
 
+constexpr std::size_t kKeyWrapBytes = 64;  // the new key, zero-padded, encrypted (auth.h key_wrap)
+struct KeySet {                          // kKeySet v1 body (65 bytes)
+  std::uint8_t key_len = 0;              // 32..64
+  std::uint8_t wrapped[kKeyWrapBytes] = {};
+};
+
 struct TelemetryRate {                   // kSetTelemetry v1
   float rate_hz = 0.0f;                  // 0 = off; the board clamps to its loop rate
 };
@@ -206,6 +213,7 @@ std::size_t encode(const Results& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const ParamValues& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const ParamWrite& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const AuthInfo& m, std::uint8_t* out, std::size_t cap);
+std::size_t encode(const KeySet& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const TelemetryRate& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const ImageHeader& m, std::uint8_t* out, std::size_t cap);
 std::size_t encode(const FwChunk& m, std::uint8_t* out, std::size_t cap);
@@ -220,6 +228,7 @@ bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Results* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, ParamValues* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, ParamWrite* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, AuthInfo* m);
+bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, KeySet* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, TelemetryRate* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, ImageHeader* m);
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, FwChunk* m);

@@ -9,8 +9,12 @@ namespace link {
 
 LinkServer::LinkServer(LinkHandler& handler, const std::uint8_t* key, std::size_t key_len,
                        std::uint32_t board_id)
-    : h_(handler), key_len_(key_len > kMaxAuthKeyBytes ? kMaxAuthKeyBytes : key_len), board_id_(board_id),
-      fw_mac_(key, key_len_, ImageHeader()) {
+    : h_(handler), key_len_(0), board_id_(board_id), fw_mac_(key, key_len, ImageHeader()) {
+  set_key(key, key_len);
+}
+
+void LinkServer::set_key(const std::uint8_t* key, std::size_t key_len) {
+  key_len_ = key_len > kMaxAuthKeyBytes ? kMaxAuthKeyBytes : key_len;
   std::memset(key_, 0, sizeof key_);
   if (key_len_ > 0) std::memcpy(key_, key, key_len_);
 }
@@ -135,7 +139,7 @@ void LinkServer::handle(const Frame& f) {
       ack(f, AckCode::kRejected);  // replay protection not persistent: nothing done
       return;
     }
-    handle_auth(f, f.payload, body_len);
+    handle_auth(f, f.payload, body_len, counter);
     return;
   }
   const std::uint8_t ver = f.hdr.payload_ver;
@@ -201,13 +205,41 @@ void LinkServer::handle(const Frame& f) {
   ack(f, AckCode::kMalformed);
 }
 
-void LinkServer::handle_auth(const Frame& f, const std::uint8_t* body, std::size_t n) {
+void LinkServer::handle_key_set(const Frame& f, const std::uint8_t* body, std::size_t n, std::uint64_t counter) {
+  KeySet k;
+  if (!decode(body, n, f.hdr.payload_ver, &k) || k.key_len < kMinAuthKeyBytes || k.key_len > kMaxAuthKeyBytes) {
+    ++stats_.malformed;
+    ack(f, AckCode::kMalformed);
+    return;
+  }
+  if (fw_active_) {  // the upload's image MAC runs under the current key
+    ack(f, AckCode::kWrongState);
+    return;
+  }
+  std::uint8_t plain[kKeyWrapBytes];
+  key_wrap(key_, key_len_, board_id_, counter, k.wrapped, plain);
+  bool padded = true;  // the bytes after the key are zero: a wrong unwrap is refused, not stored
+  for (std::size_t i = k.key_len; i < kKeyWrapBytes; ++i) padded = padded && plain[i] == 0u;
+  const AckCode c = padded ? h_.set_key(plain, k.key_len) : AckCode::kMalformed;
+  std::uint32_t check = 0;
+  if (c == AckCode::kOk) {
+    set_key(plain, k.key_len);
+    check = key_check(key_, key_len_);
+  }
+  std::memset(plain, 0, sizeof plain);
+  ack(f, c, check);
+}
+
+void LinkServer::handle_auth(const Frame& f, const std::uint8_t* body, std::size_t n, std::uint64_t counter) {
   const std::uint8_t ver = f.hdr.payload_ver;
   if (ver != auth_payload_version(f.hdr.msg_id)) {
     ack(f, AckCode::kPayloadVersion);
     return;
   }
   switch (static_cast<MsgId>(f.hdr.msg_id)) {
+    case MsgId::kKeySet:
+      handle_key_set(f, body, n, counter);
+      return;
     case MsgId::kCalStart:
       if (n != 0) break;
       ack(f, h_.start_calibration());

@@ -35,6 +35,9 @@ class LinkHandler {
   // Replay protection: the last accepted counter, and the newly accepted one. The board persists
   // enough (auth.h kCounterReserve) that after a restart no counter at or below c is accepted again;
   // false when that could not be made persistent (the command is then refused, the counter consumed).
+  // KEY_SET, authenticated already, the new key unwrapped (32..64 bytes): store it (power-cut safe)
+  // and use it from now on; kOk only once it is stored.
+  virtual AckCode set_key(const std::uint8_t* key, std::size_t key_len) = 0;
   virtual std::uint64_t load_auth_counter() = 0;
   virtual bool store_auth_counter(std::uint64_t c) = 0;
 
@@ -59,6 +62,8 @@ class LinkServer {
   // key: the shared MAC key (copied, at most kMaxAuthKeyBytes); board_id binds tags to this board.
   LinkServer(LinkHandler& handler, const std::uint8_t* key, std::size_t key_len, std::uint32_t board_id);
 
+  // Replaces the MAC key (the board's key store at boot, an accepted KEY_SET).
+  void set_key(const std::uint8_t* key, std::size_t key_len);
   void on_rx(const std::uint8_t* data, std::size_t n);
   // Board time in microseconds; emits telemetry when due.
   void tick(std::uint64_t t_us);
@@ -83,7 +88,8 @@ class LinkServer {
   void send(std::uint8_t msg_id, std::uint8_t flags, std::uint16_t seq, const std::uint8_t* p, std::size_t n,
             std::uint8_t payload_ver = 1);
   void ack(const Frame& f, AckCode c, std::uint32_t detail = 0);
-  void handle_auth(const Frame& f, const std::uint8_t* body, std::size_t n);
+  void handle_auth(const Frame& f, const std::uint8_t* body, std::size_t n, std::uint64_t counter);
+  void handle_key_set(const Frame& f, const std::uint8_t* body, std::size_t n, std::uint64_t counter);
 
   LinkHandler& h_;
   std::uint8_t key_[kMaxAuthKeyBytes];

@@ -263,6 +263,11 @@ ParamValues LinkClient::read_params() {
 }
 
 Ack LinkClient::request_auth(MsgId id, const std::vector<std::uint8_t>& body) {
+  return request_auth_with(id, [&body](std::uint64_t, std::uint32_t) { return body; });
+}
+
+Ack LinkClient::request_auth_with(MsgId id,
+                                  const std::function<std::vector<std::uint8_t>(std::uint64_t, std::uint32_t)>& make_body) {
   if (!warned_ && is_development_key(key_.data(), key_.size())) {
     warned_ = true;
     if (on_warning) on_warning(dev_key_warning());
@@ -278,9 +283,11 @@ Ack LinkClient::request_auth(MsgId id, const std::vector<std::uint8_t>& body) {
       have_counter_ = true;
     }
     const std::uint8_t ver = auth_payload_version(static_cast<std::uint8_t>(id));
+    ++counter_;
+    const std::vector<std::uint8_t> body = make_body(counter_, board_id_);
     std::vector<std::uint8_t> p(body.size() + kAuthTrailerBytes);
     const std::size_t n = auth_wrap(key_.data(), key_.size(), static_cast<std::uint8_t>(id), ver, board_id_,
-                                    ++counter_, body.data(), body.size(), p.data(), p.size());
+                                    counter_, body.data(), body.size(), p.data(), p.size());
     p.resize(n);
     a = expect_ack(request(id, p, ver), id);
     if (a.code != AckCode::kReplay && a.code != AckCode::kCounterAhead) break;
@@ -302,6 +309,25 @@ void LinkClient::write_params(const std::vector<std::pair<int, double>>& values)
     const Ack a = request_auth(MsgId::kParamWrite, b);
     if (a.code != AckCode::kOk) throw_ack(a, "parameter write");
   }
+}
+
+void LinkClient::set_key(const Key& new_key) {
+  if (new_key.size() < kMinAuthKeyBytes || new_key.size() > kMaxAuthKeyBytes)
+    throw LinkError(LinkErrorKind::kUsage, "new key must be 32..64 bytes");
+  const Ack a = request_auth_with(MsgId::kKeySet, [&](std::uint64_t counter, std::uint32_t board_id) {
+    std::uint8_t plain[kKeyWrapBytes] = {};
+    std::memcpy(plain, new_key.data(), new_key.size());
+    KeySet k;
+    k.key_len = static_cast<std::uint8_t>(new_key.size());
+    key_wrap(key_.data(), key_.size(), board_id, counter, plain, k.wrapped);
+    std::vector<std::uint8_t> b(kMaxPayload);
+    b.resize(encode(k, b.data(), b.size()));
+    return b;
+  });
+  if (a.code != AckCode::kOk) throw_ack(a, "key set");
+  if (a.detail != key_check(new_key.data(), new_key.size()))
+    throw LinkError(LinkErrorKind::kProtocol, "key set: the board acknowledged with another key check value");
+  key_ = new_key;
 }
 
 void LinkClient::flash(const std::vector<std::uint8_t>& file, const std::function<void(std::size_t, std::size_t)>& progress) {

@@ -53,6 +53,10 @@ class LinkClient {
   link::ParamValues read_params();
   // Writes (index, value in reporting units) pairs; authenticated.
   void write_params(const std::vector<std::pair<int, double>>& values);
+  // KEY_SET (docs/protocol.md section 4a): the board stores new_key (wrapped under the current key)
+  // and uses it from then on; this client signs with new_key afterwards. Checks the board's key check
+  // value. Authenticated.
+  void set_key(const Key& new_key);
   // Sends an image file (64-byte header + body + 32-byte image MAC); progress(bytes_sent, total).
   // Authenticated.
   void flash(const std::vector<std::uint8_t>& image_file,
@@ -70,6 +74,9 @@ class LinkClient {
   RawFrame request(link::MsgId id, const std::vector<std::uint8_t>& payload = {}, std::uint8_t ver = 1);
   // Sends an authenticated command and checks the ack (throws on refusal). Returns the ack.
   link::Ack request_auth(link::MsgId id, const std::vector<std::uint8_t>& body);
+  // The same with a body that depends on the command's counter and the board id (KEY_SET).
+  link::Ack request_auth_with(link::MsgId id,
+                              const std::function<std::vector<std::uint8_t>(std::uint64_t counter, std::uint32_t board_id)>& body);
   const link::DecoderStats& decoder_stats() const { return dec_.stats(); }
   Transport& transport() { return *t_; }
   int timeout_ms() const { return timeout_ms_; }

@@ -21,6 +21,8 @@
 #include "client.h"
 #include "link_capture.h"
 #include "common/imu_params.h"
+#include "link/auth.h"
+#include "link/dev_key.h"
 #include "link/sha256.h"
 #include "report.h"
 #include "transport.h"
@@ -396,6 +398,22 @@ int main(int argc, char** argv) {
   std::string kg_out;
   kg->add_option("--out", kg_out, "key file to create (never overwritten)")->required();
   kg->callback([&] { keygen(kg_out); });
+
+  auto* key = app.add_subcommand("key", "The board's link key");
+  key->require_subcommand(1);
+  auto* kset = key->add_subcommand("set", "Store a new key in the board's flash (KEY_SET, authenticated with --key, "
+                                          "the key in force); the old key is refused from then on");
+  std::string kset_file;
+  kset->add_option("--key-file", kset_file, "the new key (rins keygen --out FILE)")->required()->check(CLI::ExistingFile);
+  kset->callback([&] {
+    const Key nk = load_key_file(kset_file);
+    if (link::is_development_key(nk.data(), nk.size()))
+      throw LinkError(LinkErrorKind::kUsage, kset_file + ": is the public development key; give the board a key of its own");
+    LinkClient c = connect(g);
+    c.set_key(nk);
+    std::printf("board key replaced by %s (stored in the board's flash, key check %08x); sign with --key %s from now on\n",
+                kset_file.c_str(), link::key_check(nk.data(), nk.size()), kset_file.c_str());
+  });
 
   auto* rep = app.add_subcommand("report", "Calibration report (table + convergence plots, HTML) from DIR");
   ReportOptions ro;

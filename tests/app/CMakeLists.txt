@@ -56,3 +56,9 @@ if(TARGET rins_harness)
 endif()
 # The link service in the firmware across restarts: replay mark, parameter checks (fast).
 rins_add_gtest(app_link_service_test SOURCES link_service_test.cpp LIBS rins_app rins_hal_emu rins_nav rins_link)
+target_compile_definitions(app_link_service_test PRIVATE RINS_DEVELOPMENT_BOARD=$<BOOL:${RINS_DEVELOPMENT_BOARD}>)
+# The same service compiled as a production board (no RINS_DEVELOPMENT_BOARD): its own copy of
+# link_service.cpp takes the place of rins_app's.
+rins_add_gtest(app_link_service_production_test SOURCES link_service_test.cpp ${PROJECT_SOURCE_DIR}/firmware/app/link_service.cpp
+               LIBS rins_app rins_hal_emu rins_nav rins_link)
+target_compile_definitions(app_link_service_production_test PRIVATE RINS_DEVELOPMENT_BOARD=0)

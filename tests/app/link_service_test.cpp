@@ -3,6 +3,10 @@
 // once per kCounterReserve commands (not per command) and bounds what a restart accepts; a power cut
 // during the mark write refuses the command and keeps the old mark; parameter sets out of range or
 // with a singular compensation matrix are refused with their ack code and nothing is stored.
+// KEY_SET: the new key is stored in flash and replaces the old one across restarts; a captured
+// KEY_SET does not replay; a power cut during the key save leaves the old or the new key in force;
+// a production build (compiled a second time without RINS_DEVELOPMENT_BOARD) never uses the
+// development key.
 #include <gtest/gtest.h>
 
 #include <memory>
@@ -15,6 +19,7 @@
 #include "common/units.h"
 #include "hal_emu/emu_board.h"
 #include "link/auth.h"
+#include "link/dev_key.h"
 #include "link/frame.h"
 #include "nav/earth.h"
 #include "nav_config.h"
@@ -45,17 +50,33 @@ std::vector<std::uint8_t> frame(link::MsgId id, const std::vector<std::uint8_t>&
   return f;
 }
 
+using KeyBytes = std::vector<std::uint8_t>;
+const KeyBytes kFactory(kKey, kKey + sizeof kKey);
+
 std::vector<std::uint8_t> authed(link::MsgId id, const std::vector<std::uint8_t>& body, std::uint64_t counter,
-                                 std::uint16_t seq) {
+                                 std::uint16_t seq, const KeyBytes& key = kFactory) {
   const std::uint8_t ver = link::auth_payload_version(static_cast<std::uint8_t>(id));
   std::vector<std::uint8_t> p(body.size() + link::kAuthTrailerBytes);
-  link::auth_wrap(kKey, sizeof kKey, static_cast<std::uint8_t>(id), ver, kBoard, counter, body.data(), body.size(),
-                  p.data(), p.size());
+  link::auth_wrap(key.data(), key.size(), static_cast<std::uint8_t>(id), ver, kBoard, counter, body.data(),
+                  body.size(), p.data(), p.size());
   return frame(id, p, ver, seq);
 }
 
+// KEY_SET of new_key, wrapped and signed under key.
+std::vector<std::uint8_t> key_set(const KeyBytes& new_key, std::uint64_t counter, std::uint16_t seq,
+                                  const KeyBytes& key = kFactory) {
+  std::uint8_t plain[link::kKeyWrapBytes] = {};
+  std::memcpy(plain, new_key.data(), new_key.size());
+  link::KeySet k;
+  k.key_len = static_cast<std::uint8_t>(new_key.size());
+  link::key_wrap(key.data(), key.size(), kBoard, counter, plain, k.wrapped);
+  std::vector<std::uint8_t> b(link::kMaxPayload);
+  b.resize(link::encode(k, b.data(), b.size()));
+  return authed(link::MsgId::kKeySet, b, counter, seq, key);
+}
+
 std::vector<std::uint8_t> param_write(const std::vector<std::pair<int, double>>& v, std::uint64_t counter,
-                                      std::uint16_t seq) {
+                                      std::uint16_t seq, const KeyBytes& key = kFactory) {
   link::ParamWrite w;
   w.count = static_cast<std::uint8_t>(v.size());
   for (std::size_t i = 0; i < v.size(); ++i) {
@@ -64,7 +85,13 @@ std::vector<std::uint8_t> param_write(const std::vector<std::pair<int, double>>&
   }
   std::vector<std::uint8_t> b(link::kMaxPayload);
   b.resize(link::encode(w, b.data(), b.size()));
-  return authed(link::MsgId::kParamWrite, b, counter, seq);
+  return authed(link::MsgId::kParamWrite, b, counter, seq, key);
+}
+
+KeyBytes test_key(std::uint8_t seed, std::size_t len = 32) {
+  KeyBytes k(len);
+  for (std::size_t i = 0; i < len; ++i) k[i] = static_cast<std::uint8_t>(seed * 37u + i * 11u + 1u);
+  return k;
 }
 
 // One boot of a board (the flash image of the previous boot, if any): the firmware navigating with
@@ -78,7 +105,7 @@ struct Boot {
   std::vector<Reply> replies;
 
   Boot(const std::vector<std::uint8_t>* flash_image, const std::vector<std::vector<std::uint8_t>>& requests,
-       std::int64_t cut_at_op = -1) {
+       std::int64_t cut_at_op = -1, const KeyBytes& factory_key = kFactory, std::uint64_t cut_seed = 7) {
     if (flash_image != nullptr) {
       EXPECT_TRUE(board.flash().load_image(*flash_image));
     }
@@ -88,13 +115,13 @@ struct Boot {
     cfg.use_store = true;
     fw = std::make_unique<app::Firmware>(board.hal(), cfg, nullptr);
     app::LinkConfig lc;
-    std::memcpy(lc.key, kKey, sizeof kKey);
-    lc.key_len = sizeof kKey;
+    std::memcpy(lc.key, factory_key.data(), factory_key.size());
+    lc.key_len = factory_key.size();
     lc.board_id = kBoard;
     link = std::make_unique<app::LinkService>(*fw, lc);
     fw->attach_link(link.get());
     for (const auto& r : requests) board.host_send(r.data(), r.size());
-    if (cut_at_op >= 0) board.flash().cut_power_at_operation(static_cast<std::uint64_t>(cut_at_op), 7);
+    if (cut_at_op >= 0) board.flash().cut_power_at_operation(static_cast<std::uint64_t>(cut_at_op), cut_seed);
     board.stop_at(500'000'000);
     board.start();
     EXPECT_TRUE(fw->boot());
@@ -229,3 +256,120 @@ TEST(LinkService, UnauthenticatedCalStartAndRebootChangeNothing) {
   EXPECT_EQ(b.link->cal_state(), link::CalState::kNone);
   EXPECT_EQ(b.link->server().stats().auth_failures, 3u);
 }
+
+#if RINS_DEVELOPMENT_BOARD
+TEST(LinkService, KeySetReplacesTheKeyInFlashAcrossARestart) {
+  const KeyBytes k2 = test_key(2);
+  Boot b1(nullptr, {key_set(k2, 1, 1), param_write({{0, 0.5}}, 2, 2), param_write({{0, 0.5}}, 3, 3, k2)});
+  EXPECT_EQ(b1.ack(1).code, link::AckCode::kOk);
+  EXPECT_EQ(b1.ack(1).detail, link::key_check(k2.data(), k2.size()));
+  EXPECT_EQ(b1.ack(2).code, link::AckCode::kAuthFailed);  // the old key is refused at once
+  EXPECT_EQ(b1.ack(3).code, link::AckCode::kOk);
+  EXPECT_EQ(b1.link->key_source(), app::KeySource::kStored);
+  // Restart with the same factory key in the image: the stored key is in force, the old one refused.
+  const std::vector<std::uint8_t> img = b1.flash();
+  Boot b2(&img, {param_write({{0, 0.7}}, 2000, 1), param_write({{0, 0.7}}, 2001, 2, k2)});
+  EXPECT_EQ(b2.link->key_source(), app::KeySource::kStored);
+  EXPECT_EQ(b2.ack(1).code, link::AckCode::kAuthFailed);
+  EXPECT_EQ(b2.ack(2).code, link::AckCode::kOk);
+  app::KeyStore ks(b2.board.flash(), app::flash_layout(b2.board.flash().sector_count()).key_sector);
+  std::uint8_t stored[link::kMaxAuthKeyBytes];
+  std::size_t n = 0;
+  ASSERT_EQ(ks.load(stored, &n), app::StoreStatus::kOk);
+  EXPECT_EQ(KeyBytes(stored, stored + n), k2);
+}
+
+TEST(LinkService, CapturedKeySetDoesNotReplayEvenUnderTheKeyItWasSignedWith) {
+  // K1 -> K2 -> K1 again: the first KEY_SET's MAC verifies again, its counter does not.
+  const KeyBytes k2 = test_key(2, 64);
+  // (the replays carry the captured payload under another frame seq: the seq is not authenticated)
+  const std::vector<std::uint8_t> captured = key_set(k2, 1, 1);
+  Boot b1(nullptr, {captured, key_set(kFactory, 2, 2, k2), key_set(k2, 1, 3)});
+  EXPECT_EQ(b1.ack(1).code, link::AckCode::kOk);
+  EXPECT_EQ(b1.ack(2).code, link::AckCode::kOk);
+  EXPECT_EQ(b1.ack(3).code, link::AckCode::kReplay);
+  EXPECT_EQ(b1.link->server().stats().replays, 1u);
+  EXPECT_EQ(b1.link->counters().key_sets, 2u);
+  const std::vector<std::uint8_t> img = b1.flash();
+  Boot b2(&img, {captured, param_write({{0, 0.5}}, 2000, 2)});
+  EXPECT_EQ(b2.ack(1).code, link::AckCode::kReplay);
+  EXPECT_EQ(b2.ack(2).code, link::AckCode::kOk);  // K1 is still the key
+  EXPECT_EQ(b2.link->counters().key_sets, 0u);
+}
+
+TEST(LinkService, UnauthenticatedOrMalformedKeySetIsRefused) {
+  const KeyBytes k2 = test_key(2);
+  std::vector<std::uint8_t> bare = key_set(k2, 1, 1);
+  link::FrameDecoder dec;
+  link::Frame f;
+  bool got = false;
+  dec.feed(bare.data(), bare.size(), &f, &got);
+  ASSERT_TRUE(got);
+  const std::vector<std::uint8_t> body(f.payload, f.payload + 1 + link::kKeyWrapBytes);  // no MAC trailer
+  std::vector<std::uint8_t> tampered = key_set(k2, 2, 3);
+  tampered[12] ^= 0x01u;  // one bit of the wrapped key; framed again below with a good CRC
+  std::vector<std::uint8_t> t2(tampered.begin() + 10, tampered.end() - 4);
+  Boot b(nullptr, {frame(link::MsgId::kKeySet, body, 1, 1), key_set(k2, 2, 2, test_key(9)),
+                   frame(link::MsgId::kKeySet, t2, 1, 3), key_set(test_key(3, 31), 4, 4),
+                   param_write({{0, 0.5}}, 5, 5)});
+  EXPECT_EQ(b.ack(1).code, link::AckCode::kAuthFailed);  // no MAC
+  EXPECT_EQ(b.ack(2).code, link::AckCode::kAuthFailed);  // signed with another key
+  EXPECT_EQ(b.ack(3).code, link::AckCode::kAuthFailed);  // tampered
+  EXPECT_EQ(b.ack(4).code, link::AckCode::kMalformed);   // a 31-byte key
+  EXPECT_EQ(b.ack(5).code, link::AckCode::kOk);          // the factory key is still in force
+  EXPECT_EQ(b.link->counters().key_sets, 0u);
+  EXPECT_EQ(b.link->key_source(), app::KeySource::kFactory);
+}
+
+TEST(LinkService, PowerCutDuringTheKeySaveLeavesTheOldOrTheNewKey) {
+  // Every flash operation of the first save into the empty key store (factory key -> K2) and of a
+  // save over a stored key (K2 -> K3, the other copy), with partial-effect seeds: after the restart
+  // exactly one of the two keys is accepted, and the new one whenever the KEY_SET was acknowledged.
+  const KeyBytes k2 = test_key(2), k3 = test_key(3, 48);
+  Boot base(nullptr, {key_set(k2, 1, 1)});
+  ASSERT_EQ(base.ack(1).code, link::AckCode::kOk);
+  const std::vector<std::uint8_t> with_k2 = base.flash();
+  struct Case {
+    const std::vector<std::uint8_t>* img;
+    KeyBytes old_key, new_key;
+    std::uint64_t c0;
+  } cases[2] = {{nullptr, kFactory, k2, 1}, {&with_k2, k2, k3, 2000}};
+  int acked_new = 0, kept_old = 0;
+  for (const Case& cs : cases) {
+    for (std::int64_t op = 0; op < 6; ++op) {
+      for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+        Boot b1(cs.img, {key_set(cs.new_key, cs.c0, 1, cs.old_key)}, op, kFactory, seed);
+        const bool acked = b1.ack(1).code == link::AckCode::kOk;
+        const std::vector<std::uint8_t> img = b1.flash();
+        Boot b2(&img, {param_write({{0, 0.5}}, cs.c0 + 5000, 1, cs.old_key),
+                       param_write({{0, 0.5}}, cs.c0 + 5001, 2, cs.new_key)});
+        const bool old_ok = b2.ack(1).code == link::AckCode::kOk;
+        const bool new_ok = b2.ack(2).code == link::AckCode::kOk;
+        EXPECT_NE(old_ok, new_ok) << "op " << op << " seed " << seed;
+        if (acked) {
+          EXPECT_TRUE(new_ok) << "op " << op << " seed " << seed;
+        }
+        acked_new += new_ok ? 1 : 0;
+        kept_old += old_ok ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_GT(acked_new, 0);  // both outcomes occur: the cuts hit the save
+  EXPECT_GT(kept_old, 0);
+}
+#else
+TEST(LinkServiceProduction, DevelopmentKeyIsNeverUsed) {
+  KeyBytes dev(link::kDevKeyBytes);
+  link::development_key(dev.data());
+  // A factory key that is the development key: nothing authenticated is accepted, KEY_SET neither.
+  Boot b1(nullptr, {key_set(test_key(2), 1, 1, dev), param_write({{0, 0.5}}, 2, 2, dev)}, -1, dev);
+  EXPECT_FALSE(b1.link->key_accepted());
+  EXPECT_EQ(b1.ack(1).code, link::AckCode::kAuthFailed);
+  EXPECT_EQ(b1.ack(2).code, link::AckCode::kAuthFailed);
+  // A board key cannot be replaced by the development key either.
+  Boot b2(nullptr, {key_set(dev, 1, 1), param_write({{0, 0.5}}, 2, 2)});
+  EXPECT_EQ(b2.ack(1).code, link::AckCode::kRejected);
+  EXPECT_EQ(b2.ack(2).code, link::AckCode::kOk);
+  EXPECT_EQ(b2.link->counters().key_set_refused, 1u);
+}
+#endif

@@ -3,7 +3,8 @@
 // store in flash (they survive `rins reboot` and a restart of the tool with --flash); a firmware
 // image uploaded with `rins flash` boots after `rins reboot`, one that does not confirm itself is
 // rolled back, a corrupt one is never booted; and the calibration through the link gives the same
-// parameters, bit for bit, as `rins-emu calibrate --passes 2` and `rins-emu run --passes 2`.
+// parameters, bit for bit, as `rins-emu calibrate --passes 2` and `rins-emu run --passes 2`; `rins
+// key set` stores a new key in the board's flash: the old key is refused, also after a restart.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -103,6 +104,39 @@ TEST(HilLink, ParamsSetSurviveRebootAndToolRestart) {
     const std::string st = status(hil.link());
     EXPECT_NE(st.find(counter_line), std::string::npos) << st;
   }
+  fs::remove_all(d);
+}
+
+TEST(HilLink, KeySetReplacesTheFactoryKeyAcrossAToolRestart) {
+  const fs::path d = tmpdir("keyset");
+  const std::string factory = (d / "factory.key").string(), fresh = (d / "new.key").string();
+  ASSERT_EQ(run(kRins + " keygen --out " + factory).status, 0);
+  ASSERT_EQ(run(kRins + " keygen --out " + fresh).status, 0);
+  std::ofstream(d / "set.json") << R"({"parameters": {"gyro.bias.x": {"value": 0.5, "unit": "deg/h"}}})";
+  const std::string set = " params set " + (d / "set.json").string();
+  const std::string args = "--scenario " + kScenario + " --flash " + (d / "board.img").string() + " --key " + factory;
+  {
+    HilProcess hil(kEmu, args, (d / "hil1.log").string());
+    ASSERT_GT(hil.port, 0);
+    const std::string rins = kRins + " --link " + hil.link();
+    ProcResult r = run(rins + " key set --key-file " + fresh);  // signed with the development key: refused
+    EXPECT_EQ(r.status, 1) << r.out;
+    r = run(rins + " --key " + factory + " key set --key-file " + fresh);
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("board key replaced"), std::string::npos) << r.out;
+    r = run(rins + " --key " + factory + set);
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("authentication failed"), std::string::npos) << r.out;
+    EXPECT_EQ(run(rins + " --key " + fresh + set).status, 0);
+  }
+  HilProcess hil(kEmu, args, (d / "hil2.log").string());  // the same --key: the stored key wins
+  ASSERT_GT(hil.port, 0);
+  const std::string rins = kRins + " --link " + hil.link();
+  EXPECT_EQ(run(rins + " --key " + factory + set).status, 1);
+  EXPECT_EQ(run(rins + " --key " + fresh + set).status, 0);
+  std::ifstream f(hil.log);
+  const std::string log((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_NE(log.find("link key: stored (KEY_SET)"), std::string::npos) << log;
   fs::remove_all(d);
 }
 

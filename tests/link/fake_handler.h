@@ -62,6 +62,11 @@ struct FakeHandler final : LinkHandler {
     std::memcpy(committed_tag, tag, kImageTagBytes);
     return AckCode::kOk;
   }
+  std::vector<std::uint8_t> key_set;  // the last key KEY_SET handed over
+  AckCode set_key(const std::uint8_t* key, std::size_t key_len) override {
+    key_set.assign(key, key + key_len);
+    return AckCode::kOk;
+  }
   std::uint64_t load_auth_counter() override { return counter; }
   bool store_auth_counter(std::uint64_t c) override {
     counter = c;
