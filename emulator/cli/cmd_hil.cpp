@@ -52,7 +52,7 @@ volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
 struct HilArgs {
-  std::string scenario, listen = "127.0.0.1:5760", key_file, model, flash_file, clock;
+  std::string scenario, listen = "127.0.0.1:5760", key_file, model, flash_file, clock, recording;
   std::uint64_t seed = 0;
   bool have_seed = false, realtime = false, autostart = false, dev_key_remote = false;
   std::uint32_t board_id = 0xE0B0A4D1u;
@@ -650,6 +650,7 @@ void run(const HilArgs& a) {
   o.endless = true;
   o.link = true;
   o.path_after_alignment = a.autostart;
+  o.recording = a.recording;
   const std::vector<std::uint8_t> key = load_key(a.key_file);
   if (link::is_development_key(key.data(), key.size())) {
     // The public key authenticates nothing: only on this host unless asked for explicitly.
@@ -727,6 +728,8 @@ void run(const HilArgs& a) {
   server.close_all();
   ::close(lfd);
   std::fprintf(stderr, "hil: stopped\n");
+  h->end_boot();
+  if (!h->input_damage().empty()) throw cli::DamagedInput("hil: the board ran on damaged input: " + h->input_damage());
 }
 
 void setup(CLI::App& sub) {
@@ -740,6 +743,9 @@ void setup(CLI::App& sub) {
   sub.add_option("--flash", a->flash_file,
                  "flash image file (parameter store, replay counter, image slots): loaded at start if it exists, "
                  "written when the flash changes, at each reboot and at exit");
+  sub.add_option("--recording", a->recording,
+                 "replay this recording as the board's frames (the board shuts down at its end); damaged input "
+                 "ends the tool with exit status 3");
   sub.add_option("--clock", a->clock,
                  "board time: connected (default: as fast as the PC allows while a client is connected, from the "
                  "first request of a boot on, standing still otherwise) | free (as fast as possible, always) | "

@@ -249,6 +249,13 @@ void run(const McArgs& a) {
     s.filter.model = a.model;
   }
   o.convergence = false;
+  try {  // what the harness refuses (e.g. a zero-length scenario) is bad input, found before any run
+    Harness probe(s, o);
+  } catch (const HarnessInputError& e) {
+    throw cli::InputError(e.what());
+  }
+  if (s.path.stages.empty())
+    throw cli::InputError(s.source + ": [path] has no stages: a Monte Carlo of the self-calibration needs a rotation path");
   McSetup su;
   su.model = s.filter.model;
   su.scenario_digest = scenario_digest(s);
@@ -263,7 +270,7 @@ void run(const McArgs& a) {
   std::vector<McRun> res(mine.size());
   std::atomic<std::size_t> next{0};
   std::mutex err_m;
-  std::string err;
+  std::string err, damage;  // the first failed run; the first run on damaged input
   std::size_t finished = 0;
   const auto t0 = std::chrono::steady_clock::now();
   auto worker = [&] {
@@ -273,8 +280,13 @@ void run(const McArgs& a) {
       HarnessOptions oi = o;
       oi.seed = su.first_seed + static_cast<std::uint64_t>(mine[q]);
       try {
-        res[q] = to_run(mine[q], oi.seed, run_calibration(s, oi));
+        Harness h(s, oi);
+        h.run();
+        h.require_result();
+        res[q] = to_run(mine[q], oi.seed, h.result());
         std::lock_guard<std::mutex> g(err_m);
+        if (!h.input_damage().empty() && damage.empty())
+          damage = "seed " + std::to_string(oi.seed) + ": " + h.input_damage();
         ++finished;
         if (!a.quiet)
           std::fprintf(stderr, "montecarlo: %zu of %zu runs done (seed %llu, %.0f s)\n", finished, mine.size(),
@@ -290,8 +302,12 @@ void run(const McArgs& a) {
   for (int j = 0; j < a.jobs; ++j) th.emplace_back(worker);
   for (auto& t : th) t.join();
   if (!err.empty()) throw std::runtime_error("a run failed: " + err);
+  const auto damaged = [&damage] {
+    if (!damage.empty()) throw cli::DamagedInput("montecarlo: the runs completed on damaged input: " + damage);
+  };
   if (a.shard.empty()) {
     report(su, res, a.json.empty() ? "montecarlo.json" : a.json);
+    damaged();
     return;
   }
   nlohmann::json j;
@@ -306,6 +322,7 @@ void run(const McArgs& a) {
                                          : a.json;
   write_text(out, j.dump(1) + "\n");
   if (!a.quiet) std::printf("wrote %s (shard %d of %d: %zu runs)\n", out.c_str(), shard_k, shard_n, res.size());
+  damaged();
 }
 
 void setup(CLI::App& sub) {

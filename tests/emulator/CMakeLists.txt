@@ -37,4 +37,9 @@ if(TARGET rins-emu)
            COMMAND sh -c "d=$(mktemp -d) && ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/damage/bridge_velocity.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(emulator_bridge_velocity PROPERTIES LABELS fast TIMEOUT 300
                        ENVIRONMENT "ASAN_OPTIONS=abort_on_error=1")
+  # rins-emu hil on a clean / damaged / bad recording and montecarlo on bad scenarios: exit 0 / 3 / 2.
+  add_test(NAME emulator_tool_exit_status
+           COMMAND sh -c "d=$(mktemp -d) && ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/damage/tool_exit_status.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml $d; rc=$?; rm -rf $d; exit $rc")
+  set_tests_properties(emulator_tool_exit_status PROPERTIES LABELS fast TIMEOUT 300
+                       ENVIRONMENT "ASAN_OPTIONS=abort_on_error=1")
 endif()
