@@ -178,10 +178,12 @@ void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::E
                   "\"bridged_samples\": %u, \"fog_invalid_samples\": %u, \"encoder_stale_samples\": %u, "
                   "\"piga_overrange_samples\": %u, \"pulse_ambiguous\": %u, \"counter_upper_bits\": %u, "
                   "\"fog_implausible_samples\": %u, \"fog_stuck_samples\": %u, \"encoder_implausible_samples\": %u, "
+                  "\"held_samples\": %u, \"extrapolated_samples\": %u, \"hold_exceeded_samples\": %u, "
                   "\"piga_pulses\": [%lld, %lld, %lld], \"fog_counts\": [%lld, %lld, %lld]},\n",
                e.cycles, e.invalid_cycles, e.bridged_cycles, e.bridged_samples, e.fog_invalid_samples,
                e.encoder_stale_samples, e.piga_overrange_samples, e.pulse_ambiguous, e.counter_upper_bits,
-               e.fog_implausible_samples, e.fog_stuck_samples, e.encoder_implausible_samples,
+               e.fog_implausible_samples, e.fog_stuck_samples, e.encoder_implausible_samples, e.held_samples,
+               e.extrapolated_samples, e.hold_exceeded_samples,
                static_cast<long long>(fw.front_end().piga_counted(0)), static_cast<long long>(fw.front_end().piga_counted(1)),
                static_cast<long long>(fw.front_end().piga_counted(2)), static_cast<long long>(fw.front_end().fog_total(0)),
                static_cast<long long>(fw.front_end().fog_total(1)), static_cast<long long>(fw.front_end().fog_total(2)));

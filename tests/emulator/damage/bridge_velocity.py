@@ -122,8 +122,14 @@ def main():
             fails.append(f"{kind}: only {n} rows after the damage to compare")
         c = json.load(open(os.path.join(out, "counters.json")))
         inv, cyc = c["loop"]["invalid_cycles"], c["loop"]["cycles"]
+        # Counted: a duplicate adds one block of time that no data cover; a swapped pair adds none
+        # (the early block's credit fills the stall of the late one). Within one cycle (20 samples).
+        ext = c["front_end"]["extrapolated_samples"]
+        expect_ext = N if kind == "dup_block" else 0
+        if abs(ext - expect_ext) > 20:
+            fails.append(f"{kind}: front_end.extrapolated_samples {ext}, expected {expect_ext} +- 20")
         print(f"{kind} at block {block} (t = {DAMAGE_T_S} s): max |dv| vs clean after it {worst * 1e3:.3f} mm/s "
-              f"(bound {limit * 1e3:.3f} mm/s), {inv} of {cyc} cycles invalid")
+              f"(bound {limit * 1e3:.3f} mm/s), {inv} of {cyc} cycles invalid, {ext} samples extrapolated")
         if not worst < limit:
             fails.append(f"{kind}: velocity differs by {worst:.6f} m/s (bound {limit:.6f} m/s)")
         if not inv < 0.01 * cyc:
