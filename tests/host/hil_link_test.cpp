@@ -121,6 +121,12 @@ TEST(HilLink, KeySetReplacesTheFactoryKeyAcrossAToolRestart) {
     const std::string rins = kRins + " --link " + hil.link();
     ProcResult r = run(rins + " key set --key-file " + fresh);  // signed with the development key: refused
     EXPECT_EQ(r.status, 1) << r.out;
+    // The public development key is never offered as a board key (bad input, nothing sent).
+    const std::string dev = (d / "dev.key").string();
+    ASSERT_EQ(run("printf 'rins development link key v1' | sha256sum | cut -c1-64 > " + dev).status, 0);
+    r = run(rins + " --key " + factory + " key set --key-file " + dev);
+    EXPECT_EQ(r.status, 2) << r.out;
+    EXPECT_NE(r.out.find("public development key"), std::string::npos) << r.out;
     r = run(rins + " --key " + factory + " key set --key-file " + fresh);
     ASSERT_EQ(r.status, 0) << r.out;
     EXPECT_NE(r.out.find("board key replaced"), std::string::npos) << r.out;
