@@ -250,6 +250,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
 
   if (auto* v = root.get("path")) {
     const auto& t = get_table(c, "path", *v);
+    s.path.given = true;
     check_unknown(c, t, "[path]", {"rate_dps", "accel_dps2", "initial_static_s", "stage_period_s", "stages"});
     if (auto* x = t.get("rate_dps")) s.path.rate_dps = get_num(c, "path.rate_dps", *x, 1e-3, 1000);
     if (auto* x = t.get("accel_dps2")) s.path.accel_dps2 = get_num(c, "path.accel_dps2", *x, 1e-3, 1e5);
@@ -270,7 +271,12 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
         Stage sg;
         if (a == "outer") sg.axis = GimbalAxis::kOuter;
         else if (a == "inner") sg.axis = GimbalAxis::kInner;
-        else fail(file, ax->source(), nm + ".axis must be \"outer\" or \"inner\", not \"" + a + "\"");
+        else if (a == "x") sg.axis = GimbalAxis::kBodyX;
+        else if (a == "y") sg.axis = GimbalAxis::kBodyY;
+        else if (a == "z") sg.axis = GimbalAxis::kBodyZ;
+        else
+          fail(file, ax->source(),
+               nm + ".axis must be \"outer\", \"inner\" (gimbal) or \"x\", \"y\", \"z\" (body axis, three-axis turntable), not \"" + a + "\"");
         sg.angle_rad = get_num(c, nm + ".angle_deg", *an, -3600, 3600) * kDeg_rad;
         // Check that the rotation fits into a stage period (with the rates given above).
         const double dur = move_duration_s(sg.angle_rad, s.path.rate_dps * kDeg_rad, s.path.accel_dps2 * kDeg_rad);
@@ -376,6 +382,17 @@ Scenario load_scenario(const std::string& path) {
   return parse_scenario(ss.str(), path);
 }
 
+const char* axis_name(GimbalAxis a) {
+  switch (a) {
+    case GimbalAxis::kOuter: return "outer";
+    case GimbalAxis::kInner: return "inner";
+    case GimbalAxis::kBodyX: return "x";
+    case GimbalAxis::kBodyY: return "y";
+    case GimbalAxis::kBodyZ: return "z";
+  }
+  return "?";
+}
+
 std::string canonical_text(const Scenario& s) {
   std::string o;
   char buf[128];
@@ -394,7 +411,7 @@ std::string canonical_text(const Scenario& s) {
   put("path.initial_static_s", s.path.initial_static_s);
   put("path.stage_period_s", s.path.stage_period_s);
   for (const Stage& st : s.path.stages) {
-    std::snprintf(buf, sizeof buf, "path.stage=%s,%.17g\n", st.axis == GimbalAxis::kOuter ? "outer" : "inner",
+    std::snprintf(buf, sizeof buf, "path.stage=%s,%.17g\n", axis_name(st.axis),
                   st.angle_rad);
     o += buf;
   }

@@ -58,6 +58,43 @@ std::vector<AxisSeg> axis_segments(const std::vector<Move>& moves, GimbalAxis ax
   return out;
 }
 
+// Turntable (body-axis) segments: the angle of the move in progress from 0, the rotation of the
+// completed moves before it in C_pre (moves in time order, not overlapping: one per stage).
+struct BodySeg {
+  double t0, t1;
+  double th0, r0, a;
+  int axis;  // 0..2
+  Mat3 C_pre;
+};
+
+Mat3 axis_rot(int axis, double th) {
+  const double c = std::cos(th), s = std::sin(th);
+  Mat3 R;
+  if (axis == 0) R << 1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c;
+  else if (axis == 1) R << c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c;
+  else R << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+  return R;
+}
+
+std::vector<BodySeg> body_segments(const std::vector<Move>& moves) {
+  std::vector<BodySeg> out;
+  double t = -kInf;
+  Mat3 C = Mat3::Identity();
+  for (const Move& m : moves) {
+    if (!is_body_axis(m.axis) || m.angle_rad == 0.0) continue;
+    const int ax = static_cast<int>(m.axis) - static_cast<int>(GimbalAxis::kBodyX);
+    if (m.t_start_s > t) out.push_back({t, m.t_start_s, 0.0, 0.0, 0.0, ax, C});
+    Move one = m;
+    one.axis = GimbalAxis::kOuter;
+    const std::vector<AxisSeg> sg = axis_segments({one}, GimbalAxis::kOuter);
+    for (std::size_t k = 1; k + 1 < sg.size(); ++k) out.push_back({sg[k].t0, sg[k].t1, sg[k].th0, sg[k].r0, sg[k].a, ax, C});
+    t = sg.back().t0;
+    C = C * axis_rot(ax, m.angle_rad);
+  }
+  out.push_back({t, kInf, 0.0, 0.0, 0.0, 2, C});
+  return out;
+}
+
 double move_end(double t0, double angle, double r, double a) {
   const double A = std::fabs(angle);
   if (A == 0.0) return t0;
@@ -134,6 +171,7 @@ double TruthModel::command_move(GimbalAxis axis, double angle_rad, double rate_r
     throw std::invalid_argument("command_move: angle, rate and start must be finite and rate non-zero");
   if (t_start_s < commit_s_)
     throw std::logic_error("command_move: start time lies before the already generated time");
+  if (is_body_axis(axis)) throw std::invalid_argument("command_move: the gimbal has outer and inner axes only");
   double start = t_start_s;
   for (const Move& m : moves_)
     if (m.axis == axis) start = std::max(start, m.t_end_s);
@@ -154,17 +192,20 @@ double TruthModel::command_move(GimbalAxis axis, double angle_rad, double rate_r
 void TruthModel::rebuild_pieces() {
   const std::vector<AxisSeg> so = axis_segments(moves_, GimbalAxis::kOuter);
   const std::vector<AxisSeg> si = axis_segments(moves_, GimbalAxis::kInner);
+  const std::vector<BodySeg> sb = body_segments(moves_);
   std::vector<double> b;
   for (const AxisSeg& s : so) b.push_back(s.t0);
   for (const AxisSeg& s : si) b.push_back(s.t0);
+  for (const BodySeg& s : sb) b.push_back(s.t0);
   std::sort(b.begin(), b.end());
   b.erase(std::unique(b.begin(), b.end()), b.end());
   pieces_.clear();
-  std::size_t jo = 0, ji = 0;
+  std::size_t jo = 0, ji = 0, jb = 0;
   for (std::size_t k = 0; k < b.size(); ++k) {
     const double t0 = b[k], t1 = k + 1 < b.size() ? b[k + 1] : kInf;
     while (jo + 1 < so.size() && so[jo + 1].t0 <= t0) ++jo;
     while (ji + 1 < si.size() && si[ji + 1].t0 <= t0) ++ji;
+    while (jb + 1 < sb.size() && sb[jb + 1].t0 <= t0) ++jb;
     Piece p{};
     p.t0 = t0;
     p.t1 = t1;
@@ -174,7 +215,16 @@ void TruthModel::rebuild_pieces() {
     p.ai = si[ji].a;
     if (so[jo].r0 == 0.0 && so[jo].a == 0.0) p.o0 = so[jo].th0;  // exact parked angle
     if (si[ji].r0 == 0.0 && si[ji].a == 0.0) p.i0 = si[ji].th0;
-    p.moving = p.ro != 0.0 || p.ao != 0.0 || p.ri != 0.0 || p.ai != 0.0;
+    {
+      const AxisSeg bs{sb[jb].t0, sb[jb].t1, sb[jb].th0, sb[jb].r0, sb[jb].a};
+      seg_state(bs, t0, &p.b0, &p.rb);
+      p.ab = bs.a;
+      if (bs.r0 == 0.0 && bs.a == 0.0) p.b0 = bs.th0;
+      p.bax = sb[jb].axis;
+      p.C_pre = sb[jb].C_pre;
+      p.body = p.rb != 0.0 || p.ab != 0.0 || p.b0 != 0.0 || !(p.C_pre == Mat3::Identity());
+    }
+    p.moving = p.ro != 0.0 || p.ao != 0.0 || p.ri != 0.0 || p.ai != 0.0 || p.rb != 0.0 || p.ab != 0.0;
     if (!p.moving) {
       Vec3 w, f;
       eval(p, t0, &w, &f);
@@ -216,6 +266,29 @@ void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f) const {
     ri = p.ri + p.ai * tau;
   }
   const double co = std::cos(tho), so = std::sin(tho), ci = std::cos(thi), si = std::sin(thi);
+  if (p.body) {  // three-axis turntable: the gimbal turns frame m, the body turns in m
+    double rb = 0.0, ab = 0.0;
+    const Mat3 Cbm = body_C(p, t, &rb, &ab);
+    const Mat3 Cbn = C_t_n_ * cbn_from(outer_axis_, co, so, ci, si) * Cbm;
+    const Vec3 wie_b = Cbn.transpose() * omega_ie_n_;
+    const Vec3 g_b = g_mps2_ * Cbn.row(2).transpose();
+    if (!p.moving) {
+      *w = wie_b;
+      *f = g_b;
+      return;
+    }
+    const Vec3 ao_m = rzT_axis(outer_axis_, ci, si);
+    const Vec3 u = ao_m * ro;
+    const Vec3 wtm = Cbm.transpose() * (u + Vec3(0.0, 0.0, ri));   // gimbal rate, body frame
+    const Vec3 wdm = Cbm.transpose() * (ao_m * p.ao - ri * Vec3(-u.y(), u.x(), 0.0) + Vec3(0.0, 0.0, p.ai));
+    const Vec3 e = Vec3::Unit(p.bax);
+    const Vec3 wtb = wtm + e * rb;
+    const Vec3 wdot = wdm - (e * rb).cross(wtm) + e * ab;
+    const Vec3 vrel = wtb.cross(r_b_);
+    *w = wie_b + wtb;
+    *f = g_b + wdot.cross(r_b_) + wtb.cross(vrel) + 2.0 * wie_b.cross(vrel);
+    return;
+  }
   const Mat3 Cbn = base_level_ ? cbn_from(outer_axis_, co, so, ci, si) : Mat3(C_t_n_ * cbn_from(outer_axis_, co, so, ci, si));
   const Vec3 wie_b = Cbn.transpose() * omega_ie_n_;
   const Vec3 g_b = g_mps2_ * Cbn.row(2).transpose();
@@ -246,13 +319,15 @@ void TruthModel::eval_state(const Piece& p, double t, TruthState* st) const {
   st->outer = AxisState{tho, ro, p.ao};
   st->inner = AxisState{thi, ri, p.ai};
   const double co = std::cos(tho), so = std::sin(tho), ci = std::cos(thi), si = std::sin(thi);
-  st->C_b_n = C_t_n_ * cbn_from(outer_axis_, co, so, ci, si);
+  double rb = 0.0, ab = 0.0;
+  const Mat3 Cbm = p.body ? body_C(p, t, &rb, &ab) : Mat3(Mat3::Identity());
+  st->C_b_n = C_t_n_ * cbn_from(outer_axis_, co, so, ci, si) * Cbm;
   Vec3 w, f;
   eval(p, t, &w, &f);
   st->omega_ib_b_radps = w;
   st->f_b_mps2 = f;
   const Vec3 ao_b = rzT_axis(outer_axis_, ci, si);
-  st->omega_tb_b_radps = ao_b * ro + Vec3(0.0, 0.0, ri);
+  st->omega_tb_b_radps = Cbm.transpose() * (ao_b * ro + Vec3(0.0, 0.0, ri)) + Vec3::Unit(p.bax) * rb;
   st->imu_offset_n_m = st->C_b_n * l_outer_b_;
   st->imu_velocity_n_mps = st->C_b_n * st->omega_tb_b_radps.cross(l_outer_b_);
 }
@@ -310,7 +385,23 @@ TruthState TruthModel::state(double t_s) const {
 Mat3 TruthModel::C_b_n(double t_s) const {
   double o, i;
   gimbal_angles(t_s, &o, &i);
-  return C_t_n_ * cbn_from(outer_axis_, std::cos(o), std::sin(o), std::cos(i), std::sin(i));
+  const Mat3 Cbn = C_t_n_ * cbn_from(outer_axis_, std::cos(o), std::sin(o), std::cos(i), std::sin(i));
+  const Piece& p = find_piece(t_s);
+  if (!p.body) return Cbn;
+  double rb, ab;
+  return Cbn * body_C(p, t_s, &rb, &ab);
+}
+
+Mat3 TruthModel::body_C(const Piece& p, double t, double* rb, double* ab) const {
+  double th = p.b0;
+  *rb = 0.0;
+  *ab = p.ab;
+  if (p.rb != 0.0 || p.ab != 0.0) {
+    const double tau = t - p.t0;
+    th = p.b0 + tau * (p.rb + 0.5 * p.ab * tau);
+    *rb = p.rb + p.ab * tau;
+  }
+  return th == 0.0 ? p.C_pre : Mat3(p.C_pre * axis_rot(p.bax, th));
 }
 
 void TruthModel::gimbal_angles(double t_s, double* outer_rad, double* inner_rad) const {

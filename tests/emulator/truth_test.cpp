@@ -304,3 +304,54 @@ TEST(Truth, BaseOrientationFollowsTheEulerConvention) {
   c.board.base_heading_deg = 1.0;
   EXPECT_NE(scenario_digest(b), scenario_digest(c));
 }
+
+// Three-axis turntable: body-axis stages, alone and on top of gimbal moves. The parked attitude is
+// the product of the rotations (right-multiplied: about the body axes); rate and specific force
+// (with lever arms) match finite differences of the attitude during the moves.
+TEST(Truth, BodyAxisStagesRotateAboutTheBodyAxes) {
+  Scenario s = lever_scenario();
+  s.timeline.coarse_alignment_s = 1.0;
+  s.timeline.fine_alignment_s = 1.0;
+  s.path.initial_static_s = 2.0;
+  s.path.stage_period_s = 8.0;
+  s.path.stages = {{GimbalAxis::kBodyX, 90.0 * kDeg_rad}, {GimbalAxis::kBodyY, -90.0 * kDeg_rad},
+                   {GimbalAxis::kOuter, 45.0 * kDeg_rad}, {GimbalAxis::kBodyZ, 90.0 * kDeg_rad},
+                   {GimbalAxis::kInner, 30.0 * kDeg_rad}, {GimbalAxis::kBodyX, -90.0 * kDeg_rad}};
+  TruthModel t(s);
+  const double q = 90.0 * kDeg_rad;
+  const Mat3 Ry = (Mat3() << std::cos(-q), 0, std::sin(-q), 0, 1, 0, -std::sin(-q), 0, std::cos(-q)).finished();
+  const Mat3 Ro = Rx(45.0 * kDeg_rad);  // outer axis = base x
+  // Parked after each stage (start 4 s + 8 s per stage, the move lasts < 8 s).
+  const Mat3 want[6] = {Rx(q), Rx(q) * Ry, Ro * Rx(q) * Ry, Ro * Rx(q) * Ry * Rz(q),
+                        Ro * Rz(30.0 * kDeg_rad) * Rx(q) * Ry * Rz(q), Ro * Rz(30.0 * kDeg_rad) * Rx(q) * Ry * Rz(q) * Rx(-q)};
+  for (int k = 0; k < 6; ++k) EXPECT_LT((t.C_b_n(4.0 + 8.0 * (k + 1) - 0.01) - want[k]).norm(), 1e-13) << k;
+  const Vec3 rb = t.lever_total_b_m();
+  const double h = 1e-4;
+  for (double tc : {4.5, 6.0, 8.9, 13.3, 21.2, 29.5, 38.0, 45.1, 52.7}) {
+    const TruthState st = t.state(tc);
+    EXPECT_LT((st.C_b_n - t.C_b_n(tc)).norm(), 1e-15) << tc;
+    const Vec3 pm = t.C_b_n(tc - h) * rb, p0 = t.C_b_n(tc) * rb, pp = t.C_b_n(tc + h) * rb;
+    const Vec3 v = (pp - pm) / (2 * h), acc = (pp - 2 * p0 + pm) / (h * h);
+    const Vec3 f_n = acc + 2.0 * t.omega_ie_n().cross(v) + Vec3(0, 0, t.gravity_mps2());
+    EXPECT_LT((st.f_b_mps2 - st.C_b_n.transpose() * f_n).norm(), 2e-7) << tc;
+    const Mat3 W = st.C_b_n.transpose() * (t.C_b_n(tc + h) - t.C_b_n(tc - h)) / (2 * h);
+    const Vec3 w_ib = Vec3(W(2, 1), W(0, 2), W(1, 0)) + st.C_b_n.transpose() * t.omega_ie_n();
+    EXPECT_LT((st.omega_ib_b_radps - w_ib).norm(), 1e-8) << tc;
+  }
+  // A body move's increments (sample by sample, as the generator asks): the integral of the rate
+  // (fine Simpson), and about its axis alone (plus Earth rate) when the gimbal is parked.
+  Increment inc;
+  for (int k = 0; k < 32000; ++k) {
+    const Increment d = t.interval_len(4.0 + k * 2.5e-4, 2.5e-4);
+    inc.dtheta_rad += d.dtheta_rad;
+  }
+  Vec3 w_int = Vec3::Zero();
+  const int N = 80000;  // Simpson across the rate profile's kinks: error < h^2 x accel
+  for (int k = 0; k <= N; ++k) {
+    const double wk = (k == 0 || k == N) ? 1.0 : (k % 2 ? 4.0 : 2.0);
+    w_int += wk * (8.0 / N) / 3.0 * t.omega_ib_b(4.0 + 8.0 * k / N);
+  }
+  EXPECT_LT((inc.dtheta_rad - w_int).norm(), 1e-10);
+  EXPECT_NEAR(inc.dtheta_rad.x(), q, 1e-3);  // + Earth rate x 8 s (< 6e-4 rad)
+  EXPECT_THROW(t.command_move(GimbalAxis::kBodyX, 1.0, 0.1, 100.0), std::invalid_argument);
+}

@@ -22,7 +22,11 @@ struct ScenarioError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-enum class GimbalAxis : std::uint8_t { kOuter = 0, kInner = 1 };
+// kOuter/kInner: the dual-axis gimbal. kBodyX/Y/Z: an ideal three-axis turntable rotating the IMU
+// about its own body axis (docs/emulator.md "Three-axis turntable"); no encoders see these.
+enum class GimbalAxis : std::uint8_t { kOuter = 0, kInner = 1, kBodyX = 2, kBodyY = 3, kBodyZ = 4 };
+inline bool is_body_axis(GimbalAxis a) { return a == GimbalAxis::kBodyX || a == GimbalAxis::kBodyY || a == GimbalAxis::kBodyZ; }
+const char* axis_name(GimbalAxis a);  // "outer", "inner", "x", "y", "z"
 
 struct Stage {
   GimbalAxis axis = GimbalAxis::kOuter;
@@ -46,6 +50,12 @@ struct Path {
   double initial_static_s = 180.0; // static time at the start of the path
   double stage_period_s = 90.0;    // one stage = rotate, then park for the rest of the period
   std::vector<Stage> stages;       // default: the paper's Table 1 (540 s stage corrected)
+  bool given = false;              // the scenario file has a [path] table (an increment log checks it)
+  bool has_body_stages() const {
+    for (const Stage& st : stages)
+      if (is_body_axis(st.axis)) return true;
+    return false;
+  }
 };
 
 // Noise of the sensors (reporting units, as in the TOML). Bias instability is generated as a

@@ -1,5 +1,6 @@
 // Truth model: a stationary turntable base at the site on the rotating Earth (orientation C_t_n from
-// [board] base_*_deg, default level with x East) carrying a dual-axis gimbal (outer axis fixed to the base, inner axis = IMU z). Everything is analytic: each gimbal
+// [board] base_*_deg, default level with x East) carrying a dual-axis gimbal (outer axis fixed to the base, inner axis = IMU z)
+// and, for multi-position calibrations, an ideal three-axis turntable (rotations about the body axes). Everything is analytic: each gimbal
 // angle is a piecewise quadratic of time (trapezoidal rate profiles with finite angular
 // acceleration), so attitude, rates and specific force are known in closed form at any instant.
 //
@@ -106,9 +107,16 @@ class TruthModel {
     double t0, t1;
     double o0, ro, ao;  // outer angle, rate, accel at t0
     double i0, ri, ai;  // inner
+    // Three-axis turntable: C_b_m = C_pre * R_e(theta_b), m = the frame the gimbal turns (body
+    // without turntable stages), e = body axis bax of the current turntable move.
+    double b0, rb, ab;
+    int bax;
+    bool body;          // C_b_m != I or a turntable move in progress
+    Mat3 C_pre;
     bool moving;
     Vec3 w_static, f_static, f2_static;  // integrands when not moving
   };
+  Mat3 body_C(const Piece& p, double t, double* rb, double* ab) const;  // C_b_m at t
   void rebuild_pieces();
   const Piece& find_piece(double t) const;
   void eval(const Piece& p, double t, Vec3* w, Vec3* f) const;
