@@ -1,7 +1,8 @@
 // rins-emu export: a recording (.rec, docs/recording-format.md) as CSV, one row per 4 kHz frame, or
 // a link capture (`rins record FILE`, host/src/link_capture.h) as the telemetry CSV of
 // `rins record --csv`. The file kind comes from its magic. Damage is reported after the good rows
-// are written (exit 2, the first damaged offset named), like rins-emu inspect.
+// are written (exit 2, the first damaged offset named), like rins-emu inspect. --increments writes
+// the increment log of --imu-csv instead (from a recording, or synthesized from --scenario).
 #include <cerrno>
 #include <cinttypes>
 #include <cmath>
@@ -15,7 +16,10 @@
 #include "commands.h"
 #include "common/fpga_frame.h"
 #include "common/recording.h"
+#include "emu/frame_generator.h"
+#include "emu/increment_log.h"
 #include "emu/recording.h"
+#include "emu/scenario.h"
 #include "link_capture.h"
 
 namespace {
@@ -27,6 +31,11 @@ struct ExportArgs {
   std::string file, out = "-";
   long decimate = 1;
   double from_s = -INFINITY, to_s = INFINITY;
+  bool increments = false;
+  double rate_hz = 0.0;       // --increments: rows per second (0: the frame rate)
+  std::string scenario;       // --increments from synthesized frames
+  std::uint64_t seed = 0;
+  bool seed_given = false, noise_free = false;
 };
 
 // The CSV destination: stdout, or FILE written through FILE.tmp renamed into place at the end.
@@ -87,13 +96,16 @@ const char* check_name(FrameDecode d) {
   return "?";
 }
 
-void export_recording(const ExportArgs& a, CsvOut* out) {
-  std::unique_ptr<RecordingReader> r;
+std::unique_ptr<RecordingReader> open_recording(const std::string& file) {
   try {
-    r = std::make_unique<RecordingReader>(a.file);
+    return std::make_unique<RecordingReader>(file);
   } catch (const RecordingError& e) {
-    throw cli::InputError(a.file + ": offset " + std::to_string(e.offset()) + ": " + e.what());
+    throw cli::InputError(file + ": offset " + std::to_string(e.offset()) + ": " + e.what());
   }
+}
+
+void export_recording(const ExportArgs& a, CsvOut* out) {
+  const std::unique_ptr<RecordingReader> r = open_recording(a.file);
   const rec::FileHeader& h = r->header();
   const double period_s = 1.0 / h.frame_rate_hz;
   const double deg_per_lsb = 360.0 / 4294967296.0;  // encoder LSB = 2^-32 revolution
@@ -128,6 +140,92 @@ void export_recording(const ExportArgs& a, CsvOut* out) {
                           " (" + std::to_string(r->damage().size()) +
                           " damaged range(s); the frames of the good blocks were exported)");
   }
+}
+
+// The increment log (docs/interfaces.md section 5) of a frame source: N frames per row, N = frame
+// rate / rate_hz; t_s = end of the row's interval on the scenario time axis.
+template <class NextFrame>
+void write_increments(const ExportArgs& a, double frame_rate_hz, double first_frame_time_s, FrameIncrements* fi,
+                      NextFrame next, CsvOut* out) {
+  const double rate = a.rate_hz > 0.0 ? a.rate_hz : frame_rate_hz;
+  const double nd = frame_rate_hz / rate;
+  if (!(rate >= 50.0 && rate <= frame_rate_hz) || std::fabs(nd - std::round(nd)) > 1e-9) {
+    char m[160];
+    std::snprintf(m, sizeof m, "--rate-hz %g: must be 50 .. %g Hz and divide the frame rate %g Hz", rate, frame_rate_hz,
+                  frame_rate_hz);
+    throw cli::InputError(m);
+  }
+  const long n_per_row = std::lround(nd);
+  out->put("t_s,dtheta_x_rad,dtheta_y_rad,dtheta_z_rad,dv_x_mps,dv_y_mps,dv_z_mps\n");
+  FpgaFrame f;
+  std::uint64_t n = 0, aligned = 0, rows = 0;
+  Vec3 sth = Vec3::Zero(), sdv = Vec3::Zero();
+  const double period_s = 1.0 / frame_rate_hz;
+  while (next(&f)) {
+    Vec3 dth, dv;
+    const bool ok = fi->push(f, &dth, &dv);
+    ++n;
+    if (!ok) continue;
+    sth += dth;
+    sdv += dv;
+    if (++aligned % static_cast<std::uint64_t>(n_per_row) != 0) continue;
+    // The aligned sample's interval is that of the PIGA frame: aligned + 1 frames after the first.
+    const double t_s = first_frame_time_s + static_cast<double>(aligned) * period_s;
+    if (t_s >= a.from_s && t_s <= a.to_s) {
+      std::fprintf(out->file(), "%.9f,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", t_s, sth[0], sth[1], sth[2], sdv[0],
+                   sdv[1], sdv[2]);
+      ++rows;
+    }
+    sth.setZero();
+    sdv.setZero();
+    if (t_s > a.to_s) break;
+  }
+  out->finish();
+  std::fprintf(stderr, "export: %" PRIu64 " increment rows at %g Hz from %" PRIu64 " frames\n", rows, rate, n);
+}
+
+void export_recording_increments(const ExportArgs& a, CsvOut* out) {
+  const std::unique_ptr<RecordingReader> r = open_recording(a.file);
+  const rec::FileHeader& h = r->header();
+  FrameIncrements fi(h.fog_lsb_rad, h.piga_lsb_mps, h.piga_counter_bits,
+                     static_cast<int>(std::lround(h.fog_delay_s * h.frame_rate_hz)));
+  std::uint8_t raw[kFrameBytes];
+  write_increments(a, h.frame_rate_hz, h.first_frame_time_s, &fi,
+                   [&](FpgaFrame* f) {
+                     if (!r->next(raw)) return false;
+                     if (decode_frame(raw, f) != FrameDecode::kOk)
+                       throw cli::InputError(a.file + ": frame " + std::to_string(r->frame_index()) +
+                                             ": damaged: an increment log has no gaps (export the frames to see them)");
+                     return true;
+                   },
+                   out);
+  if (!r->damage().empty())
+    throw cli::InputError(a.file + ": offset " + std::to_string(r->damage().front().begin_offset) + ": " +
+                          rec::damage_kind_text(r->damage().front().kind) + " (the increments before it were exported)");
+}
+
+void export_scenario_increments(const ExportArgs& a, CsvOut* out) {
+  Scenario s;
+  try {
+    s = load_scenario(a.scenario);
+  } catch (const ScenarioError& e) {
+    throw cli::InputError(e.what());
+  }
+  if (a.noise_free) s.noise = Noise{0.0, 0.0, 0.0, 0.0};
+  const std::uint64_t seed = a.seed_given ? a.seed : s.seed;
+  GeneratorOptions go;
+  go.fill_truth_state = false;
+  FrameGenerator g(s, seed, go);  // the scenario's timeline (coarse + fine + path)
+  FrameIncrements fi(s.board.fog_lsb_rad, s.board.piga_lsb_mps, s.board.piga_counter_bits,
+                     static_cast<int>(std::lround(s.board.fog_delay_s * s.board.frame_rate_hz)));
+  std::uint8_t raw[kFrameBytes];
+  write_increments(a, s.board.frame_rate_hz, 1.0 / s.board.frame_rate_hz, &fi,
+                   [&](FpgaFrame* f) {
+                     if (!g.next(raw)) return false;
+                     *f = g.last_frame();
+                     return true;
+                   },
+                   out);
 }
 
 void export_capture(const ExportArgs& a, CsvOut* out) {
@@ -165,6 +263,17 @@ void run(const ExportArgs& a) {
   if (a.decimate < 1 || a.decimate > 1000000) throw cli::InputError("--decimate: must be 1..1000000");
   if (std::isnan(a.from_s) || std::isnan(a.to_s) || a.from_s > a.to_s)
     throw cli::InputError("--from-s/--to-s: need from <= to (s)");
+  if (!a.increments && (!a.scenario.empty() || a.rate_hz != 0.0 || a.noise_free || a.seed_given))
+    throw cli::InputError("--scenario, --rate-hz, --noise-free and --seed go with --increments");
+  if (a.increments && a.decimate != 1) throw cli::InputError("--increments: use --rate-hz, not --decimate");
+  if (!a.scenario.empty()) {
+    if (!a.file.empty()) throw cli::InputError("a FILE and --scenario: choose one");
+    CsvOut out(a.out);
+    export_scenario_increments(a, &out);
+    return;
+  }
+  if (a.file.empty()) throw cli::InputError("FILE (a recording or link capture) or --increments --scenario S is required");
+  if (a.noise_free) throw cli::InputError("--noise-free: only with --scenario (a recording's noise is in its frames)");
   char magic[8] = {};
   {
     std::ifstream f(a.file, std::ios::binary);
@@ -178,19 +287,27 @@ void run(const ExportArgs& a) {
   if (!is_rec && !is_cap)
     throw cli::InputError(a.file +
                           ": offset 0: not a rins recording (RINSREC) or link capture (RINSLNK1): unknown magic");
+  if (a.increments && !is_rec) throw cli::InputError(a.file + ": --increments needs a recording (RINSREC)");
   CsvOut out(a.out);
-  if (is_rec) export_recording(a, &out);
+  if (a.increments) export_recording_increments(a, &out);
+  else if (is_rec) export_recording(a, &out);
   else export_capture(a, &out);
 }
 
 void setup(CLI::App& sub) {
   static ExportArgs args;  // one per process, outlives the app
   ExportArgs* a = &args;
-  sub.add_option("file", a->file, "recording (.rec) or link capture (rins record FILE)")->required();
+  sub.add_option("file", a->file, "recording (.rec) or link capture (rins record FILE)");
   sub.add_option("--out", a->out, "CSV file ('-' = stdout) [-]");
   sub.add_option("--decimate", a->decimate, "every N-th frame (recording: frame index divisible by N) or telemetry message [1]");
   sub.add_option("--from-s", a->from_s, "first time stamp to export, s (recording: scenario time; capture: board time)");
   sub.add_option("--to-s", a->to_s, "last time stamp to export, s");
+  sub.add_flag("--increments", a->increments,
+               "write the increment log of --imu-csv (t_s, dtheta_rad, dv_mps; FOG delay aligned) instead of frames");
+  sub.add_option("--rate-hz", a->rate_hz, "--increments: rows per second, 50 .. frame rate, dividing it [frame rate]");
+  sub.add_option("--scenario", a->scenario, "--increments from frames synthesized for this scenario (its timeline)");
+  sub.add_option("--seed", a->seed, "--scenario: noise seed [the scenario's]")->each([a](const std::string&) { a->seed_given = true; });
+  sub.add_flag("--noise-free", a->noise_free, "--scenario: every [noise] value 0 (the quantisation of [board] stays)");
   sub.callback([a] { run(*a); });
 }
 
