@@ -128,7 +128,7 @@ TEST(CalibEndToEnd, IncrementLogThroughTheCycleProcessorRecoversTheSensorErrors)
     }
     ASSERT_EQ(std::fclose(f), 0);
   }
-  s.path.stages.clear();  // not used with a log: the data end the path
+  s.path.given = false;  // no [path]: the data end the rotation path
   s.filter.gyro_arw_dpsh = 1e-4;
   s.filter.accel_vrw_ugpsHz = 2.0;
   HarnessOptions o;

@@ -1,6 +1,6 @@
 # Emulator tests (issue 3): scenario loading, truth model, sensor models, frames, recordings, CLI.
 # emulator_long_test: 30-min sums, 1-h pulse sums, Allan deviations over thousands of seconds (slow).
-set(EMU_TESTS scenario truth sensors generator recording cli export long)
+set(EMU_TESTS scenario truth sensors generator recording cli export imu_log long)
 foreach(name ${EMU_TESTS})
   set(src ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.cpp)
   if(NOT EXISTS ${src})
@@ -13,6 +13,12 @@ foreach(name ${EMU_TESTS})
     rins_add_gtest(${t} SOURCES ${src} LIBS rins_emulator)
   endif()
   target_compile_definitions(${t} PRIVATE RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(name STREQUAL "imu_log")  # rins-emu export --increments + calibrate --imu-csv
+    find_package(nlohmann_json 3.11 REQUIRED)
+    target_compile_definitions(${t} PRIVATE RINS_EMU_BIN="$<TARGET_FILE:rins-emu>")
+    target_link_libraries(${t} PRIVATE nlohmann_json::nlohmann_json)
+    add_dependencies(${t} rins-emu)
+  endif()
   if(name STREQUAL "cli")
     target_compile_definitions(${t} PRIVATE RINS_EMU_BIN="$<TARGET_FILE:rins-emu>")
     add_dependencies(${t} rins-emu)

@@ -15,25 +15,15 @@
 
 #include "common/crc32.h"
 #include "common/recording.h"
+#include "cli_run.h"
 
 namespace {
 const std::string kBin = RINS_EMU_BIN;
 const std::string kScn = std::string(RINS_SOURCE_DIR) + "/scenarios/";
 const std::string kTmp = ::testing::TempDir() + "emu_cli_" + std::to_string(::getpid());
 
-struct CmdResult {
-  int status;
-  std::string out;
-};
-CmdResult run(const std::string& args) {
-  const std::string outf = kTmp + ".out";
-  // Under ASan the child is leak-checked too: a leak turns its exit status into 1.
-  const int rc = std::system((kBin + " " + args + " > " + outf + " 2>&1").c_str());
-  std::ifstream f(outf);
-  CmdResult r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, std::string(std::istreambuf_iterator<char>(f), {})};
-  std::remove(outf.c_str());
-  return r;
-}
+using rins_test::CmdResult;
+CmdResult run(const std::string& args) { return rins_test::run_emu(kBin, kTmp, args); }
 std::vector<char> bytes(const std::string& p) {
   std::ifstream f(p, std::ios::binary);
   return std::vector<char>(std::istreambuf_iterator<char>(f), {});

@@ -88,7 +88,8 @@ TEST(Scenario, ErrorsNameLineColumnAndProblem) {
   EXPECT_NE(m.find("t.toml:8:"), std::string::npos) << m;
   EXPECT_NE(m.find("longer than stage_period_s"), std::string::npos) << m;
   m = error_of(kHead + "[path]\nstages = [{axis = \"middle\", angle_deg = 90}]\n");
-  EXPECT_NE(m.find("must be \"outer\" or \"inner\""), std::string::npos) << m;
+  EXPECT_NE(m.find("must be \"outer\", \"inner\" (gimbal) or \"x\", \"y\", \"z\" (body axis"), std::string::npos) << m;
+  EXPECT_NE(m.find("not \"middle\""), std::string::npos) << m;
   // Missing site and schema.
   m = error_of("schema = \"rins-scenario/1\"\n");
   EXPECT_NE(m.find("missing table [site]"), std::string::npos) << m;
@@ -121,4 +122,21 @@ TEST(Scenario, DigestTracksContentNotSeed) {
   Scenario c = a;
   c.path.stages[3].angle_rad = -c.path.stages[3].angle_rad;
   EXPECT_NE(scenario_digest(a), scenario_digest(c));
+}
+
+// Body-axis stages (three-axis turntable) and whether the file has a [path] at all.
+TEST(Scenario, TurntableStagesAndPathPresence) {
+  const Scenario t = load_scenario(std::string(RINS_SOURCE_DIR) + "/scenarios/turntable-19pos.toml");
+  ASSERT_EQ(t.path.stages.size(), 18u);
+  EXPECT_TRUE(t.path.given);
+  EXPECT_TRUE(t.path.has_body_stages());
+  EXPECT_EQ(t.path.stages[0].axis, GimbalAxis::kBodyX);
+  EXPECT_EQ(t.path.stages[4].axis, GimbalAxis::kBodyY);
+  EXPECT_EQ(t.path.stages[9].axis, GimbalAxis::kBodyZ);
+  EXPECT_DOUBLE_EQ(t.path.stages[13].angle_rad, -90.0 * rins::units::kDeg_rad);
+  EXPECT_NE(canonical_text(t).find("path.stage=z,"), std::string::npos);
+  const Scenario n = load_scenario(std::string(RINS_SOURCE_DIR) + "/scenarios/turntable-19pos-log.toml");
+  EXPECT_FALSE(n.path.given);
+  EXPECT_FALSE(n.path.has_body_stages());  // the default (Table 1) path
+  EXPECT_FALSE(load_scenario(std::string(RINS_SOURCE_DIR) + "/scenarios/paper-table2.toml").path.has_body_stages());
 }

@@ -10,6 +10,7 @@
 #include "app/param_store.h"
 #include "common/units.h"
 #include "emu/frame_generator.h"
+#include "emu/increment_log.h"
 #include "emu/recording.h"
 #include "io/front_end.h"
 
@@ -75,11 +76,16 @@ app::FirmwareConfig make_firmware_config(const Scenario& s, double fog_lsb, doub
 
 // The self-calibration the firmware is built with: the filter's noise model from the sensor specs
 // (the scenario's [noise], or [filter] overrides), the [filter] options, the site as rotation centre.
-app::SelfCalConfig make_selfcal_config(const Scenario& s) {
+// data_arw / data_vrw (deg/sqrt(h), ug/sqrt(Hz)) >= 0: the levels an increment log's static part gave
+// (the [filter] keys still win).
+app::SelfCalConfig make_selfcal_config(const Scenario& s, double data_arw = -1.0, double data_vrw = -1.0) {
   const FilterOptions& o = s.filter;
   app::SelfCalConfig c;
-  const double arw = (o.gyro_arw_dpsh > 0.0 ? o.gyro_arw_dpsh : s.noise.gyro_arw_dpsh) * units::kDpsh_radps;
-  const double vrw = (o.accel_vrw_ugpsHz > 0.0 ? o.accel_vrw_ugpsHz : s.noise.accel_vrw_ugpsHz) * units::kUgpsHz_mps2;
+  const double arw = (o.gyro_arw_dpsh > 0.0 ? o.gyro_arw_dpsh : (data_arw >= 0.0 ? data_arw : s.noise.gyro_arw_dpsh)) *
+                     units::kDpsh_radps;
+  const double vrw =
+      (o.accel_vrw_ugpsHz > 0.0 ? o.accel_vrw_ugpsHz : (data_vrw >= 0.0 ? data_vrw : s.noise.accel_vrw_ugpsHz)) *
+      units::kUgpsHz_mps2;
   c.filter = calib::default_calib_config(arw, vrw, s.noise.gyro_bias_instability_dph * units::kDph_radps,
                                          s.noise.accel_bias_instability_ug * units::kUg_mps2);
   c.filter.model = o.model == "traditional" ? calib::CalibModel::kTraditional : calib::CalibModel::kPaper;
@@ -241,7 +247,14 @@ Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
   fw_cfg_ = make_firmware_config(s, s.board.fog_lsb_rad, s.board.piga_lsb_mps, s.board.piga_counter_bits,
                                  s.board.fog_delay_s, o.rate_hz);
   sc_cfg_ = make_selfcal_config(s);
+  gyro_noise_.value = s.filter.gyro_arw_dpsh > 0.0 ? s.filter.gyro_arw_dpsh : s.noise.gyro_arw_dpsh;
+  accel_noise_.value = s.filter.accel_vrw_ugpsHz > 0.0 ? s.filter.accel_vrw_ugpsHz : s.noise.accel_vrw_ugpsHz;
   duration_s_ = o.duration_s > 0.0 ? o.duration_s : default_boot_duration_s(s, o.selfcal);
+  if (o.imu_csv.empty() && s.path.has_body_stages())
+    throw HarnessInputError(s.source + ": [path] stages about body axes (x, y, z: a three-axis turntable) drive no "
+                            "gimbal the firmware commands: export them as an increment log (rins-emu export "
+                            "--increments --scenario ...) and calibrate it with --imu-csv");
+  if (!o.imu_csv.empty()) probe_log();
   if (!o.recording.empty()) {  // the header's rates; by default a recording runs to its end
     try {
       const RecordingReader probe(o.recording);
@@ -263,6 +276,105 @@ Harness::Harness(const Scenario& s, const HarnessOptions& o) : s_(s), opt_(o) {
     std::snprintf(msg, sizeof msg, "duration %g s: must be %g .. %g s", duration_s_, kMinRunDurationS, kMaxRunDurationS);
     throw HarnessInputError(msg);
   }
+}
+
+// An increment log before its first boot: the rate (50 .. 4000 Hz), the end of the data against the
+// scenario's [timeline] and [path] (when given), and the white noise of its static part (the
+// alignment interval) unless [filter] sets it.
+void Harness::probe_log() {
+  LogBoot L;
+  L.path = opt_.imu_csv;
+  L.in.open(opt_.imu_csv);
+  if (!L.in) throw HarnessInputError(opt_.imu_csv + ": cannot open");
+  double t = 0.0;
+  Vec3 a, b;
+  if (!L.row(&L.head[0].t, &L.head[0].a, &L.head[0].b) || !L.row(&L.head[1].t, &L.head[1].a, &L.head[1].b))
+    throw HarnessInputError(opt_.imu_csv + ": fewer than two data rows");
+  L.dt = L.head[1].t - L.head[0].t;
+  const double rate = L.dt > 0.0 ? 1.0 / L.dt : 0.0;
+  if (!(rate >= kMinLogRateHz * 0.99 && rate <= kMaxLogRateHz * 1.01)) {
+    char m[200];
+    std::snprintf(m, sizeof m, "sample interval %g s (%g Hz) between the first two rows: the rate must be %g .. %g Hz",
+                  L.dt, rate, kMinLogRateHz, kMaxLogRateHz);
+    L.bad(m);
+  }
+  const double t0 = L.head[0].t - L.dt;
+  const double static_end = s_.path_start_s();  // coarse + fine alignment: the base is still
+  const bool want_g = !(s_.filter.gyro_arw_dpsh > 0.0), want_a = !(s_.filter.accel_vrw_ugpsHz > 0.0);
+  std::vector<double> g[3], f[3];
+  double t_last = L.head[1].t;
+  L.head_used = 0;
+  while (L.next(&t, &a, &b)) {
+    t_last = t;
+    if (t - t0 > static_end + 1e-9) break;
+    for (int i = 0; i < 3; ++i) {
+      g[i].push_back(a[i]);
+      f[i].push_back(b[i]);
+    }
+  }
+  // The end of the data: the last row of the file (read from its tail).
+  {
+    std::ifstream in(opt_.imu_csv, std::ios::binary);
+    in.seekg(0, std::ios::end);
+    const std::streamoff size = in.tellg();
+    const std::streamoff back = std::min<std::streamoff>(size, 4096);
+    in.seekg(size - back);
+    std::string tail(static_cast<std::size_t>(back), '\0');
+    in.read(&tail[0], back);
+    std::size_t e = tail.find_last_not_of(" \t\r\n");
+    if (e != std::string::npos) {
+      const std::size_t bgn = tail.find_last_of('\n', e);
+      const std::string line = tail.substr(bgn == std::string::npos ? 0 : bgn + 1, e + 1 - (bgn == std::string::npos ? 0 : bgn + 1));
+      char* end = nullptr;
+      const double tl = std::strtod(line.c_str(), &end);
+      if (end != line.c_str() && std::isfinite(tl) && tl > t_last) t_last = tl;
+    }
+  }
+  log_end_s_ = t_last - t0;
+  char m[400];
+  if (log_end_s_ <= static_end) {
+    std::snprintf(m, sizeof m,
+                  "%s: the log ends at t = %.3f s, before the end of fine alignment at %.3f s ([timeline] "
+                  "coarse_alignment_s + fine_alignment_s: shorten them, or give a longer log)",
+                  opt_.imu_csv.c_str(), log_end_s_, static_end);
+    throw HarnessInputError(m);
+  }
+  if (s_.path.given && opt_.duration_s <= 0.0) {
+    const double need = s_.total_duration_s();
+    if (log_end_s_ < need - 0.5 * L.dt) {
+      std::snprintf(m, sizeof m,
+                    "%s: the log ends at t = %.3f s but [path] needs %.3f s (alignment %.3f s + initial_static_s + "
+                    "%zu stages x stage_period_s): shorten [path] or drop it to calibrate to the log's end",
+                    opt_.imu_csv.c_str(), log_end_s_, need, static_end, s_.path.stages.size());
+      throw HarnessInputError(m);
+    }
+    log_stop_s_ = need;  // the rotation path closes at the end of [path]
+  }
+  if (opt_.duration_s > 0.0) log_stop_s_ = opt_.duration_s;
+  // White noise of the static stretch.
+  const std::size_t n = g[0].size();
+  const double static_s = static_cast<double>(n) * L.dt;
+  if (allan_cluster_sizes(L.dt, n).size() < 3) return;  // too short to fit: the scenario's levels
+  double data_arw = -1.0, data_vrw = -1.0;
+  const auto fit = [&](std::vector<double>* v, NoiseLevel* out, double unit, double q_unit, double floor) {
+    double ss = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const WhiteNoiseFit w = fit_white_noise(v[i], L.dt);
+      out->axes[i] = w.white / unit;
+      out->quantisation[i] = w.quantisation / q_unit;
+      out->tau_min_s = w.tau_min_s;
+      out->tau_max_s = w.tau_max_s;
+      ss += out->axes[i] * out->axes[i];
+    }
+    out->source = "data";
+    out->floor = floor;
+    out->static_s = static_s;
+    out->value = std::max(floor, std::sqrt(ss / 3.0));
+    return out->value;
+  };
+  if (want_g) data_arw = fit(g, &gyro_noise_, units::kDpsh_radps, units::kArcsec_rad, kLogArwFloor_dpsh);
+  if (want_a) data_vrw = fit(f, &accel_noise_, units::kUgpsHz_mps2, 1.0, kLogVrwFloor_ugpsHz);
+  sc_cfg_ = make_selfcal_config(s_, data_arw, data_vrw);
 }
 
 double default_boot_duration_s(const Scenario& s, bool selfcal) {
@@ -471,7 +583,7 @@ bool Harness::step() {
   ic.dt_s = L.dt;
   ic.t_s = L.cur.t_last - L.t0;
   ic.flags = io::kCycleEncoderStale;  // an increment log carries no gimbal angles
-  const bool last = !L.have_ahead || (opt_.duration_s > 0.0 && ic.t_s >= opt_.duration_s - 1e-9);
+  const bool last = !L.have_ahead || (log_stop_s_ > 0.0 && ic.t_s >= log_stop_s_ - 1e-9);
   app::PathStatus ps;
   ps.finished = L.path_started && last;  // the data (or --duration) end the rotation path
   L.proc.process(ic, ps);
@@ -508,6 +620,8 @@ void Harness::finish_boot_result() {
   r.input = !opt_.imu_csv.empty() ? "imu-csv" : (!opt_.recording.empty() ? "recording" : "frames");
   r.seed = opt_.seed;
   r.filter = s_.filter;
+  r.gyro_noise = gyro_noise_;
+  r.accel_noise = accel_noise_;
   r.scenario = s_.source;
   r.coarse_alignment_s = s_.timeline.coarse_alignment_s;
   r.fine_alignment_s = s_.timeline.fine_alignment_s;

@@ -76,6 +76,20 @@ nlohmann::json params_json(const RunResult& r, bool truth) {
   return p;
 }
 
+nlohmann::json noise_json(const NoiseLevel& n, const char* unit, const char* q_unit) {
+  nlohmann::json j = {{"source", n.source}, {"value", n.value}, {"unit", unit}};
+  if (n.source == "data") {
+    j["axes"] = {n.axes[0], n.axes[1], n.axes[2]};
+    j["quantisation"] = {n.quantisation[0], n.quantisation[1], n.quantisation[2]};
+    j["quantisation_unit"] = q_unit;
+    j["floor"] = n.floor;
+    j["tau_min_s"] = n.tau_min_s;
+    j["tau_max_s"] = n.tau_max_s;
+    j["static_s"] = n.static_s;
+  }
+  return j;
+}
+
 }  // namespace
 
 nlohmann::json calibration_json(const RunResult& r) {
@@ -117,6 +131,9 @@ nlohmann::json calibration_json(const RunResult& r) {
                  {"scenario", r.scenario},
                  {"coarse_alignment_s", r.coarse_alignment_s},
                  {"fine_alignment_s", r.fine_alignment_s},
+                 {"noise",
+                  {{"gyro_arw", noise_json(r.gyro_noise, "deg/sqrt(h)", "arcsec")},
+                   {"accel_vrw", noise_json(r.accel_noise, "ug/sqrt(Hz)", "m/s")}}},
                  {"options",
                   {{"model", o.model},
                    {"gyro_arw_dpsh", o.gyro_arw_dpsh},

@@ -31,6 +31,13 @@ namespace rins::emu {
 constexpr double kMinRunDurationS = 0.005;
 constexpr double kMaxRunDurationS = 1e7;
 
+// Increment logs: the rates accepted, and the lowest white-noise levels the filter takes from a log
+// (a noise-free log; docs/calibration-model.md "Noise from the data").
+constexpr double kMinLogRateHz = 50.0;
+constexpr double kMaxLogRateHz = 4000.0;
+constexpr double kLogArwFloor_dpsh = 1e-6;     // deg/sqrt(h)
+constexpr double kLogVrwFloor_ugpsHz = 1e-3;   // ug/sqrt(Hz)
+
 // Bad input (file, field or option named in the message): the CLI maps it to exit status 2.
 struct HarnessInputError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -137,6 +144,7 @@ class Harness {
   struct LogBoot;
   void sample(double t_s);
   void finish_boot_result();
+  void probe_log();
   int boots_planned() const;  // options.passes, or the auto rule given the boots so far
 
   Scenario s_;
@@ -146,6 +154,9 @@ class Harness {
   double duration_s_ = 0.0;
   std::string damage_;
   std::vector<std::uint8_t> flash_;
+  NoiseLevel gyro_noise_, accel_noise_;
+  double log_end_s_ = 0.0;   // increment log: cycle time of its last row
+  double log_stop_s_ = 0.0;  // > 0: the rotation path closes here ([path]'s end or --duration)
   std::unique_ptr<BoardBoot> bb_;
   std::unique_ptr<LogBoot> lb_;
   int boots_ = 0;

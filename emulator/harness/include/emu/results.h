@@ -27,6 +27,17 @@ using AttitudeResult = app::AttitudeSigma;
 // the last kBiasTruthWindow_s of the timeline (the bias the sensors had when the calibration ended).
 constexpr double kBiasTruthWindow_s = 100.0;
 
+// The filter's white-noise level of one sensor triad (calibration.json "filter.noise"): from the
+// static part of an increment log (short-tau Allan fit) or from the scenario.
+struct NoiseLevel {
+  std::string source = "scenario";  // "data" | "scenario"
+  double value = 0.0;               // used by the filter: deg/sqrt(h) (gyro) or ug/sqrt(Hz) (accel)
+  double axes[3] = {0.0, 0.0, 0.0}; // data: the fit of each axis, same unit (before the floor)
+  double quantisation[3] = {0.0, 0.0, 0.0};  // data: the fitted quantisation, arcsec (gyro) or m/s (accel)
+  double floor = 0.0;               // data: the floor applied to value
+  double tau_min_s = 0.0, tau_max_s = 0.0, static_s = 0.0;  // data: taus fitted, static stretch used
+};
+
 struct RunResult {
   std::string model;
   ImuParams estimate;
@@ -56,6 +67,7 @@ struct RunResult {
   std::string input;              // "frames" | "recording" | "imu-csv"
   std::uint64_t seed = 0;
   FilterOptions filter;           // the [filter] options the run used (echoed)
+  NoiseLevel gyro_noise, accel_noise;  // the filter's ARW and VRW
   std::string scenario;           // the scenario file
   double coarse_alignment_s = 0.0, fine_alignment_s = 0.0;  // [timeline] of the scenario
 };
