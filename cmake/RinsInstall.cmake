@@ -73,6 +73,8 @@ function(rins_install_package)
     install(FILES ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml
                   ${PROJECT_SOURCE_DIR}/scenarios/paper-table2-stable-bias.toml
                   ${PROJECT_SOURCE_DIR}/scenarios/short-static.toml
+                  ${PROJECT_SOURCE_DIR}/scenarios/turntable-19pos.toml
+                  ${PROJECT_SOURCE_DIR}/scenarios/turntable-19pos-log.toml
             DESTINATION ${CMAKE_INSTALL_DATADIR}/rins/scenarios)
   endif()
   install(FILES ${PROJECT_SOURCE_DIR}/LICENSE ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/CHANGELOG.md
