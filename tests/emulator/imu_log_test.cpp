@@ -1,18 +1,23 @@
 // Increment logs through rins-emu export --increments and calibrate --imu-csv: no [path] needed (the
 // data end the rotation path), 50 / 100 / 4000 Hz, a given [path] checked against the data, the
 // filter's white noise from the log's alignment interval, and a noise-free 19-position
-// three-axis-turntable calibration recovered to 0.1 ppm / 0.1 arcsec / 0.1 ug / 0.001 deg/h.
+// three-axis-turntable calibration recovered to 0.1 ppm / 0.1 arcsec / 0.1 ug / 0.001 deg/h; the
+// Allan fit and the frame-to-increment conversion on their own.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <random>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "cli_run.h"
+#include "emu/increment_log.h"
 
 namespace {
 const std::string kBin = RINS_EMU_BIN;
@@ -156,4 +161,66 @@ TEST(ImuLog, NoiseFreeTurntable19PositionsRecoversEveryParameter) {
   }
   EXPECT_EQ(checked, 21);
   std::remove(csv.c_str());
+}
+
+// The Allan fit against its model, Monte Carlo: white rate noise N through a pulse output with
+// carried remainder (quantisation lsb, 3x the per-sample white noise, as the FOG's at 4 kHz is 10x)
+// on top of a constant rate. 20 seeds of 300 s at 100 Hz: the mean of N within 3 standard errors
+// of the truth, the spread of one estimate below 3 % (the Allan variance of 60 000 samples
+// over these taus), Q = lsb / sqrt(12) within 10 %.
+TEST(ImuLog, AllanFitRecoversWhiteNoiseAndQuantisation) {
+  const double dt = 0.01, N = 1e-3, lsb = 3.0 * N * std::sqrt(dt), rate = 0.05;
+  const int seeds = 20, n = 30000;
+  std::vector<double> est;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
+    std::normal_distribution<double> g(0.0, N * std::sqrt(dt));
+    std::vector<double> inc(n);
+    double acc = 0.0;
+    for (int k = 0; k < n; ++k) {
+      acc += rate * dt + g(rng);
+      const double pulses = std::floor(acc / lsb);
+      acc -= pulses * lsb;
+      inc[k] = pulses * lsb;
+    }
+    const rins::emu::WhiteNoiseFit f = rins::emu::fit_white_noise(inc, dt);
+    EXPECT_NEAR(f.tau_min_s, 0.02, 1e-12);
+    EXPECT_NEAR(f.tau_max_s, 1.0, 1e-12);
+    EXPECT_NEAR(f.quantisation / (lsb / std::sqrt(12.0)), 1.0, 0.1) << seed;
+    est.push_back(f.white / N);
+  }
+  double mean = 0.0, var = 0.0;
+  for (double e : est) mean += e / seeds;
+  for (double e : est) var += (e - mean) * (e - mean) / (seeds - 1);
+  const double sd = std::sqrt(var);
+  std::printf("Allan fit, %d seeds: N / truth mean %.4f sd %.4f\n", seeds, mean, sd);
+  EXPECT_LT(sd, 0.03);
+  EXPECT_LT(std::fabs(mean - 1.0), 3.0 * sd / std::sqrt(static_cast<double>(seeds)));
+  // A noise-free constant: no white noise.
+  const std::vector<double> flat(n, rate * dt);
+  EXPECT_EQ(rins::emu::fit_white_noise(flat, dt).white, 0.0);
+}
+
+// Frames to increments: PIGA counter differences across the counter's wrap, the PIGA delayed by the
+// FOG group delay so that both describe the same interval.
+TEST(ImuLog, FrameIncrementsUnwrapCountersAndAlignTheFogDelay) {
+  const int bits = 8, delay = 3;
+  rins::emu::FrameIncrements fi(2.0, 0.5, bits, delay);
+  rins::FpgaFrame f{};
+  std::uint32_t c = 250;  // wraps at 256 after a few frames
+  int out = 0;
+  for (int k = 0; k < 12; ++k) {
+    // Frame k: PIGA k pulses (interval k), FOG of interval k - delay (its value = that index).
+    c = (c + static_cast<std::uint32_t>(k)) & 0xFFu;
+    for (int i = 0; i < 3; ++i) {
+      f.piga_count[i] = c;
+      f.fog_counts[i] = std::max(0, k - delay);
+    }
+    rins::Vec3 th, dv;
+    if (!fi.push(f, &th, &dv)) continue;
+    ++out;
+    EXPECT_DOUBLE_EQ(th.x() / 2.0, dv.x() / 0.5) << k;  // same interval
+    EXPECT_DOUBLE_EQ(dv.y(), 0.5 * (k - delay)) << k;
+  }
+  EXPECT_EQ(out, 12 - 1 - delay);
 }
