@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <random>
 #include <string>
@@ -223,4 +224,23 @@ TEST(ImuLog, FrameIncrementsUnwrapCountersAndAlignTheFogDelay) {
     EXPECT_DOUBLE_EQ(dv.y(), 0.5 * (k - delay)) << k;
   }
   EXPECT_EQ(out, 12 - 1 - delay);
+}
+
+// The same frames give the same log: a recording exported with --increments equals the export of
+// the scenario it was generated from (same seed); the rows are the frame rate / rate-hz sums.
+TEST(ImuLog, RecordingAndScenarioExportTheSameLog) {
+  const std::string rec = kTmp + "_ss.rec", a = kTmp + "_ss_rec.csv", b = kTmp + "_ss_scn.csv";
+  const std::string scn = kScn + "short-static.toml";
+  ASSERT_EQ(run("generate --scenario " + scn + " --out " + rec + " --duration-s 3 --quiet").status, 0);
+  ASSERT_EQ(run("export --increments " + rec + " --rate-hz 200 --out " + a).status, 0);
+  ASSERT_EQ(run("export --increments --scenario " + scn + " --rate-hz 200 --to-s 3 --out " + b).status, 0);
+  std::ifstream fa(a), fb(b);
+  const std::string ta((std::istreambuf_iterator<char>(fa)), {}), tb((std::istreambuf_iterator<char>(fb)), {});
+  EXPECT_EQ(ta, tb);
+  // 12000 frames less the first (it starts the counters) and the 16-sample FOG delay, 20 per row: 599 rows.
+  EXPECT_EQ(std::count(ta.begin(), ta.end(), '\n'), 1 + 599);
+  const CmdResult bad = run("export --increments --scenario " + scn + " --rate-hz 300 --out " + b);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.out.find("must be 50 .. 4000 Hz and divide the frame rate"), std::string::npos) << bad.out;
+  for (const std::string& p : {rec, a, b}) std::remove(p.c_str());
 }
