@@ -204,6 +204,8 @@ void validate_scenario(const Scenario& s) {
     if (!std::isfinite(imu_param_si(s.truth, i)) || !std::isfinite(imu_param_si(s.prior, i)))
       bad(std::string("non-finite parameter ") + imu_param_info(i).name);
   if (std::fabs(s.truth.accel_lag_s) > 0.01) bad("truth timing.accel_lag out of range");
+  for (const Vec3& d : s.imu.accel_offset_m)
+    if (!d.allFinite() || d.cwiseAbs().maxCoeff() > 1.0) bad("imu.accel_offsets_m out of range [-1, 1] m");
 }
 
 Scenario parse_scenario(const std::string& text, const std::string& file) {
@@ -217,7 +219,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   Scenario s = default_scenario();
   s.source = file;
   check_unknown(c, root, "the top level",
-                {"schema", "seed", "site", "timeline", "path", "truth", "prior", "noise", "board", "filter"});
+                {"schema", "seed", "site", "timeline", "path", "truth", "prior", "imu", "noise", "board", "filter"});
   const toml::source_region root_src = root.source();
   if (auto* v = root.get("schema")) {
     s.schema = get_str(c, "schema", *v);
@@ -286,6 +288,24 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
 
   if (auto* v = root.get("truth")) read_params(c, get_table(c, "truth", *v), "truth", &s.truth);
   if (auto* v = root.get("prior")) read_params(c, get_table(c, "prior", *v), "prior", &s.prior);
+
+  if (auto* v = root.get("imu")) {
+    const auto& t = get_table(c, "imu", *v);
+    check_unknown(c, t, "[imu]", {"accel_offsets_m"});
+    if (auto* x = t.get("accel_offsets_m")) {
+      const toml::array* rows = x->as_array();
+      if (!rows || rows->size() != 3)
+        fail(file, x->source(), "'imu.accel_offsets_m' must be [[x, y, z], [x, y, z], [x, y, z]] (accel x, y, z)");
+      for (std::size_t i = 0; i < 3; ++i) {
+        const toml::array* r = (*rows)[i].as_array();
+        if (!r || r->size() != 3)
+          fail(file, (*rows)[i].source(), "'imu.accel_offsets_m[" + std::to_string(i) + "]' must be [x, y, z] (m)");
+        for (std::size_t k = 0; k < 3; ++k)
+          s.imu.accel_offset_m[i][static_cast<int>(k)] =
+              get_num(c, "imu.accel_offsets_m[" + std::to_string(i) + "][" + std::to_string(k) + "]", (*r)[k], -1, 1);
+      }
+    }
+  }
 
   if (auto* v = root.get("noise")) {
     std::vector<std::pair<std::string, const toml::node*>> kv;
@@ -421,6 +441,14 @@ std::string canonical_text(const Scenario& s) {
     put("board.base_pitch_deg", s.board.base_pitch_deg);
     put("board.base_roll_deg", s.board.base_roll_deg);
   }
+  // Accelerometer offsets: only when not all zero (digests of existing scenarios do not change).
+  if (s.imu.any())
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) {
+        std::snprintf(buf, sizeof buf, "imu.accel_offsets_m[%d][%d]", i, k);
+        const std::string key = buf;
+        put(key.c_str(), s.imu.accel_offset_m[i][k]);
+      }
   return o;
 }
 

@@ -94,6 +94,8 @@ TruthModel::TruthModel(const Scenario& s, MotionSource source) : scn_(s), source
   g_mps2_ = normal_gravity(L, s.site.height_m);
   l_outer_b_ = s.truth.lever_outer_m;
   r_b_ = s.truth.lever_outer_m + s.truth.lever_inner_m;
+  for (int i = 0; i < 3; ++i) d_b_[i] = s.imu.accel_offset_m[i];
+  have_offsets_ = s.imu.any();
   outer_axis_ = s.board.outer_axis;
   {
     const double h = s.board.base_heading_deg * units::kDeg_rad, p = s.board.base_pitch_deg * units::kDeg_rad,
@@ -206,7 +208,7 @@ const TruthModel::Piece& TruthModel::find_piece(double t) const {
   return pieces_[lo];
 }
 
-void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f) const {
+void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f, Vec3* f_acc) const {
   double tho = p.o0, thi = p.i0, ro = 0.0, ri = 0.0;
   if (p.moving) {
     const double tau = t - p.t0;
@@ -222,6 +224,7 @@ void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f) const {
   if (!p.moving) {
     *w = wie_b;
     *f = g_b;
+    if (f_acc != nullptr) *f_acc = g_b;
     return;
   }
   const Vec3 ao_b = rzT_axis(outer_axis_, ci, si);  // outer axis in body
@@ -231,6 +234,13 @@ void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f) const {
   const Vec3 vrel = wtb.cross(r_b_);
   *w = wie_b + wtb;
   *f = g_b + wdot.cross(r_b_) + wtb.cross(vrel) + 2.0 * wie_b.cross(vrel);
+  if (f_acc != nullptr) {
+    *f_acc = *f;
+    for (int i = 0; i < 3; ++i) {  // the same terms for d_i, component i
+      const Vec3 vd = wtb.cross(d_b_[i]);
+      (*f_acc)[i] += (wdot.cross(d_b_[i]) + wtb.cross(vd) + 2.0 * wie_b.cross(vd))[i];
+    }
+  }
 }
 
 void TruthModel::eval_state(const Piece& p, double t, TruthState* st) const {
@@ -264,8 +274,9 @@ void TruthModel::add_gl(const Piece& p, double a, double len, Increment* inc) co
   const double nodes[3] = {a + h * (1.0 - kX), a + h, a + h * (1.0 + kX)};
   const double wts[3] = {h * (5.0 / 9.0), h * (8.0 / 9.0), h * (5.0 / 9.0)};
   for (int k = 0; k < 3; ++k) {
-    Vec3 w, f;
-    eval(p, nodes[k], &w, &f);
+    Vec3 w, f, fc;
+    if (have_offsets_) eval(p, nodes[k], &w, &fc, &f);  // f at the per-accelerometer points
+    else eval(p, nodes[k], &w, &f);
     inc->dtheta_rad += wts[k] * w;
     inc->dv_mps += wts[k] * f;
     inc->f2_m2ps3 += wts[k] * f.cwiseProduct(f);

@@ -122,3 +122,30 @@ TEST(Scenario, DigestTracksContentNotSeed) {
   c.path.stages[3].angle_rad = -c.path.stages[3].angle_rad;
   EXPECT_NE(scenario_digest(a), scenario_digest(c));
 }
+
+// [imu] accel_offsets_m: three [x, y, z] rows in metres; absent or all zero, the digest is that of
+// the scenario without the key (recordings of existing scenarios keep their digest).
+TEST(Scenario, AccelOffsetsParseCheckAndEnterTheDigestOnlyWhenSet) {
+  const Scenario a = parse_scenario(kHead, "a");
+  const Scenario z = parse_scenario(kHead + "[imu]\naccel_offsets_m = [[0, 0, 0], [0, 0, 0], [0, 0, 0]]\n", "z");
+  EXPECT_EQ(scenario_digest(a), scenario_digest(z));
+  EXPECT_FALSE(z.imu.any());
+  const Scenario b =
+      parse_scenario(kHead + "[imu]\naccel_offsets_m = [[0.02, 0.03, -0.01], [-0.04, 0.015, 0.05], [0.06, -0.025, 0.035]]\n", "b");
+  EXPECT_TRUE(b.imu.any());
+  EXPECT_DOUBLE_EQ(b.imu.accel_offset_m[1].z(), 0.05);
+  EXPECT_DOUBLE_EQ(b.imu.accel_offset_m[2].y(), -0.025);
+  EXPECT_NE(scenario_digest(a), scenario_digest(b));
+  Scenario c = b;
+  c.imu.accel_offset_m[2].y() += 1e-9;
+  EXPECT_NE(scenario_digest(b), scenario_digest(c));
+  EXPECT_NE(error_of(kHead + "[imu]\naccel_offsets_m = [[0, 0, 0], [0, 0, 0]]\n").find("t.toml:7:"), std::string::npos);
+  EXPECT_NE(error_of(kHead + "[imu]\naccel_offsets_m = [[0, 0, 0], [0, 0], [0, 0, 0]]\n").find("must be [x, y, z]"),
+            std::string::npos);
+  EXPECT_NE(error_of(kHead + "[imu]\naccel_offsets_m = [[0, 0, 2], [0, 0, 0], [0, 0, 0]]\n").find("out of range"),
+            std::string::npos);
+  EXPECT_NE(error_of(kHead + "[imu]\noffsets = 1\n").find("unknown key 'offsets'"), std::string::npos);
+  const Scenario f = load_scenario(kDir + "paper-table2-size.toml");
+  EXPECT_DOUBLE_EQ(f.imu.accel_offset_m[0].y(), 0.030);
+  EXPECT_EQ(f.truth.lever_inner_m, load_scenario(kDir + "paper-table2.toml").truth.lever_inner_m);
+}

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <functional>
+#include <memory>
 
 #include "common/units.h"
 #include "emu/truth.h"
@@ -303,4 +304,51 @@ TEST(Truth, BaseOrientationFollowsTheEulerConvention) {
   Scenario c = b;
   c.board.base_heading_deg = 1.0;
   EXPECT_NE(scenario_digest(b), scenario_digest(c));
+}
+
+// [imu] accel_offsets_m: accelerometer i senses component i of the specific force at its own point.
+// Its increments equal those of a scenario whose whole triad sits at that point (lever_inner + d_i),
+// over moving and static intervals (both axes moving, accelerating and cruising); the triad-centre
+// state is unchanged; with zero offsets the increments are bit-for-bit those without the key.
+TEST(Truth, EachAccelerometerSensesTheForceAtItsOwnOffset) {
+  Scenario s = lever_scenario();
+  s.imu.accel_offset_m[0] = Vec3(0.020, 0.030, -0.010);
+  s.imu.accel_offset_m[1] = Vec3(-0.040, 0.015, 0.050);
+  s.imu.accel_offset_m[2] = Vec3(0.060, -0.025, 0.035);
+  auto build = [](Scenario sc) {
+    auto t = std::make_unique<TruthModel>(sc, MotionSource::kCommands);
+    t->command_move(GimbalAxis::kOuter, 100.0 * kDeg_rad, 20.0 * kDeg_rad, 10.0);
+    t->command_move(GimbalAxis::kInner, -250.0 * kDeg_rad, 30.0 * kDeg_rad, 10.4);
+    return t;
+  };
+  const auto t = build(s);
+  std::unique_ptr<TruthModel> at[3];
+  for (int i = 0; i < 3; ++i) {
+    Scenario si = lever_scenario();
+    si.truth.lever_inner_m += s.imu.accel_offset_m[i];
+    at[i] = build(si);
+  }
+  const auto centre = build(lever_scenario());
+  const double Ts = s.sample_period_s();
+  double largest = 0.0;
+  for (double a : {5.0, 10.3, 10.6, 10.95, 12.0, 14.9, 15.3, 19.7}) {
+    const Increment inc = t->interval_len(a, Ts);
+    const Increment c = centre->interval_len(a, Ts);
+    EXPECT_TRUE(inc.dtheta_rad == c.dtheta_rad) << a;
+    EXPECT_TRUE(t->state(a).f_b_mps2 == centre->state(a).f_b_mps2) << a;  // triad centre
+    for (int i = 0; i < 3; ++i) {
+      const Increment ii = at[i]->interval_len(a, Ts);
+      EXPECT_NEAR(inc.dv_mps[i], ii.dv_mps[i], 1e-17) << a << " accel " << i;
+      EXPECT_NEAR(inc.f2_m2ps3[i], ii.f2_m2ps3[i], 1e-15) << a << " accel " << i;
+      largest = std::max(largest, std::fabs(inc.dv_mps[i] - c.dv_mps[i]) / Ts);
+    }
+  }
+  EXPECT_GT(largest, 1e-3);  // m/s^2: the offsets matter at these instants
+  Scenario z = lever_scenario();
+  z.imu = ImuLayout{};
+  const auto tz = build(z);
+  for (double a : {10.3, 12.0, 19.7}) {
+    const Increment p = tz->interval_len(a, Ts), q = centre->interval_len(a, Ts);
+    EXPECT_TRUE(p.dv_mps == q.dv_mps && p.f2_m2ps3 == q.f2_m2ps3) << a;
+  }
 }

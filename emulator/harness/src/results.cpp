@@ -37,6 +37,7 @@ void fill_truth(const Scenario& s, const TruthModel& truth, double t_align, cons
   r->has_truth = true;
   r->truth_nominal = s.truth;
   r->truth = s.truth;
+  r->imu_layout = s.imu;
   r->bias_instability_gyro_radps = flicker_g_mean_radps;
   r->bias_instability_accel_mps2 = flicker_a_mean_mps2;
   r->truth.b_g_radps += flicker_g_mean_radps;
@@ -138,6 +139,11 @@ nlohmann::json truth_json(const RunResult& r) {
   j["duration_s"] = r.duration_s;
   j["parameters"] = params_json(r, true);
   j["alignment"] = attitude_json(r.alignment_truth, false);
+  if (r.imu_layout.any()) {
+    nlohmann::json off = nlohmann::json::array();
+    for (const Vec3& d : r.imu_layout.accel_offset_m) off.push_back({d.x(), d.y(), d.z()});
+    j["accel_offsets_m"] = off;
+  }
   j["bias_truth"] = "value = value_nominal (scenario constant) + mean of the emulated bias instability over the last " +
                     std::to_string(static_cast<int>(kBiasTruthWindow_s)) +
                     " s of the run: the bias the sensor had when the calibration ended";

@@ -100,6 +100,16 @@ struct FilterOptions {
   int cycles_per_step = 20;                // navigation cycles per Kalman epoch (1..200)
 };
 
+// [imu]: where each accelerometer sits (docs/emulator.md "[imu]").
+struct ImuLayout {
+  // Offset (m, body frame) of accelerometer x, y, z from the accelerometer-triad centre
+  // (lever_outer + lever_inner); default all zero: every accelerometer at the triad centre.
+  Vec3 accel_offset_m[3] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+  bool any() const {
+    return !accel_offset_m[0].isZero(0.0) || !accel_offset_m[1].isZero(0.0) || !accel_offset_m[2].isZero(0.0);
+  }
+};
+
 struct Scenario {
   std::string schema = "rins-scenario/1";
   std::uint64_t seed = 1;
@@ -108,6 +118,7 @@ struct Scenario {
   Path path;
   ImuParams truth;  // SI, forward sense (common/imu_params.h)
   ImuParams prior;  // SI, the compensation the firmware starts from (not used by the emulator)
+  ImuLayout imu;
   Noise noise;
   Board board;
   FilterOptions filter;

@@ -13,6 +13,9 @@
 // in the body) from the rotation centre:
 //     f_b = C_n_b * (0, 0, g) + wdot x r + w x (w x r) + 2 (C_n_b omega_ie_n) x (w x r),   w = omega_tb_b
 // (gravity gradient and centrifugal change over r, < 1e-9 m/s^2, are neglected; documented).
+// With [imu] accel_offsets_m, accelerometer i senses component i of the same force at its own point
+// r + d_i (d_i its offset from the triad centre): Increment::dv_mps and f2_m2ps3 carry that per-axis
+// force; TruthState::f_b_mps2 stays the triad-centre force.
 //
 // Motion sources: by default the scenario path (Table 1) drives the gimbal. With
 // MotionSource::kCommands the gimbal is static at zero until command_move() schedules rotations
@@ -32,7 +35,7 @@ enum class MotionSource : std::uint8_t { kScenarioPath, kCommands };
 // Integrals over an interval (a, b].
 struct Increment {
   Vec3 dtheta_rad = Vec3::Zero();  // integral of omega_ib_b dt
-  Vec3 dv_mps = Vec3::Zero();      // integral of f_b dt (accelerometer-triad centre)
+  Vec3 dv_mps = Vec3::Zero();      // integral of f_b dt (component i: at accelerometer i's point)
   Vec3 f2_m2ps3 = Vec3::Zero();    // integral of f_b.^2 dt (for the PIGA quadratic term)
 };
 
@@ -94,6 +97,8 @@ class TruthModel {
   double gravity_mps2() const { return g_mps2_; }
   const Vec3& omega_ie_n() const { return omega_ie_n_; }
   const Vec3& lever_total_b_m() const { return r_b_; }
+  // Offset of accelerometer i (0..2 = x, y, z) from the triad centre, body frame (m).
+  const Vec3& accel_offset_b_m(int i) const { return d_b_[i]; }
   const Mat3& C_t_n() const { return C_t_n_; }  // base (turntable) frame to ENU
   const Scenario& scenario() const { return scn_; }
 
@@ -111,7 +116,8 @@ class TruthModel {
   };
   void rebuild_pieces();
   const Piece& find_piece(double t) const;
-  void eval(const Piece& p, double t, Vec3* w, Vec3* f) const;
+  // f: triad-centre force; f_acc (optional): component i at accelerometer i's point.
+  void eval(const Piece& p, double t, Vec3* w, Vec3* f, Vec3* f_acc = nullptr) const;
   void eval_state(const Piece& p, double t, TruthState* st) const;
   void add_gl(const Piece& p, double a, double len, Increment* inc) const;
 
@@ -123,6 +129,8 @@ class TruthModel {
   double g_mps2_;
   Vec3 r_b_;      // lever_outer + lever_inner
   Vec3 l_outer_b_;
+  Vec3 d_b_[3];              // accelerometer offsets from the triad centre
+  bool have_offsets_ = false;
   int outer_axis_;
   double accel_radps2_;
   std::vector<Move> moves_;

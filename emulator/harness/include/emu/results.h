@@ -34,6 +34,7 @@ struct RunResult {
   bool has_truth = false;
   ImuParams truth;          // biases: constant + instability mean of the last window
   ImuParams truth_nominal;  // the scenario constants
+  ImuLayout imu_layout;     // [imu]: accelerometer offsets from the triad centre (m)
   Vec3 bias_instability_gyro_radps = Vec3::Zero(), bias_instability_accel_mps2 = Vec3::Zero();
   AttitudeResult alignment;       // end of fine alignment, as the firmware found it
   AttitudeResult alignment_truth;
