@@ -17,6 +17,36 @@ bool invert3(const Mat3& M, Mat3* inv) {
 }
 }  // namespace
 
+Vec3 size_offset_m(const SizeVec& s, int i) {
+  if (i == 0) return Vec3(0.0, s(kSizeXy), s(kSizeXz));
+  if (i == 1) return Vec3(s(kSizeYx), 0.0, s(kSizeYz));
+  return Vec3(s(kSizeZx), s(kSizeZy), 0.0);
+}
+
+void size_effect_from_offsets(const Vec3 d[3], Vec3* c, SizeVec* s) {
+  *c = Vec3(d[0].x(), d[1].y(), d[2].z());
+  (*s)(kSizeXy) = d[0].y() - c->y();
+  (*s)(kSizeXz) = d[0].z() - c->z();
+  (*s)(kSizeYx) = d[1].x() - c->x();
+  (*s)(kSizeYz) = d[1].z() - c->z();
+  (*s)(kSizeZx) = d[2].x() - c->x();
+  (*s)(kSizeZy) = d[2].y() - c->y();
+}
+
+MatRC<3, kNumSizeParams> size_effect_matrix(const Vec3& w, const Vec3& wd) {
+  // e_i . (wd x rho + w x (w x rho)) = e_i . (wd x rho) + w_i (w . rho) - |w|^2 rho_i, rho_i = 0.
+  MatRC<3, kNumSizeParams> M;
+  M << -wd.z() + w.x() * w.y(), wd.y() + w.x() * w.z(), 0.0, 0.0, 0.0, 0.0,
+       0.0, 0.0, wd.z() + w.x() * w.y(), -wd.x() + w.y() * w.z(), 0.0, 0.0,
+       0.0, 0.0, 0.0, 0.0, -wd.y() + w.x() * w.z(), wd.x() + w.y() * w.z();
+  return M;
+}
+
+void set_size_effect(const SizeVec& s_m, CompensationMatrices* m) {
+  m->size_m = s_m;
+  m->has_size = !s_m.isZero(0.0);
+}
+
 void make_compensation_matrices(const ImuParams& p, CompensationMatrices* m) {
   m->p = p;
   m->valid = true;
@@ -53,7 +83,9 @@ Vec3 compensate_accel_lag_size(const CompensationMatrices& m, const Vec3& f1_mps
                                const Vec3& w_comp_radps, const Vec3& wdot_comp_radps2) {
   const Vec3& r = m.p.lever_inner_m;
   const Vec3 f2 = f1_mps2 - m.p.accel_lag_s * w_comp_radps.cross(f1_mps2);
-  return f2 - wdot_comp_radps2.cross(r) - w_comp_radps.cross(w_comp_radps.cross(r));
+  const Vec3 f = f2 - wdot_comp_radps2.cross(r) - w_comp_radps.cross(w_comp_radps.cross(r));
+  if (!m.has_size) return f;
+  return f - size_effect_matrix(w_comp_radps, wdot_comp_radps2) * m.size_m;
 }
 
 void SensorCompensation::set_params(const ImuParams& p) { make_compensation_matrices(p, &m_); }

@@ -123,8 +123,15 @@ void nav_error_rows(const ErrorModelPoint& pt, const CompensationMatrices& m, Na
   const Mat3 Lg = Mat3::Identity() - dt * skew(w);
   Mat3 J_fw = pt.kw_rate_independent ? Mat3::Zero() : Mat3(-Lg * Ga * Kw.asDiagonal());
   J_fw += dt * skew(f1) + skew(w.cross(r)) + skew(w) * skew(r);
+  Mat3 J_fwd = skew(r);
+  if (m.has_size)  // row i: the same terms for accelerometer i's rho_i
+    for (int i = 0; i < 3; ++i) {
+      const Vec3 rho = size_offset_m(m.size_m, i);
+      J_fw.row(i) += (skew(w.cross(rho)) + skew(w) * skew(rho)).row(i);
+      J_fwd.row(i) += skew(rho).row(i);
+    }
   F.block<3, 9>(kDvE, kGk11) =
-      C * (J_fw * m.Gg * Mg + skew(r) * m.Gg * gyro_error_matrix(wd, false));  // F24
+      C * (J_fw * m.Gg * Mg + J_fwd * m.Gg * gyro_error_matrix(wd, false));  // F24
   F.block<3, 18>(kDvE, kAk11) =
       C * Lg * Ga * accel_error_matrix(f1, pt.kw_rate_independent ? pt.w_kw_b_radps : w);  // F25
   F.block<3, 3>(kDvE, kRix) = C * (skew(wd) + skew(w) * skew(w));              // F27
@@ -141,6 +148,12 @@ void nav_error_rows(const ErrorModelPoint& pt, const CompensationMatrices& m, Na
   F(kDLat, kDHgt) = -vN / (e.RMh * e.RMh);
   F(kDLon, kDLat) = vE * (e.sL / (e.RNh * e.cL * e.cL) - e.dRN_dL / (e.RNh * e.RNh * e.cL));
   F(kDLon, kDHgt) = -vE / (e.RNh * e.RNh * e.cL);                             // F33
+}
+
+void size_effect_rows(const ErrorModelPoint& pt, SizeRows* F) {
+  F->setZero();
+  F->block<3, kNumSizeParams>(kDvE, 0) =
+      pt.C_b_n * size_effect_matrix(pt.w_ib_b_radps, pt.wdot_ib_b_radps2);
 }
 
 void stationary_base_forces(const Mat3& C_b_n, double lat_rad, double h_m, const Vec3& w,

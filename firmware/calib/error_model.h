@@ -47,6 +47,13 @@ MatRC<3, 18> accel_error_matrix(const Vec3& f1_mps2, const Vec3& w_radps);
 // Rows phi, dv, dp of F (1/s and matching units) at point `pt` with the current estimates.
 void nav_error_rows(const ErrorModelPoint& pt, const CompensationMatrices& m, NavRows* F);
 
+// The size-effect columns of F (docs/calibration-model.md section 9): rows phi, dv, dp (only dv is
+// non-zero, C_b_n size_effect_matrix(w, wdot)) for the residuals "true - estimate" of the six
+// size-effect parameters. The measurement does not depend on them (their columns of H are zero).
+// With m.has_size, nav_error_rows adds the gyro-error coupling of the estimated size effect.
+using SizeRows = MatRC<kNumNavStates, kNumSizeParams>;
+void size_effect_rows(const ErrorModelPoint& pt, SizeRows* F);
+
 // Noise-free specific forces of the stationary base at the computed attitude, for the regressors of F
 // (the measured force would put accelerometer noise into F: on a horizontal axis the measured force
 // is pure noise, and regressing velocity errors on integrated noise gives spurious estimates):

@@ -33,6 +33,9 @@ struct Nominal {
   Vec3 wd = Vec3(0.5, -0.4, 0.3);
   Vec3 fO = Vec3(1.2, -0.7, 9.6);
   ImuParams p;  // true parameters
+  // True offsets of accelerometer x, y, z from the triad centre, perpendicular to its own axis
+  // (docs/calibration-model.md section 9); zero: all at the triad centre.
+  Vec3 rho[3] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
   Nominal() {
     C = nav::dcm_from_rotvec(Vec3(0.3, -1.1, 2.0));
     using namespace units;
@@ -59,8 +62,11 @@ void sensors(const Nominal& n, Vec3* w_m, Vec3* wd_m, Vec3* f_m, bool indep_rate
   const Mat3 I = Mat3::Identity();
   *w_m = (I + p.S_g) * n.w + p.b_g_radps;
   *wd_m = (I + p.S_g) * n.wd;
-  const Vec3& r = p.lever_inner_m;
-  const Vec3 fP = n.fO + n.wd.cross(r) + n.w.cross(n.w.cross(r));
+  Vec3 fP;
+  for (int i = 0; i < 3; ++i) {  // accelerometer i senses component i of the force at its own point
+    const Vec3 r = p.lever_inner_m + n.rho[i];
+    fP[i] = (n.fO + n.wd.cross(r) + n.w.cross(n.w.cross(r)))[i];
+  }
   const Vec3 fl = fP + p.accel_lag_s * n.w.cross(fP);
   const double g02 = units::kG0_mps2 * units::kG0_mps2;
   *f_m = (I + p.S_a) * fl + p.b_a_mps2 + p.K2_mps2.cwiseProduct(fl.cwiseProduct(fl)) / g02 +
@@ -75,7 +81,16 @@ struct Computed {
   CompensationMatrices m;
 };
 
-Computed computed_from_error(const Nominal& n, const VecN<kNumStates>& e, bool indep_rate = false) {
+// The six size-effect parameters of the truth offsets (kSizeXy .. kSizeZy order).
+SizeVec true_size(const Nominal& n) {
+  SizeVec s;
+  s << n.rho[0].y(), n.rho[0].z(), n.rho[1].x(), n.rho[1].z(), n.rho[2].x(), n.rho[2].y();
+  return s;
+}
+
+// ds: residuals (true - estimate) of the size-effect parameters.
+Computed computed_from_error(const Nominal& n, const VecN<kNumStates>& e, bool indep_rate = false,
+                             const SizeVec& ds = SizeVec::Zero()) {
   Computed c;
   c.C = nav::dcm_from_rotvec(-Vec3(e.segment<3>(kPhiE))) * n.C;
   c.v = n.v + e.segment<3>(kDvE);
@@ -86,6 +101,7 @@ Computed computed_from_error(const Nominal& n, const VecN<kNumStates>& e, bool i
   for (int i = 0; i < kNumCalStates; ++i)
     imu_param_si(est, i) -= e(state_of_imu_param(i));  // residual = true - estimate
   make_compensation_matrices(est, &c.m);
+  set_size_effect(true_size(n) - ds, &c.m);
   Vec3 w_m, wd_m, f_m;
   sensors(n, &w_m, &wd_m, &f_m, indep_rate);
   c.w = compensate_gyro_rate(c.m, w_m);
@@ -110,8 +126,9 @@ Rates mech(const Mat3& C, const Vec3& v, double L, double h, const Vec3& w, cons
   return r;
 }
 
-VecN<kNumNavStates> error_rate(const Nominal& n, const VecN<kNumStates>& e, bool indep_rate = false) {
-  const Computed c = computed_from_error(n, e, indep_rate);
+VecN<kNumNavStates> error_rate(const Nominal& n, const VecN<kNumStates>& e, bool indep_rate = false,
+                               const SizeVec& ds = SizeVec::Zero()) {
+  const Computed c = computed_from_error(n, e, indep_rate, ds);
   const Rates rc = mech(c.C, c.v, c.L, c.h, c.w, c.f);
   const Rates rt = mech(n.C, n.v, n.L, n.h, n.w, n.fO);
   const Mat3 E = c.C * n.C.transpose();
@@ -126,8 +143,8 @@ VecN<kNumNavStates> error_rate(const Nominal& n, const VecN<kNumStates>& e, bool
 // error_free_rate: the lever-arm velocity uses the true (commanded) rate and angular acceleration,
 // and the lag terms of base_measurement are active.
 MeasVec measurement(const Nominal& n, const VecN<kNumStates>& e, const BaseSite& site,
-                    bool error_free_rate = false) {
-  const Computed c = computed_from_error(n, e, error_free_rate);
+                    bool error_free_rate = false, const SizeVec& ds = SizeVec::Zero()) {
+  const Computed c = computed_from_error(n, e, error_free_rate, ds);
   MeasurementPoint mp;
   mp.C_b_n = c.C;
   mp.v_n_mps = c.v;
@@ -186,9 +203,7 @@ void compare_blocks(const MatRC<R, kNumStates>& An, const MatRC<R, kNumStates>& 
 
 // F of nav_error_rows at the nominal point vs central differences of error_rate (all 43 columns).
 // commanded: the configuration of the emulated board (Kw rate from the commanded profile at t - dt_a).
-NavRows check_system_fd(const Nominal& n, bool commanded, int min_nonzero_blocks) {
-  const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
-  const Computed c0 = computed_from_error(n, e0, commanded);
+ErrorModelPoint point_of(const Nominal& n, bool commanded, const Computed& c0) {
   ErrorModelPoint pt;
   pt.C_b_n = n.C;
   pt.v_n_mps = n.v;
@@ -203,6 +218,13 @@ NavRows check_system_fd(const Nominal& n, bool commanded, int min_nonzero_blocks
     pt.w_kw_b_radps = n.w - n.p.accel_lag_s * n.wd;
     pt.wdot_kw_b_radps2 = n.wd;
   }
+  return pt;
+}
+
+NavRows check_system_fd(const Nominal& n, bool commanded, int min_nonzero_blocks) {
+  const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
+  const Computed c0 = computed_from_error(n, e0, commanded);
+  const ErrorModelPoint pt = point_of(n, commanded, c0);
   NavRows F;
   nav_error_rows(pt, c0.m, &F);
   NavRows Fd;
@@ -349,4 +371,52 @@ TEST(CalibModelFD, CommandedRateMeasurementMatrixMatchesFiniteDifferences) {
   const MeasMat H = check_measurement_fd(n, true, 9);
   EXPECT_EQ((H.block<3, 9>(0, kGk11).cwiseAbs().maxCoeff()), 0.0);
   EXPECT_NE(H(0, kDta), 0.0);
+}
+
+// The size effect of each accelerometer (docs/calibration-model.md section 9): accelerometers at
+// 1-6 cm from the triad centre, perpendicular to their axes. (1) With the size effect in the
+// truth and in the compensation, every block of F and H still matches the finite differences (F24
+// carries the gyro-error coupling of the estimated size effect); (2) the six size-effect columns
+// of F (size_effect_rows) match finite differences of the error dynamics in the size-effect
+// residuals; (3) the measurement does not depend on them (zero columns of H).
+TEST(CalibModelFD, SizeEffectColumnsMatchFiniteDifferences) {
+  for (bool commanded : {false, true}) {
+    Nominal n;
+    n.p.accel_lag_s = 0.3 * units::kMs_s;
+    n.rho[0] = Vec3(0.0, 0.03, -0.01);
+    n.rho[1] = Vec3(-0.04, 0.0, 0.05);
+    n.rho[2] = Vec3(0.06, -0.025, 0.0);
+    const NavRows F = check_system_fd(n, commanded, 13);
+    Nominal n0 = n;
+    for (Vec3& r : n0.rho) r.setZero();
+    const NavRows F0 = check_system_fd(n0, commanded, 13);
+    // the coupling the estimated size effect adds to F24 is there (and is what the FD saw)
+    const double coupling = (F - F0).block<3, 9>(kDvE, kGk11).cwiseAbs().maxCoeff();
+    EXPECT_GT(coupling, 1e-4);
+
+    const VecN<kNumStates> e0 = VecN<kNumStates>::Zero();
+    const Computed c0 = computed_from_error(n, e0, commanded);
+    SizeRows Fs;
+    size_effect_rows(point_of(n, commanded, c0), &Fs);
+    BaseSite site;
+    site.lat_rad = n.L;
+    site.lon_rad = n.lam;
+    site.h_m = n.h;
+    const double hs = 1e-3;  // m
+    for (int k = 0; k < kNumSizeParams; ++k) {
+      SizeVec dp = SizeVec::Zero(), dm = SizeVec::Zero();
+      dp(k) = hs;
+      dm(k) = -hs;
+      const VecN<kNumNavStates> fd =
+          (error_rate(n, e0, commanded, dp) - error_rate(n, e0, commanded, dm)) / (2.0 * hs);
+      const double scale = fd.cwiseAbs().maxCoeff();
+      std::printf("size column %d  max|FD| %.3e  rel.err %.2e\n", k, scale,
+                  (Fs.col(k) - fd).cwiseAbs().maxCoeff() / scale);
+      EXPECT_GT(scale, 1e-2) << k;  // each parameter moves the force at this point
+      EXPECT_LT((Fs.col(k) - fd).cwiseAbs().maxCoeff(), 1e-4 * scale) << k;
+      const MeasVec hd = (measurement(n, e0, site, commanded, dp) -
+                          measurement(n, e0, site, commanded, dm)) / (2.0 * hs);
+      EXPECT_EQ(hd.cwiseAbs().maxCoeff(), 0.0) << k;
+    }
+  }
 }
