@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <memory>
 
 #include "calib/error_model.h"
 #include "calib/filter.h"
@@ -135,4 +136,48 @@ TEST(CalibSizeEffect, Table1PathDeterminesAllSixInnerAxisOnlyTwo) {
     else  // zx, zy: only the earth rate's body x/y components times the inner rate (~0.1 ug)
       EXPECT_GT(rz(kNumStates + k), 0.5) << kSizeNames[k];
   }
+}
+
+// The emulator's accelerometers at their own points ([imu] accel_offsets_m) and the firmware's
+// six-parameter compensation agree: the per-accelerometer force, compensated with the six
+// parameters of size_effect_from_offsets, is the force of one triad at the common point
+// r + c (both axes moving, accelerating and cruising), to the accuracy of the sample midpoint.
+TEST(CalibSizeEffect, CompensationWithTheSixParametersMovesEveryAccelerometerToTheCommonPoint) {
+  emu::Scenario s = emu::default_scenario();
+  s.truth.lever_outer_m = Vec3(0.030, -0.020, 0.040);
+  s.truth.lever_inner_m = Vec3(0.004, -0.003, 0.0025);
+  s.imu.accel_offset_m[0] = Vec3(0.020, 0.030, -0.010);
+  s.imu.accel_offset_m[1] = Vec3(-0.040, 0.015, 0.050);
+  s.imu.accel_offset_m[2] = Vec3(0.060, -0.025, 0.035);
+  Vec3 c;
+  SizeVec sz;
+  size_effect_from_offsets(s.imu.accel_offset_m, &c, &sz);
+  emu::Scenario sc = s;  // one triad at the common point
+  sc.imu = emu::ImuLayout{};
+  sc.truth.lever_inner_m += c;
+  auto moving = [](const emu::Scenario& x) {
+    auto t = std::make_unique<emu::TruthModel>(x, emu::MotionSource::kCommands);
+    t->command_move(emu::GimbalAxis::kOuter, 100.0 * units::kDeg_rad, 20.0 * units::kDeg_rad, 10.0);
+    t->command_move(emu::GimbalAxis::kInner, -250.0 * units::kDeg_rad, 30.0 * units::kDeg_rad, 10.4);
+    return t;
+  };
+  const auto t = moving(s), tc = moving(sc);
+  CompensationMatrices m;
+  make_compensation_matrices(ImuParams{}, &m);
+  set_size_effect(sz, &m);
+  const double Ts = 1e-4;
+  double largest = 0.0;
+  for (double a : {10.3, 10.6, 10.95, 12.0, 14.9, 15.3, 19.7}) {
+    const double mid = a + 0.5 * Ts;
+    const Vec3 w = t->omega_ib_b(mid);
+    const Vec3 wd = (t->omega_ib_b(mid + 1e-5) - t->omega_ib_b(mid - 1e-5)) / 2e-5;
+    const Vec3 f_acc = t->interval_len(a, Ts).dv_mps / Ts;
+    const Vec3 f_common = tc->interval_len(a, Ts).dv_mps / Ts;
+    const Vec3 f = compensate_accel_lag_size(m, f_acc, w, wd);
+    std::printf("t %.2f s: size effect %.2e, after compensation %.2e m/s^2\n", a,
+                (f_acc - f_common).cwiseAbs().maxCoeff(), (f - f_common).cwiseAbs().maxCoeff());
+    EXPECT_LT((f - f_common).cwiseAbs().maxCoeff(), 1e-8) << a;  // m/s^2
+    largest = std::max(largest, (f_acc - f_common).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(largest, 1e-3);  // the size effect itself
 }
