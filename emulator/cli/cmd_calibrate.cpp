@@ -38,8 +38,8 @@ void run(const CalibrateArgs& a) {
     throw cli::InputError(e.what());
   }
   if (!a.model.empty()) {
-    if (a.model != "paper" && a.model != "traditional")
-      throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
+    if (a.model != "paper" && a.model != "traditional" && a.model != "paper-size")
+      throw cli::InputError("--model: '" + a.model + "' is not paper, traditional or paper-size");
     s.filter.model = a.model;
   }
   HarnessOptions o;
@@ -99,7 +99,7 @@ void setup(CLI::App& sub) {
   sub.add_option("--passes", a->passes, cli::kPassesHelp);
   sub.add_option("--scenario", a->scenario, "scenario TOML file (docs/emulator.md)")->required();
   sub.add_option("--out", a->out, "output directory")->required();
-  sub.add_option("--model", a->model, "paper (43 states) | traditional (no Kw states) [scenario [filter] model, paper]");
+  sub.add_option("--model", a->model, "paper (43 states) | traditional (no Kw states) | paper-size (43 + 6 size-effect states) [scenario [filter] model, paper]");
   sub.add_option("--imu-csv", a->imu_csv,
                  "process an IMU increment log (docs/interfaces.md section 5) instead of synthesized frames");
   sub.add_option("--recording", a->recording, "replay this recording instead of synthesizing frames");

@@ -638,8 +638,8 @@ void run(const HilArgs& a) {
     throw cli::InputError(e.what());
   }
   if (!a.model.empty()) {
-    if (a.model != "paper" && a.model != "traditional")
-      throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
+    if (a.model != "paper" && a.model != "traditional" && a.model != "paper-size")
+      throw cli::InputError("--model: '" + a.model + "' is not paper, traditional or paper-size");
     s.filter.model = a.model;
   }
   HarnessOptions o;
@@ -757,7 +757,7 @@ void setup(CLI::App& sub) {
   sub.add_flag("--allow-dev-key-remote", a->dev_key_remote,
                "listen on a non-loopback address even with the public development key (anyone on the network "
                "can then command the board)");
-  sub.add_option("--model", a->model, "paper | traditional: overrides the scenario's [filter] model");
+  sub.add_option("--model", a->model, "paper | traditional | paper-size: overrides the scenario's [filter] model");
   sub.add_option("--board-id", a->board_id, "board id the MAC tags are bound to")->capture_default_str();
   sub.add_flag("--autostart", a->autostart,
                "self-calibrate after fine alignment at every boot without a CAL_START (as rins-emu run does)");

@@ -30,7 +30,17 @@ using namespace rins::emu;
 namespace fs = std::filesystem;
 
 constexpr int kLeverSums = 3;
-constexpr int kRows = kNumImuParams + kLeverSums;  // 34 parameters, then lever.total.x/y/z
+constexpr int kSizeRows = calib::kNumSizeParams;
+// 34 parameters, then lever.total.x/y/z, then size.xy ... size.zy
+constexpr int kRows = kNumImuParams + kLeverSums + kSizeRows;
+
+// The truth of the lever sum and of the six size-effect parameters ([imu] accel_offsets_m: the
+// common point c joins the lever sum; docs/calibration-model.md section 9), m.
+void size_truth(const ImuParams& t, const ImuLayout& imu, Vec3* lever_sum_m, calib::SizeVec* size_m) {
+  Vec3 c;
+  calib::size_effect_from_offsets(imu.accel_offset_m, &c, size_m);
+  *lever_sum_m = t.lever_outer_m + t.lever_inner_m + c;
+}
 
 struct McArgs {
   std::string scenario, model, json, shard;
@@ -66,7 +76,9 @@ struct McSetup {
 
 std::string row_name(int r) {
   static const char* ax[3] = {"x", "y", "z"};
-  return r < kNumImuParams ? imu_param_info(r).name : std::string("lever.total.") + ax[r - kNumImuParams];
+  if (r < kNumImuParams) return imu_param_info(r).name;
+  if (r < kNumImuParams + kLeverSums) return std::string("lever.total.") + ax[r - kNumImuParams];
+  return std::string("size.") + kSizeParamNames[r - kNumImuParams - kLeverSums];
 }
 const char* row_unit(int r) { return r < kNumImuParams ? imu_param_info(r).unit : "mm"; }
 
@@ -85,9 +97,16 @@ McRun to_run(int index, std::uint64_t seed, const RunResult& r) {
   // The lever arms enter the data only through their sum (docs/calibration-model.md section 4): the
   // individual arms keep a prior-proportional split of it, the sum (calibration.json "derived") is the
   // statistic.
+  Vec3 lever_truth;
+  calib::SizeVec size_t_m;
+  size_truth(r.truth, r.imu_layout, &lever_truth, &size_t_m);
   for (int i = 0; i < kLeverSums; ++i) {
-    m.error.push_back((r.lever_sum_m[i] - r.truth.lever_outer_m[i] - r.truth.lever_inner_m[i]) / units::kMm_m);
+    m.error.push_back((r.lever_sum_m[i] - lever_truth[i]) / units::kMm_m);
     m.sigma.push_back(r.lever_sum_sigma_m[i] / units::kMm_m);
+  }
+  for (int k = 0; k < kSizeRows; ++k) {
+    m.error.push_back((r.size_m[k] - size_t_m[k]) / units::kMm_m);
+    m.sigma.push_back(r.size_sigma_m[k] / units::kMm_m);
   }
   return m;
 }
@@ -244,8 +263,8 @@ void run(const McArgs& a) {
   HarnessOptions o;
   o.passes = cli::parse_passes(a.passes);
   if (!a.model.empty()) {
-    if (a.model != "paper" && a.model != "traditional")
-      throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
+    if (a.model != "paper" && a.model != "traditional" && a.model != "paper-size")
+      throw cli::InputError("--model: '" + a.model + "' is not paper, traditional or paper-size");
     s.filter.model = a.model;
   }
   o.convergence = false;
@@ -256,8 +275,11 @@ void run(const McArgs& a) {
   su.first_seed = a.have_seed ? a.seed : s.seed;
   su.passes_requested = o.passes > 0 ? nlohmann::json(o.passes) : nlohmann::json("auto");
   for (int p = 0; p < kNumImuParams; ++p) su.truth.push_back(imu_param_si(s.truth, p) / imu_param_info(p).si_per_unit);
-  for (int i = 0; i < kLeverSums; ++i)
-    su.truth.push_back((s.truth.lever_outer_m[i] + s.truth.lever_inner_m[i]) / units::kMm_m);
+  Vec3 lever_truth;
+  calib::SizeVec size_t_m;
+  size_truth(s.truth, s.imu, &lever_truth, &size_t_m);
+  for (int i = 0; i < kLeverSums; ++i) su.truth.push_back(lever_truth[i] / units::kMm_m);
+  for (int k = 0; k < kSizeRows; ++k) su.truth.push_back(size_t_m[k] / units::kMm_m);
   std::vector<int> mine;  // run indices of this shard
   for (int i = shard_k - 1; i < a.runs; i += shard_n) mine.push_back(i);
   std::vector<McRun> res(mine.size());
@@ -315,7 +337,7 @@ void setup(CLI::App& sub) {
   sub.add_option("--scenario", a->scenario, "scenario TOML file (required unless --merge)");
   sub.add_option("--runs", a->runs, "number of runs (seeds seed, seed+1, ...) [30]");
   sub.add_option("--jobs", a->jobs, "parallel runs [1]");
-  sub.add_option("--model", a->model, "paper | traditional [scenario [filter] model, paper]");
+  sub.add_option("--model", a->model, "paper | traditional | paper-size [scenario [filter] model, paper]");
   sub.add_option("--json", a->json,
                  "JSON output file [montecarlo.json; with --shard K/N: montecarlo-shard-K-of-N.json]");
   sub.add_option("--shard", a->shard,

@@ -359,12 +359,13 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     check_unknown(c, t, "[filter]",
                   {"model", "gyro_arw_dpsh", "accel_vrw_ugpsHz", "reference_attitude", "reference_attitude_tau_s",
                    "feedback_sigma_ratio", "velocity_rows", "lever_split_unobservable", "midpoint_linearisation",
-                   "cycles_per_step"});
+                   "cycles_per_step", "size_prior_sigma_mm"});
     FilterOptions& f = s.filter;
     if (auto* x = t.get("model")) {
       f.model = get_str(c, "filter.model", *x);
-      if (f.model != "paper" && f.model != "traditional")
-        fail(file, x->source(), "filter.model must be \"paper\" or \"traditional\", not \"" + f.model + "\"");
+      if (f.model != "paper" && f.model != "traditional" && f.model != "paper-size")
+        fail(file, x->source(),
+             "filter.model must be \"paper\", \"traditional\" or \"paper-size\", not \"" + f.model + "\"");
     }
     if (auto* x = t.get("gyro_arw_dpsh")) f.gyro_arw_dpsh = get_num(c, "filter.gyro_arw_dpsh", *x, 1e-8, 10);
     if (auto* x = t.get("accel_vrw_ugpsHz")) f.accel_vrw_ugpsHz = get_num(c, "filter.accel_vrw_ugpsHz", *x, 1e-6, 1e5);
@@ -383,6 +384,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     if (auto* x = t.get("midpoint_linearisation"))
       f.midpoint_linearisation = get_bool(c, "filter.midpoint_linearisation", *x);
     if (auto* x = t.get("cycles_per_step")) f.cycles_per_step = static_cast<int>(get_int(c, "filter.cycles_per_step", *x, 1, 200));
+    if (auto* x = t.get("size_prior_sigma_mm")) f.size_prior_sigma_mm = get_num(c, "filter.size_prior_sigma_mm", *x, 1e-3, 1000);
   }
   validate_scenario(s);
   return s;

@@ -42,7 +42,7 @@ struct CalEstimates {
   ImuParams estimate;                 // total estimates, SI
   double sigma_si[kNumImuParams] = {};
   double t_s = 0.0;                   // time of the last filter cycle
-  std::uint8_t model = 0;             // 0 paper, 1 traditional
+  std::uint8_t model = 0;             // 0 paper, 1 traditional, 2 paper-size
   // lever.outer + lever.inner (the combination the data determine) and its sigma, m
   Vec3 lever_sum_m = Vec3::Zero(), lever_sum_sigma_m = Vec3::Zero();
   double path_s = 0.0;                // rotation-path time with the filter
@@ -63,6 +63,12 @@ class CalibrationPlugin {
   virtual void on_cycle(const CalCycle& cycle) = 0;
   virtual bool take_nav_correction(NavCorrection* out) = 0;
   virtual bool take_params(ImuParams* out) = 0;
+  // Right after a take_params() that returned true: size-effect estimates (m, calib::SizeParam
+  // order, docs/calibration-model.md section 9) to apply with that set; false: none.
+  virtual bool take_size_effect(VecN<6>* out) {
+    (void)out;
+    return false;
+  }
   // Returns true while work is pending.
   virtual bool background_slice(std::uint32_t budget_us) = 0;
   virtual bool end(bool path_completed, ImuParams* final_params) = 0;

@@ -28,6 +28,11 @@ class Compensation {
   // Returns false (and keeps the previous set) if I + S_g or I + S_a is not invertible
   // (|det| <= 1e-6) or a value is not finite.
   bool set(const ImuParams& p);
+  // Size-effect estimates (m) on top of the current set (set() clears them).
+  void set_size_effect(const calib::SizeVec& s_m) {
+    sc_.set_size_effect(s_m);
+    if (!s_m.isZero(0.0)) identity_ = false;
+  }
   const ImuParams& params() const { return sc_.params(); }
   void reset_history() { sc_.reset_history(); }
   // In place, one sample of length dt_s (> 0; otherwise the sample passes through unchanged).

@@ -222,7 +222,11 @@ void CycleProcessor::selfcal_cycle(const IncrementCycle& cyc, const PathStatus& 
     if (plugin_->take_nav_correction(&corr))
       nav_.correct(corr.phi_n_rad, corr.dv_n_mps, corr.dlat_rad, corr.dlon_rad, corr.dh_m);
     ImuParams p;
-    if (plugin_->take_params(&p)) comp_.set(p);
+    if (plugin_->take_params(&p)) {
+      comp_.set(p);
+      calib::SizeVec sz;
+      if (plugin_->take_size_effect(&sz)) comp_.set_size_effect(sz);
+    }
   }
   mark(Stage::kSelfCal);
   if (path_start_req_ || !(path.finished || path.aborted)) return;

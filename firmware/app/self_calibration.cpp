@@ -169,6 +169,8 @@ void SelfCalibration::on_cycle(const CalCycle& cyc) {
     if (fb.params_changed) {
       params_ = filter_.estimate();
       params_pending_ = true;
+      size_ = filter_.size_estimate();
+      size_pending_ = filter_.config().model == calib::CalibModel::kPaperSize;
     }
   }
 }
@@ -186,6 +188,13 @@ bool SelfCalibration::take_params(ImuParams* out) {
   *out = params_;
   params_pending_ = false;
   ++c_.param_sets;
+  return true;
+}
+
+bool SelfCalibration::take_size_effect(VecN<6>* out) {
+  if (!size_pending_ || out == nullptr) return false;
+  *out = size_;
+  size_pending_ = false;
   return true;
 }
 
@@ -231,7 +240,7 @@ bool SelfCalibration::estimates(CalEstimates* out) const {
   out->estimate = filter_.estimate_total();
   for (int i = 0; i < kNumImuParams; ++i) out->sigma_si[i] = filter_.param_sigma(i);
   out->t_s = t_last_s_;
-  out->model = filter_.config().model == calib::CalibModel::kTraditional ? 1u : 0u;
+  out->model = static_cast<std::uint8_t>(filter_.config().model);
   lever_sum(&out->lever_sum_m, &out->lever_sum_sigma_m);
   out->path_s = t_last_s_ - t_begin_s_;
   const calib::CalibDiagnostics& d = filter_.diagnostics();

@@ -98,6 +98,7 @@ class SelfCalibration final : public CalibrationPlugin {
   void on_cycle(const CalCycle& cycle) override;
   bool take_nav_correction(NavCorrection* out) override;
   bool take_params(ImuParams* out) override;
+  bool take_size_effect(VecN<6>* out) override;
   bool background_slice(std::uint32_t budget_us) override;
   bool end(bool path_completed, ImuParams* final_params) override;
   bool estimates(CalEstimates* out) const override;
@@ -123,7 +124,8 @@ class SelfCalibration final : public CalibrationPlugin {
   bool configured_ = false, active_ = false, finished_ = false;
   bool calibrated_start_ = false, use_reference_ = false;
   double t_begin_s_ = 0.0, t_last_s_ = 0.0;
-  bool nav_pending_ = false, params_pending_ = false;
+  bool nav_pending_ = false, params_pending_ = false, size_pending_ = false;
+  calib::SizeVec size_ = calib::SizeVec::Zero();
   NavCorrection corr_;
   ImuParams params_;
   SelfCalCounters c_;

@@ -60,13 +60,18 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
   for (int s = 0; s < kNumStates; ++s) active_[s] = true;
   if (cfg_.model == CalibModel::kTraditional)
     for (int s = kAkwx; s <= kAkwz; ++s) active_[s] = false;
+  for (int k = 0; k < kNumSizeParams; ++k) {
+    sigma0_[kSizeBase + k] = std::fabs(cfg_.size_prior_sigma_m);
+    if (cfg_.model != CalibModel::kPaperSize) active_[kSizeBase + k] = false;
+  }
+  size_est_.setZero();
   sigma0_[kPhiE] = sigma0_[kPhiN] = cfg_.init_tilt_sigma_rad;
   sigma0_[kPhiU] = cfg_.init_heading_sigma_rad;
   for (int s = kDvE; s <= kDvU; ++s) sigma0_[s] = cfg_.init_vel_sigma_mps;
   sigma0_[kDLat] = cfg_.init_pos_sigma_m / RMh;
   sigma0_[kDLon] = cfg_.init_pos_sigma_m / (RNh * cL);
   sigma0_[kDHgt] = cfg_.init_pos_sigma_m;
-  for (int i = 0; i < kNumCalStates; ++i)
+  for (int i = 0; i < kNumImuParams; ++i)
     sigma0_[state_of_imu_param(i)] = std::fabs(imu_param_si(cfg_.prior_sigma, i));
   // A zero prior sigma fixes a parameter at its initial value: the state is inactive.
   for (int s = kCalBase; s < kNumStates; ++s)
@@ -120,12 +125,13 @@ void CalibrationFilter::update_linearisation_point() {
   if (!any) return;
   CompensationMatrices mid;
   make_compensation_matrices(with_unfed_residuals(0.5), &mid);
+  set_size_effect(m_.size_m, &mid);
   if (mid.valid) m_lin_ = mid;
 }
 
 ImuParams CalibrationFilter::with_unfed_residuals(double fraction) const {
   ImuParams e = est_;
-  for (int i = 0; i < kNumCalStates; ++i) {
+  for (int i = 0; i < kNumImuParams; ++i) {
     const int s = state_of_imu_param(i);
     if (active_[s] && !fed_[s]) imu_param_si(e, i) += fraction * x_(s);
   }
@@ -134,6 +140,21 @@ ImuParams CalibrationFilter::with_unfed_residuals(double fraction) const {
 }
 
 ImuParams CalibrationFilter::estimate_total() const { return with_unfed_residuals(1.0); }
+
+SizeVec CalibrationFilter::size_estimate_total() const {
+  SizeVec s = size_est_;
+  for (int k = 0; k < kNumSizeParams; ++k)
+    if (active_[kSizeBase + k] && !fed_[kSizeBase + k]) s(k) += x_(kSizeBase + k);
+  return s;
+}
+
+double CalibrationFilter::size_sigma(int k) const {
+  if (k < 0 || k >= kNumSizeParams) return 0.0;
+  const int s = kSizeBase + k;
+  if (!active_[s]) return sigma0_[s];
+  const double v = P_(s, s);
+  return v > 0.0 ? std::sqrt(v) : 0.0;
+}
 
 bool CalibrationFilter::feedback_due(int s) {
   if (fed_[s]) return true;
@@ -486,10 +507,17 @@ void CalibrationFilter::finish_isr() {
   fb_.dlon_rad = xn_now(kDLon);
   fb_.dh_m = xn_now(kDHgt);
   bool any = false;
-  for (int i = 0; i < kNumCalStates; ++i) {
+  for (int i = 0; i < kNumImuParams; ++i) {
     const int s = state_of_imu_param(i);
     if (active_[s] && fed_c_[s - kCalBase] && x_(s) != 0.0) {
       imu_param_si(est_, i) += x_(s);
+      any = true;
+    }
+  }
+  for (int k = 0; k < kNumSizeParams; ++k) {
+    const int s = kSizeBase + k;
+    if (active_[s] && fed_c_[s - kCalBase] && x_(s) != 0.0) {
+      size_est_(k) += x_(s);
       any = true;
     }
   }
@@ -501,6 +529,7 @@ void CalibrationFilter::finish_isr() {
     // Keep S_g lower triangular (the upper entries are not states).
     est_.S_g(0, 1) = est_.S_g(0, 2) = est_.S_g(1, 2) = 0.0;
     make_compensation_matrices(est_, &m_);
+    set_size_effect(size_est_, &m_);
   }
   fb_.params_changed = any;
   update_linearisation_point();
@@ -550,6 +579,11 @@ bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementP
   }
   NavRows F;
   nav_error_rows(pt, m_lin_, &F);
+  if (cfg_.model == CalibModel::kPaperSize) {
+    SizeRows Fs;
+    size_effect_rows(pt, &Fs);
+    F.block<kNumNavStates, kNumSizeParams>(0, kSizeBase) = Fs;
+  }
   const PhiA Fnn = F.block<kNumNavStates, kNumNavStates>(0, 0);
   const PhiB Fnc = F.block<kNumNavStates, kNumCalStates>(0, kCalBase);
   const PhiB B_new = B_acc_ + T_s * (Fnn * B_acc_ + Fnc);

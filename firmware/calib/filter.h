@@ -43,6 +43,7 @@ namespace calib {
 enum class CalibModel : uint8_t {
   kPaper = 0,        // all 43 states
   kTraditional = 1,  // the reference method: no angular-rate coupling states (Kw fixed at prior)
+  kPaperSize = 2,    // the 43 states plus the six size-effect states (docs/calibration-model.md 9)
 };
 
 using StateVec = VecN<kNumStates>;
@@ -57,6 +58,7 @@ struct CalibConfig {
   bool time_sliced = true;
   bool dense_propagation = false;  // reference dense 43x43 Phi P Phi^T (tests, benchmarks)
   ImuParams prior_sigma;           // 1-sigma of the initial estimates, SI, per parameter
+  double size_prior_sigma_m = 0.05;  // 1-sigma of the six size-effect parameters (kPaperSize), m
   double init_tilt_sigma_rad = 1e-3;
   double init_heading_sigma_rad = 1e-2;
   double init_vel_sigma_mps = 1e-3;
@@ -181,6 +183,11 @@ class CalibrationFilter {
   const NavFeedback& feedback() const { return fb_; }
   // Estimates applied to the compensation (the fed-back part).
   const ImuParams& estimate() const { return est_; }
+  // Size-effect estimates (m, calib::SizeParam order; zero unless kPaperSize): applied, and with
+  // the residuals not yet fed back; 1-sigma of parameter k (its prior sigma when inactive).
+  const SizeVec& size_estimate() const { return size_est_; }
+  SizeVec size_estimate_total() const;
+  double size_sigma(int k) const;
   // Best current estimates: estimate() plus the residuals not yet fed back (report these).
   ImuParams estimate_total() const;
   const CompensationMatrices& matrices() const { return m_; }
@@ -242,6 +249,7 @@ class CalibrationFilter {
   CalibConfig cfg_{};
   BaseSite site_{};
   ImuParams est_{};
+  SizeVec size_est_ = SizeVec::Zero();
   ImuParams prior_{};
   CompensationMatrices m_{};
   CompensationMatrices m_lin_{};  // F/H linearisation point (midpoint_linearisation)

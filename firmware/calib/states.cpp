@@ -1,11 +1,13 @@
 #include "calib/states.h"
 
+#include "common/imu_params.h"
+
 namespace rins {
 namespace calib {
 namespace {
 
 // State of each ImuParams index 0..33 (common/imu_params.h order).
-constexpr int kStateOfParam[kNumCalStates] = {
+constexpr int kStateOfParam[kNumImuParams] = {
     kGbx,  kGby,  kGbz,                       // gyro.bias.x/y/z
     kGk11, kGk22, kGk33,                      // gyro.scale.x/y/z
     kGk21, kGk31, kGk32,                      // gyro.misalign.yx/zx/zy
@@ -27,17 +29,18 @@ constexpr const char* kNames[kNumStates] = {
     "accel.k23", "accel.k33", "accel.bias.x", "accel.bias.y", "accel.bias.z",
     "accel.quad.x", "accel.quad.y", "accel.quad.z", "accel.kw.x", "accel.kw.y", "accel.kw.z",
     "lever.outer.x", "lever.outer.y", "lever.outer.z", "lever.inner.x", "lever.inner.y",
-    "lever.inner.z", "timing.accel_lag"};
+    "lever.inner.z", "timing.accel_lag", "size.xy", "size.xz", "size.yx", "size.yz", "size.zx",
+    "size.zy"};
 
 }  // namespace
 
 int state_of_imu_param(int i) {
-  if (i < 0 || i >= kNumCalStates) return -1;
+  if (i < 0 || i >= kNumImuParams) return -1;
   return kStateOfParam[i];
 }
 
 int imu_param_of_state(int s) {
-  for (int i = 0; i < kNumCalStates; ++i)
+  for (int i = 0; i < kNumImuParams; ++i)
     if (kStateOfParam[i] == s) return i;
   return -1;
 }

@@ -1,4 +1,4 @@
-// State vector of the 43-state self-calibration filter (paper eq. (18)-(19)), in the paper's order,
+// State vector of the self-calibration filter (43 states of the paper + 6 size-effect states) (paper eq. (18)-(19)), in the paper's order,
 // with named indices, and the map between calibration states and common/imu_params.h.
 //
 // Error sense (docs/calibration-model.md):
@@ -30,14 +30,19 @@ enum StateIndex : int {
   kLox = 36, kLoy = 37, kLoz = 38,      // outer lever arm dl^b
   kRix = 39, kRiy = 40, kRiz = 41,      // inner lever arm dr^b (accel-triad offset, size effect)
   kDta = 42,                            // accel/gyro time asynchrony dt_a
-  kNumStates = 43
+  // size effect of each accelerometer beyond the common point (calib::SizeParam order,
+  // docs/calibration-model.md section 9); active only in CalibModel::kPaperSize
+  kSxy = 43, kSxz = 44, kSyx = 45, kSyz = 46, kSzx = 47, kSzy = 48,
+  kNumStates = 49
 };
 
 constexpr int kNumNavStates = 9;                          // phi, dv, dp
-constexpr int kNumCalStates = kNumStates - kNumNavStates;  // 34
+constexpr int kNumCalStates = kNumStates - kNumNavStates;  // 40
 constexpr int kCalBase = kNumNavStates;
+constexpr int kSizeBase = kSxy;  // first size-effect state (kSizeBase + calib::SizeParam)
 
-// ImuParams index (common/imu_params.h order) of calibration state s (kCalBase <= s < kNumStates).
+// ImuParams index (common/imu_params.h order) of calibration state s (kCalBase <= s < kNumStates),
+// -1 for the size-effect states (not in ImuParams).
 int imu_param_of_state(int s);
 // Calibration state of ImuParams index i (0..33).
 int state_of_imu_param(int i);

@@ -23,7 +23,7 @@ nlohmann::json read_json_file(const std::string& path) {
 ordered_json results_to_json(const link::Results& r) {
   ordered_json j;
   j["schema"] = "rins-calibration/1";
-  j["model"] = r.model == 1 ? "traditional" : "paper";
+  j["model"] = r.model == 1 ? "traditional" : r.model == 2 ? "paper-size" : "paper";
   j["duration_s"] = r.duration_s;
   j["source"] = "board";
   j["cal_state"] = link::cal_state_name(r.cal_state);

@@ -51,7 +51,7 @@ TEST(CalibFilter, LinearMonteCarloIsConsistent) {
     CalibConfig cfg = default_calib_config(2.9e-8, 1.96e-5, 0.0, 0.0);
     cfg.second_order_corr_s = 0.0;  // the truth here is exactly linear
     // Modest priors keep the simulated truth in the linear regime of the model.
-    for (int i = 0; i < kNumCalStates; ++i) imu_param_si(cfg.prior_sigma, i) *= 0.1;
+    for (int i = 0; i < kNumImuParams; ++i) imu_param_si(cfg.prior_sigma, i) *= 0.1;
     ImuParams est;
     BaseSite site;
     site.lat_rad = L;
@@ -104,13 +104,13 @@ TEST(CalibFilter, LinearMonteCarloIsConsistent) {
         x(kDLat) -= fb.dlat_rad;
         x(kDLon) -= fb.dlon_rad;
         x(kDHgt) -= fb.dh_m;
-        for (int i = 0; i < kNumCalStates; ++i)
+        for (int i = 0; i < kNumImuParams; ++i)
           x(state_of_imu_param(i)) -= imu_param_si(f->estimate(), i) - imu_param_si(before, i);
       }
       f->background_slice();
     }
     const ImuParams applied = f->estimate(), total = f->estimate_total();
-    for (int s = kCalBase; s < kNumStates; ++s) {
+    for (int s = kCalBase; s < kSizeBase; ++s) {  // the 43 states (the paper model)
       const int i = imu_param_of_state(s);
       // true residual of the best estimate (applied + not yet fed back)
       const double ne = (x(s) - (imu_param_si(total, i) - imu_param_si(applied, i))) /
@@ -119,7 +119,7 @@ TEST(CalibFilter, LinearMonteCarloIsConsistent) {
     }
   }
   int bad = 0;
-  for (int s = kCalBase; s < kNumStates; ++s) {
+  for (int s = kCalBase; s < kSizeBase; ++s) {  // the 43 states (the paper model)
     const double rms = std::sqrt(sum_ne2[s] / runs);
     std::printf("%-18s rms(err/sigma) %.2f\n", state_name(s), rms);
     if (rms > 2.0 || rms < 0.3) ++bad;  // 12 runs: chi2 spread

@@ -98,10 +98,10 @@ Computed computed_from_error(const Nominal& n, const VecN<kNumStates>& e, bool i
   c.lam = n.lam + e(kDLon);
   c.h = n.h + e(kDHgt);
   ImuParams est = n.p;
-  for (int i = 0; i < kNumCalStates; ++i)
+  for (int i = 0; i < kNumImuParams; ++i)
     imu_param_si(est, i) -= e(state_of_imu_param(i));  // residual = true - estimate
   make_compensation_matrices(est, &c.m);
-  set_size_effect(true_size(n) - ds, &c.m);
+  set_size_effect(true_size(n) - ds - e.segment<kNumSizeParams>(kSizeBase), &c.m);
   Vec3 w_m, wd_m, f_m;
   sensors(n, &w_m, &wd_m, &f_m, indep_rate);
   c.w = compensate_gyro_rate(c.m, w_m);
@@ -161,6 +161,7 @@ MeasVec measurement(const Nominal& n, const VecN<kNumStates>& e, const BaseSite&
 }
 
 double step_of(int s) {
+  if (s >= kSizeBase) return 1e-3;
   if (s <= kPhiU) return 1e-5;
   if (s <= kDvU) return 1e-3;
   if (s <= kDLon) return 1e-7;
@@ -181,7 +182,7 @@ struct Group {
 };
 const Group kCols[] = {{"phi", kPhiE, 3},   {"dv", kDvE, 3},     {"dp", kDLat, 3},
                        {"X_g", kGk11, 9},   {"X_a", kAk11, 18},  {"dl_outer", kLox, 3},
-                       {"dr_inner", kRix, 3}, {"dt_a", kDta, 1}};
+                       {"dr_inner", kRix, 3}, {"dt_a", kDta, 1}, {"size", kSizeBase, kNumSizeParams}};
 
 template <int R>
 void compare_blocks(const MatRC<R, kNumStates>& An, const MatRC<R, kNumStates>& Fd,
@@ -227,6 +228,9 @@ NavRows check_system_fd(const Nominal& n, bool commanded, int min_nonzero_blocks
   const ErrorModelPoint pt = point_of(n, commanded, c0);
   NavRows F;
   nav_error_rows(pt, c0.m, &F);
+  SizeRows Fs;  // the size-effect columns (CalibModel::kPaperSize)
+  size_effect_rows(pt, &Fs);
+  F.block<kNumNavStates, kNumSizeParams>(0, kSizeBase) = Fs;
   NavRows Fd;
   for (int s = 0; s < kNumStates; ++s) {
     VecN<kNumStates> ep = e0, em = e0;
@@ -281,7 +285,7 @@ MeasMat check_measurement_fd(const Nominal& n, bool error_free_rate, int min_non
 }  // namespace
 
 TEST(CalibModelFD, SystemMatrixMatchesFiniteDifferences) {
-  check_system_fd(Nominal(), false, 13);  // F11 F12 F13 F14 F21 F22 F23 F24 F25 F27 F28 F32 F33
+  check_system_fd(Nominal(), false, 14);  // F11 F12 F13 F14 F21 F22 F23 F24 F25 F27 F28 F32 F33, size
 }
 
 TEST(CalibModelFD, MeasurementMatrixMatchesFiniteDifferences) {
@@ -358,7 +362,7 @@ TEST(CalibModel, ReferenceAttitudeMovesHOnlyNotTheResidual) {
 TEST(CalibModelFD, CommandedRateSystemMatrixMatchesFiniteDifferences) {
   Nominal n;
   n.p.accel_lag_s = 0.3 * units::kMs_s;
-  const NavRows F = check_system_fd(n, true, 13);
+  const NavRows F = check_system_fd(n, true, 14);
   // The Kw .* wdot part of F28 is what the commanded-rate model adds: it must be there.
   const Computed c0 = computed_from_error(n, VecN<kNumStates>::Zero(), true);
   EXPECT_GT(std::fabs(F(kDvE + 1, kDta) - (n.C * n.w.cross(c0.f1))(1)), 1e-3);
@@ -386,10 +390,10 @@ TEST(CalibModelFD, SizeEffectColumnsMatchFiniteDifferences) {
     n.rho[0] = Vec3(0.0, 0.03, -0.01);
     n.rho[1] = Vec3(-0.04, 0.0, 0.05);
     n.rho[2] = Vec3(0.06, -0.025, 0.0);
-    const NavRows F = check_system_fd(n, commanded, 13);
+    const NavRows F = check_system_fd(n, commanded, 14);
     Nominal n0 = n;
     for (Vec3& r : n0.rho) r.setZero();
-    const NavRows F0 = check_system_fd(n0, commanded, 13);
+    const NavRows F0 = check_system_fd(n0, commanded, 14);
     // the coupling the estimated size effect adds to F24 is there (and is what the FD saw)
     const double coupling = (F - F0).block<3, 9>(kDvE, kGk11).cwiseAbs().maxCoeff();
     EXPECT_GT(coupling, 1e-4);

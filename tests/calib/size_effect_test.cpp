@@ -1,6 +1,6 @@
 // Which size-effect parameters a rotation path determines (docs/calibration-model.md section 9): the
-// information the position measurement gathers about the 43 states plus the six size-effect columns
-// of F (size_effect_rows): a Kalman covariance analysis of the linear error model (nav_error_rows,
+// information the position measurement gathers about the 43 states plus the six size-effect states
+// (their columns of F: size_effect_rows): a Kalman covariance analysis of the linear error model (nav_error_rows,
 // measurement_matrix) along the emulator's path kinematics, with the filter's default prior sigmas,
 // white sensor noise and position sigma (no bias instability: a determinability check, not the
 // filter's accuracy). States are scaled by their prior sigmas, so the result is the ratio posterior /
@@ -21,7 +21,7 @@ using namespace rins::calib;
 
 namespace {
 
-constexpr int kN = kNumStates + kNumSizeParams;
+constexpr int kN = kNumStates;  // the 43 states and the six size-effect states
 constexpr double kSizePriorSigma_m = 0.05;
 
 Eigen::VectorXd sigma_ratio(const emu::Scenario& s) {
@@ -43,7 +43,7 @@ Eigen::VectorXd sigma_ratio(const emu::Scenario& s) {
   sig(kDHgt) = cfg.init_pos_sigma_m;
   for (int i = 0; i < kNumImuParams; ++i)
     sig(state_of_imu_param(i)) = imu_param_si(cfg.prior_sigma, i);
-  sig.tail<kNumSizeParams>().setConstant(kSizePriorSigma_m);
+  sig.segment<kNumSizeParams>(kSizeBase).setConstant(kSizePriorSigma_m);
 
   // Kalman covariance at 10 Hz epochs (F at the epoch midpoint, Phi = I + F dt), white accelerometer
   // and gyro noise as process noise, the three position rows as measurements.
@@ -67,7 +67,8 @@ Eigen::VectorXd sigma_ratio(const emu::Scenario& s) {
     nav_error_rows(pt, m, &F);
     SizeRows Fs;
     size_effect_rows(pt, &Fs);
-    Fn << F, Fs;
+    F.block<kNumNavStates, kNumSizeParams>(0, kSizeBase) = Fs;
+    Fn = F;
     for (int r = 0; r < kNumNavStates; ++r) Fn.row(r) *= 1.0 / sig(r);
     Fn = Fn * sig.asDiagonal();
     Phi.setIdentity();
@@ -88,7 +89,7 @@ Eigen::VectorXd sigma_ratio(const emu::Scenario& s) {
     mp.wdot_ib_b_radps2 = wdot(te);
     MeasMat H;
     measurement_matrix(mp, m, &H);
-    Hn << H.bottomRows<3>(), Eigen::MatrixXd::Zero(3, kNumSizeParams);
+    Hn = H.bottomRows<3>();
     Hn = Hn * sig.asDiagonal();
     for (int row = 0; row < 3; ++row) {  // sequential scalar updates
       const Eigen::RowVectorXd h = Hn.row(row);
@@ -115,26 +116,26 @@ TEST(CalibSizeEffect, Table1PathDeterminesAllSixInnerAxisOnlyTwo) {
   s.truth.lever_inner_m = Vec3(0.004, -0.003, 0.0025);
   const Eigen::VectorXd r = sigma_ratio(s);
   double worst_cal = 0.0;
-  for (int st = kCalBase; st < kNumStates; ++st)
+  for (int st = kCalBase; st < kSizeBase; ++st)
     if (st < kLox || st > kRiz) worst_cal = std::max(worst_cal, r(st));
   std::printf("Table 1: worst posterior/prior sigma of the 34 parameters except the lever arms %.2e\n",
               worst_cal);
   for (int k = 0; k < kNumSizeParams; ++k) {
     std::printf("Table 1: size %s posterior sigma %.3g mm (ratio %.2e)\n", kSizeNames[k],
-                r(kNumStates + k) * kSizePriorSigma_m * 1e3, r(kNumStates + k));
-    EXPECT_LT(r(kNumStates + k), 0.01) << kSizeNames[k];
+                r(kSizeBase + k) * kSizePriorSigma_m * 1e3, r(kSizeBase + k));
+    EXPECT_LT(r(kSizeBase + k), 0.01) << kSizeNames[k];
   }
   emu::Scenario z = s;
   for (emu::Stage& st : z.path.stages) st.axis = emu::GimbalAxis::kInner;
   const Eigen::VectorXd rz = sigma_ratio(z);
   for (int k = 0; k < kNumSizeParams; ++k) {
-    std::printf("inner axis only: size %s ratio %.2e\n", kSizeNames[k], rz(kNumStates + k));
+    std::printf("inner axis only: size %s ratio %.2e\n", kSizeNames[k], rz(kSizeBase + k));
     if (k == kSizeXy || k == kSizeYx)
-      EXPECT_LT(rz(kNumStates + k), 0.01) << kSizeNames[k];
+      EXPECT_LT(rz(kSizeBase + k), 0.01) << kSizeNames[k];
     else if (k == kSizeXz || k == kSizeYz)
-      EXPECT_GT(rz(kNumStates + k), 0.9) << kSizeNames[k];
+      EXPECT_GT(rz(kSizeBase + k), 0.9) << kSizeNames[k];
     else  // zx, zy: only the earth rate's body x/y components times the inner rate (~0.1 ug)
-      EXPECT_GT(rz(kNumStates + k), 0.5) << kSizeNames[k];
+      EXPECT_GT(rz(kSizeBase + k), 0.5) << kSizeNames[k];
   }
 }
 

@@ -82,7 +82,9 @@ app::SelfCalConfig make_selfcal_config(const Scenario& s) {
   const double vrw = (o.accel_vrw_ugpsHz > 0.0 ? o.accel_vrw_ugpsHz : s.noise.accel_vrw_ugpsHz) * units::kUgpsHz_mps2;
   c.filter = calib::default_calib_config(arw, vrw, s.noise.gyro_bias_instability_dph * units::kDph_radps,
                                          s.noise.accel_bias_instability_ug * units::kUg_mps2);
-  c.filter.model = o.model == "traditional" ? calib::CalibModel::kTraditional : calib::CalibModel::kPaper;
+  c.filter.model = o.model == "traditional"  ? calib::CalibModel::kTraditional
+                   : o.model == "paper-size" ? calib::CalibModel::kPaperSize
+                                             : calib::CalibModel::kPaper;
   c.filter.reference_attitude_tau_s = o.reference_attitude_tau_s;
   c.filter.feedback_sigma_ratio = o.feedback_sigma_ratio;
   c.filter.use_velocity_measurement = o.velocity_rows;
@@ -91,6 +93,7 @@ app::SelfCalConfig make_selfcal_config(const Scenario& s) {
   c.filter.lever_split_unobservable = o.lever_split_unobservable;
   c.filter.midpoint_linearisation = o.midpoint_linearisation;
   c.filter.cycles_per_step = o.cycles_per_step;
+  c.filter.size_prior_sigma_m = o.size_prior_sigma_mm * units::kMm_m;
   c.force_reference_attitude = o.reference_attitude == "always";
   c.lat_rad = s.site.lat_deg * units::kDeg_rad;
   c.lon_rad = s.site.lon_deg * units::kDeg_rad;

@@ -15,8 +15,12 @@ namespace rins::emu {
 RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcessor& proc) {
   RunResult r;
   const auto& f = sc.filter();  // the firmware's filter, read after the path
-  r.model = f.config().model == calib::CalibModel::kPaper ? "paper" : "traditional";
+  r.model = f.config().model == calib::CalibModel::kTraditional ? "traditional"
+            : f.config().model == calib::CalibModel::kPaperSize  ? "paper-size"
+                                                                 : "paper";
   r.estimate = f.estimate_total();
+  r.size_m = f.size_estimate_total();
+  for (int k = 0; k < calib::kNumSizeParams; ++k) r.size_sigma_m[k] = f.size_sigma(k);
   for (int i = 0; i < kNumImuParams; ++i) r.sigma_si[i] = f.param_sigma(i);
   sc.lever_sum(&r.lever_sum_m, &r.lever_sum_sigma_m);
   r.alignment = app::attitude_sigma(proc.aligned_attitude(), proc.fine_alignment().attitude_covariance());
@@ -92,6 +96,11 @@ nlohmann::json calibration_json(const RunResult& r) {
     ls[std::string("lever.total.") + ax[i]] = {{"value", r.lever_sum_m[i] / units::kMm_m},
                                                {"sigma", r.lever_sum_sigma_m[i] / units::kMm_m},
                                                {"unit", "mm"}};
+  if (r.model == "paper-size")
+    for (int k = 0; k < calib::kNumSizeParams; ++k)
+      ls[std::string("size.") + kSizeParamNames[k]] = {{"value", r.size_m[k] / units::kMm_m},
+                                                       {"sigma", r.size_sigma_m[k] / units::kMm_m},
+                                                       {"unit", "mm"}};
   j["derived"] = ls;
   j["warnings"] = nlohmann::json::array();
   if (r.passes == 1 && !r.calibrated_start) j["warnings"].push_back(kNominalStartWarning);
@@ -128,7 +137,8 @@ nlohmann::json calibration_json(const RunResult& r) {
                    {"velocity_rows", o.velocity_rows},
                    {"lever_split_unobservable", o.lever_split_unobservable},
                    {"midpoint_linearisation", o.midpoint_linearisation},
-                   {"cycles_per_step", o.cycles_per_step}}}};
+                   {"cycles_per_step", o.cycles_per_step},
+                   {"size_prior_sigma_mm", o.size_prior_sigma_mm}}}};
   return j;
 }
 

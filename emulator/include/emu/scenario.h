@@ -85,7 +85,7 @@ struct Board {
 // [filter]: options of the firmware's self-calibration filter (docs/emulator.md "[filter]"). The
 // defaults are the documented model; every value a run used is echoed in calibration.json "filter".
 struct FilterOptions {
-  std::string model = "paper";             // "paper" (43 states) | "traditional" (no Kw states)
+  std::string model = "paper";  // "paper" (43 states) | "traditional" (no Kw) | "paper-size" (+6 size-effect)
   // The filter's white-noise model; < 0: the scenario's [noise] (the emulated sensors' own values).
   double gyro_arw_dpsh = -1.0;             // deg/sqrt(h)
   double accel_vrw_ugpsHz = -1.0;          // ug/sqrt(Hz)
@@ -98,6 +98,7 @@ struct FilterOptions {
   bool lever_split_unobservable = true;    // reset the lever-arm split to its prior after each epoch
   bool midpoint_linearisation = false;     // F/H between the applied and the best estimates
   int cycles_per_step = 20;                // navigation cycles per Kalman epoch (1..200)
+  double size_prior_sigma_mm = 50.0;       // paper-size: 1-sigma of the six size-effect parameters
 };
 
 // [imu]: where each accelerometer sits (docs/emulator.md "[imu]").

@@ -23,6 +23,10 @@ namespace rins::emu {
 // Euler angles and their sigmas: the firmware's own projection (the board link reports the same).
 using AttitudeResult = app::AttitudeSigma;
 
+// Names of the size-effect parameters (calib::SizeParam order): "size.NAME" in calibration.json
+// "derived" and montecarlo.json.
+constexpr const char* kSizeParamNames[6] = {"xy", "xz", "yx", "yz", "zx", "zy"};
+
 // Truth of the biases: the scenario constant plus the mean of the emulated bias instability over
 // the last kBiasTruthWindow_s of the timeline (the bias the sensors had when the calibration ended).
 constexpr double kBiasTruthWindow_s = 100.0;
@@ -42,6 +46,9 @@ struct RunResult {
   double path_s = 0.0;            // rotation-path time with the filter
   // lever.outer + lever.inner (the only combination the data determine), value and sigma (m)
   Vec3 lever_sum_m = Vec3::Zero(), lever_sum_sigma_m = Vec3::Zero();
+  // size-effect parameters (calib::SizeParam order), value and sigma (m): estimated by paper-size,
+  // zero with the prior sigma otherwise
+  calib::SizeVec size_m = calib::SizeVec::Zero(), size_sigma_m = calib::SizeVec::Zero();
   // 1 Hz history of every boot's rotation path, one row per second (the columns of convergence.csv):
   // t_s (boot cycle time), (value, sigma) per parameter and per lever sum x/y/z (report units),
   // pass (boot, 1-based), t_path_s (s since that boot's path start).
