@@ -204,6 +204,8 @@ void validate_scenario(const Scenario& s) {
     if (!std::isfinite(imu_param_si(s.truth, i)) || !std::isfinite(imu_param_si(s.prior, i)))
       bad(std::string("non-finite parameter ") + imu_param_info(i).name);
   if (std::fabs(s.truth.accel_lag_s) > 0.01) bad("truth timing.accel_lag out of range");
+  for (const Vec3& d : s.imu.accel_offset_m)
+    if (!d.allFinite() || d.cwiseAbs().maxCoeff() > 1.0) bad("imu.accel_offsets_m out of range [-1, 1] m");
 }
 
 Scenario parse_scenario(const std::string& text, const std::string& file) {
@@ -217,7 +219,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   Scenario s = default_scenario();
   s.source = file;
   check_unknown(c, root, "the top level",
-                {"schema", "seed", "site", "timeline", "path", "truth", "prior", "noise", "board", "filter"});
+                {"schema", "seed", "site", "timeline", "path", "truth", "prior", "imu", "noise", "board", "filter"});
   const toml::source_region root_src = root.source();
   if (auto* v = root.get("schema")) {
     s.schema = get_str(c, "schema", *v);
@@ -293,6 +295,24 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   if (auto* v = root.get("truth")) read_params(c, get_table(c, "truth", *v), "truth", &s.truth);
   if (auto* v = root.get("prior")) read_params(c, get_table(c, "prior", *v), "prior", &s.prior);
 
+  if (auto* v = root.get("imu")) {
+    const auto& t = get_table(c, "imu", *v);
+    check_unknown(c, t, "[imu]", {"accel_offsets_m"});
+    if (auto* x = t.get("accel_offsets_m")) {
+      const toml::array* rows = x->as_array();
+      if (!rows || rows->size() != 3)
+        fail(file, x->source(), "'imu.accel_offsets_m' must be [[x, y, z], [x, y, z], [x, y, z]] (accel x, y, z)");
+      for (std::size_t i = 0; i < 3; ++i) {
+        const toml::array* r = (*rows)[i].as_array();
+        if (!r || r->size() != 3)
+          fail(file, (*rows)[i].source(), "'imu.accel_offsets_m[" + std::to_string(i) + "]' must be [x, y, z] (m)");
+        for (std::size_t k = 0; k < 3; ++k)
+          s.imu.accel_offset_m[i][static_cast<int>(k)] =
+              get_num(c, "imu.accel_offsets_m[" + std::to_string(i) + "][" + std::to_string(k) + "]", (*r)[k], -1, 1);
+      }
+    }
+  }
+
   if (auto* v = root.get("noise")) {
     std::vector<std::pair<std::string, const toml::node*>> kv;
     std::vector<toml::source_region> ks;
@@ -345,12 +365,13 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     check_unknown(c, t, "[filter]",
                   {"model", "gyro_arw_dpsh", "accel_vrw_ugpsHz", "reference_attitude", "reference_attitude_tau_s",
                    "feedback_sigma_ratio", "velocity_rows", "lever_split_unobservable", "midpoint_linearisation",
-                   "cycles_per_step"});
+                   "cycles_per_step", "size_prior_sigma_mm"});
     FilterOptions& f = s.filter;
     if (auto* x = t.get("model")) {
       f.model = get_str(c, "filter.model", *x);
-      if (f.model != "paper" && f.model != "traditional")
-        fail(file, x->source(), "filter.model must be \"paper\" or \"traditional\", not \"" + f.model + "\"");
+      if (f.model != "paper" && f.model != "traditional" && f.model != "paper-size")
+        fail(file, x->source(),
+             "filter.model must be \"paper\", \"traditional\" or \"paper-size\", not \"" + f.model + "\"");
     }
     if (auto* x = t.get("gyro_arw_dpsh")) f.gyro_arw_dpsh = get_num(c, "filter.gyro_arw_dpsh", *x, 1e-8, 10);
     if (auto* x = t.get("accel_vrw_ugpsHz")) f.accel_vrw_ugpsHz = get_num(c, "filter.accel_vrw_ugpsHz", *x, 1e-6, 1e5);
@@ -369,6 +390,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     if (auto* x = t.get("midpoint_linearisation"))
       f.midpoint_linearisation = get_bool(c, "filter.midpoint_linearisation", *x);
     if (auto* x = t.get("cycles_per_step")) f.cycles_per_step = static_cast<int>(get_int(c, "filter.cycles_per_step", *x, 1, 200));
+    if (auto* x = t.get("size_prior_sigma_mm")) f.size_prior_sigma_mm = get_num(c, "filter.size_prior_sigma_mm", *x, 1e-3, 1000);
   }
   validate_scenario(s);
   return s;
@@ -438,6 +460,14 @@ std::string canonical_text(const Scenario& s) {
     put("board.base_pitch_deg", s.board.base_pitch_deg);
     put("board.base_roll_deg", s.board.base_roll_deg);
   }
+  // Accelerometer offsets: only when not all zero (digests of existing scenarios do not change).
+  if (s.imu.any())
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) {
+        std::snprintf(buf, sizeof buf, "imu.accel_offsets_m[%d][%d]", i, k);
+        const std::string key = buf;
+        put(key.c_str(), s.imu.accel_offset_m[i][k]);
+      }
   return o;
 }
 

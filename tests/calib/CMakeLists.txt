@@ -1,5 +1,5 @@
 rins_add_gtest(calib_test SOURCES model_fd_test.cpp filter_linear_test.cpp robustness_test.cpp reference_attitude_test.cpp
-               convergence_history_test.cpp
+               convergence_history_test.cpp size_effect_test.cpp
                LIBS rins_harness rins_calib rins_nav rins_emulator rins_io)
 # Monte Carlo and end-to-end runs: Release CI pass only.
 rins_add_gtest(calib_slow_test SOURCES filter_linear_mc_test.cpp end_to_end_test.cpp
@@ -28,4 +28,9 @@ if(TARGET rins-emu)
   add_test(NAME calib_far_prior_converges
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/far_prior_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_far_prior_converges PROPERTIES LABELS slow TIMEOUT 300)
+  # Each accelerometer at its own point (Table 2 + 1-6 cm offsets), model paper-size, 30 seeds,
+  # 2 boots: consistent (docs/calibration-results.md section 7). ~15 min on 2 cores.
+  add_test(NAME calib_size_effect_consistency
+           COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/size_effect_consistency_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2-size.toml $d; rc=$?; rm -rf $d; exit $rc")
+  set_tests_properties(calib_size_effect_consistency PROPERTIES LABELS slow TIMEOUT 2400)
 endif()

@@ -95,7 +95,7 @@ struct Board {
 // [filter]: options of the firmware's self-calibration filter (docs/emulator.md "[filter]"). The
 // defaults are the documented model; every value a run used is echoed in calibration.json "filter".
 struct FilterOptions {
-  std::string model = "paper";             // "paper" (43 states) | "traditional" (no Kw states)
+  std::string model = "paper";  // "paper" (43 states) | "traditional" (no Kw) | "paper-size" (+6 size-effect)
   // The filter's white-noise model; < 0: the scenario's [noise] (the emulated sensors' own values).
   double gyro_arw_dpsh = -1.0;             // deg/sqrt(h)
   double accel_vrw_ugpsHz = -1.0;          // ug/sqrt(Hz)
@@ -108,6 +108,17 @@ struct FilterOptions {
   bool lever_split_unobservable = true;    // reset the lever-arm split to its prior after each epoch
   bool midpoint_linearisation = false;     // F/H between the applied and the best estimates
   int cycles_per_step = 20;                // navigation cycles per Kalman epoch (1..200)
+  double size_prior_sigma_mm = 50.0;       // paper-size: 1-sigma of the six size-effect parameters
+};
+
+// [imu]: where each accelerometer sits (docs/emulator.md "[imu]").
+struct ImuLayout {
+  // Offset (m, body frame) of accelerometer x, y, z from the accelerometer-triad centre
+  // (lever_outer + lever_inner); default all zero: every accelerometer at the triad centre.
+  Vec3 accel_offset_m[3] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+  bool any() const {
+    return !accel_offset_m[0].isZero(0.0) || !accel_offset_m[1].isZero(0.0) || !accel_offset_m[2].isZero(0.0);
+  }
 };
 
 struct Scenario {
@@ -118,6 +129,7 @@ struct Scenario {
   Path path;
   ImuParams truth;  // SI, forward sense (common/imu_params.h)
   ImuParams prior;  // SI, the compensation the firmware starts from (not used by the emulator)
+  ImuLayout imu;
   Noise noise;
   Board board;
   FilterOptions filter;
