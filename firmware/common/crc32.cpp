@@ -25,17 +25,40 @@ inline std::uint32_t load32le(const unsigned char* p) {
          (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
 }
 
+// One slicing-by-8 step: c over the 8 bytes of lo (little-endian) and hi.
+inline std::uint32_t step8(const std::uint32_t (&T)[8][256], std::uint32_t c, std::uint32_t lo, std::uint32_t hi) {
+  lo ^= c;
+  return T[7][lo & 0xFFu] ^ T[6][(lo >> 8) & 0xFFu] ^ T[5][(lo >> 16) & 0xFFu] ^ T[4][lo >> 24] ^
+         T[3][hi & 0xFFu] ^ T[2][(hi >> 8) & 0xFFu] ^ T[1][(hi >> 16) & 0xFFu] ^ T[0][hi >> 24];
+}
+
 }  // namespace
+
+std::uint32_t crc32_words16(const std::uint16_t* w, std::size_t n) {
+  const std::uint32_t(&T)[8][256] = kTables.t;
+  std::uint32_t c = 0xFFFFFFFFu;
+  std::size_t i = 0;
+  for (; i + 4u <= n; i += 4u)
+    c = step8(T, c, w[i] | (static_cast<std::uint32_t>(w[i + 1]) << 16),
+              w[i + 2] | (static_cast<std::uint32_t>(w[i + 3]) << 16));
+  if (i + 2u <= n) {  // slicing-by-4 over one word pair
+    c ^= w[i] | (static_cast<std::uint32_t>(w[i + 1]) << 16);
+    c = T[3][c & 0xFFu] ^ T[2][(c >> 8) & 0xFFu] ^ T[1][(c >> 16) & 0xFFu] ^ T[0][c >> 24];
+    i += 2u;
+  }
+  if (i < n) {
+    c = T[0][(c ^ w[i]) & 0xFFu] ^ (c >> 8);
+    c = T[0][(c ^ (w[i] >> 8)) & 0xFFu] ^ (c >> 8);
+  }
+  return c ^ 0xFFFFFFFFu;
+}
 
 std::uint32_t crc32_update(std::uint32_t crc, const void* data, std::size_t len) {
   const unsigned char* p = static_cast<const unsigned char*>(data);
   const std::uint32_t(&T)[8][256] = kTables.t;
   std::uint32_t c = crc ^ 0xFFFFFFFFu;
   while (len >= 8u) {
-    const std::uint32_t lo = c ^ load32le(p);
-    const std::uint32_t hi = load32le(p + 4);
-    c = T[7][lo & 0xFFu] ^ T[6][(lo >> 8) & 0xFFu] ^ T[5][(lo >> 16) & 0xFFu] ^ T[4][lo >> 24] ^
-        T[3][hi & 0xFFu] ^ T[2][(hi >> 8) & 0xFFu] ^ T[1][(hi >> 16) & 0xFFu] ^ T[0][hi >> 24];
+    c = step8(T, c, load32le(p), load32le(p + 4));
     p += 8;
     len -= 8u;
   }

@@ -26,6 +26,8 @@ std::int32_t to_i32(std::uint32_t v) {
 }
 std::uint32_t from_i32(std::int32_t v) { return static_cast<std::uint32_t>(v); }
 
+std::uint32_t w32(const std::uint16_t* w) { return w[0] | (static_cast<std::uint32_t>(w[1]) << 16); }
+
 }  // namespace
 
 void encode_frame(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
@@ -66,6 +68,24 @@ FrameDecode decode_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f) {
   // check word fails too). Report it as torn so the reader can re-read instead of dropping it.
   if (f->seq != f->seq_tail) return FrameDecode::kTorn;
   if (get32(in + 60) != crc32(in, kFrameCheckedBytes)) return FrameDecode::kBadCheck;
+  return FrameDecode::kOk;
+}
+
+FrameDecode decode_frame_words(const std::uint16_t w[kFrameWords], FpgaFrame* f) {
+  f->seq = w[1];
+  for (int i = 0; i < 3; ++i) f->fog_counts[i] = to_i32(w32(w + 2 + 2 * i));
+  for (int i = 0; i < 3; ++i) f->fog_status[i] = w[8 + i];
+  f->flags = w[11];
+  for (int i = 0; i < 3; ++i) f->piga_count[i] = w32(w + 12 + 2 * i);
+  f->enc_outer = w32(w + 18);
+  f->enc_inner = w32(w + 20);
+  f->enc_outer_age_us = w[22];
+  f->enc_inner_age_us = w[23];
+  f->time_us = w32(w + 24);
+  f->seq_tail = w[28];
+  if (w[0] != kFrameSync) return FrameDecode::kBadSync;
+  if (f->seq != f->seq_tail) return FrameDecode::kTorn;
+  if (w32(w + 30) != crc32_words16(w, kFrameCheckedBytes / 2)) return FrameDecode::kBadCheck;
   return FrameDecode::kOk;
 }
 

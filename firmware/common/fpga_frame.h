@@ -60,6 +60,10 @@ enum class FrameDecode : std::uint8_t { kOk, kBadSync, kBadCheck, kTorn };
 void encode_frame(const FpgaFrame& f, std::uint8_t out[kFrameBytes]);
 // Decodes and validates: sync, then seq == seq_tail (torn), then the check word. Fields are filled even on error.
 FrameDecode decode_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f);
+// decode_frame of the frame's 32 little-endian 16-bit words (the EMIF window) without a byte buffer:
+// the same fields and result as decode_frame on the words' bytes.
+constexpr std::size_t kFrameWords = kFrameBytes / 2;
+FrameDecode decode_frame_words(const std::uint16_t in[kFrameWords], FpgaFrame* f);
 // The fields only, no validation (decode_frame's first step; for frames known to be intact).
 void parse_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f);
 

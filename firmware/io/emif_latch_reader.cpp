@@ -56,17 +56,13 @@ bool EmifLatchReader::seen(std::uint16_t seq) const {
 }
 
 EmifLatchReader::ReadResult EmifLatchReader::read_head(FpgaFrame* f) {
-  std::uint8_t bytes[kFrameBytes];
+  static_assert(fpga::kWindowWords == kFrameWords, "the window holds one frame");
   FrameDecode first = FrameDecode::kOk;
   FrameDecode r = FrameDecode::kOk;
   for (int attempt = 0; attempt <= max_rereads_; ++attempt) {
     std::uint16_t words[fpga::kWindowWords];
     emif_.read_words16(fpga::kRegWindow, words, fpga::kWindowWords);
-    for (std::uint16_t w = 0; w < fpga::kWindowWords; ++w) {
-      bytes[2 * w] = static_cast<std::uint8_t>(words[w] & 0xFFu);
-      bytes[2 * w + 1] = static_cast<std::uint8_t>(words[w] >> 8);
-    }
-    r = decode_frame(bytes, f);
+    r = decode_frame_words(words, f);
     if (attempt == 0) first = r;
     if (r == FrameDecode::kOk) break;
   }

@@ -129,6 +129,10 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
         const std::int64_t later = credit ? d[i] * ahead / (gap + 1) : 0;
         credit_pulses_[i] += later;
         const std::int64_t rest = d[i] - later - (run_held_[i] - in_line);
+        if (fill == 0) {  // no missing entry in the line (the usual case): no 64-bit division
+          e.pulses[i] = static_cast<std::int32_t>(rest);
+          continue;
+        }
         const std::int64_t share = rest / parts;  // truncation toward zero; remainder on this sample
         for (int k = 0; k < fill; ++k) line_[(line_head_ + line_len_ - 1 - k) % kRing].pulses[i] = static_cast<std::int32_t>(share);
         e.pulses[i] = static_cast<std::int32_t>(rest - share * fill);

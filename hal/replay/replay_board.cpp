@@ -22,8 +22,11 @@ void ReplayClock::edge() {
 
 std::uint64_t ReplayClock::now64() {
   if (cfg_.stamp == nullptr) return edge_cycles_;
-  const std::uint64_t d = (cfg_.stamp() - edge_stamp_) & cfg_.stamp_mask;
-  return edge_cycles_ + d * cfg_.cycles_per_stamp_num / cfg_.cycles_per_stamp_den;
+  const std::uint32_t d = (cfg_.stamp() - edge_stamp_) & cfg_.stamp_mask;
+  const std::uint32_t num = cfg_.cycles_per_stamp_num;
+  if (num == 0u || d <= 0xFFFFFFFFu / num)  // the product fits 32 bits: the CPU's divide, no 64-bit helper
+    return edge_cycles_ + d * num / cfg_.cycles_per_stamp_den;
+  return edge_cycles_ + static_cast<std::uint64_t>(d) * num / cfg_.cycles_per_stamp_den;
 }
 
 // ---- motion UART ----------------------------------------------------------------------------------
@@ -107,7 +110,7 @@ bool ReplayBoard::next_cycle() {
   if (feed_.ended() && n < kCycleFrames) return false;
   ++edges_;
   FpgaFrame f;
-  if (n > 0 && decode_frame(fifo_.last(), &f) == FrameDecode::kOk)
+  if (n > 0 && decode_frame_words(fifo_.last(), &f) == FrameDecode::kOk)
     motion_.set_state(static_cast<double>(edges_) * kCycleFrames * cfg_.frame_dt_s,
                       encoder_rad(f.enc_outer), encoder_rad(f.enc_inner));
   clock_.edge();

@@ -37,4 +37,18 @@ TEST(Crc32, MatchesBitwiseReferenceAndChains) {
   EXPECT_EQ(rins::crc32_update(rins::crc32(buf, 333), buf + 333, 667), whole);
 }
 
+TEST(Crc32, WordsAreTheirLittleEndianBytes) {
+  std::uint16_t w[500];
+  unsigned char b[1000];
+  std::uint32_t x = 777u;
+  for (int i = 0; i < 500; ++i) {
+    x = x * 1103515245u + 12345u;
+    w[i] = static_cast<std::uint16_t>(x >> 12);
+    b[2 * i] = static_cast<unsigned char>(w[i] & 0xFFu);
+    b[2 * i + 1] = static_cast<unsigned char>(w[i] >> 8);
+  }
+  for (std::size_t n : {0u, 1u, 2u, 3u, 4u, 5u, 6u, 7u, 30u, 31u, 500u})
+    EXPECT_EQ(rins::crc32_words16(w, n), rins::crc32(b, 2 * n)) << n;
+}
+
 }  // namespace

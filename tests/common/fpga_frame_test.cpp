@@ -26,17 +26,7 @@ rins::FpgaFrame sample_frame() {
   return f;
 }
 
-TEST(FpgaFrame, RoundTripAndLayout) {
-  const rins::FpgaFrame f = sample_frame();
-  std::uint8_t b[rins::kFrameBytes];
-  rins::encode_frame(f, b);
-  EXPECT_EQ(b[0], 0x5A);  // sync 0xA55A little-endian
-  EXPECT_EQ(b[1], 0xA5);
-  EXPECT_EQ(b[2], 0xFE);  // seq low byte
-  EXPECT_EQ(b[4], 0x00);  // INT32_MIN = 0x80000000
-  EXPECT_EQ(b[7], 0x80);
-  rins::FpgaFrame g{};
-  ASSERT_EQ(rins::decode_frame(b, &g), rins::FrameDecode::kOk);
+void expect_same_fields(const rins::FpgaFrame& g, const rins::FpgaFrame& f) {
   EXPECT_EQ(g.seq, f.seq);
   for (int i = 0; i < 3; ++i) {
     EXPECT_EQ(g.fog_counts[i], f.fog_counts[i]);
@@ -49,6 +39,21 @@ TEST(FpgaFrame, RoundTripAndLayout) {
   EXPECT_EQ(g.enc_outer_age_us, f.enc_outer_age_us);
   EXPECT_EQ(g.enc_inner_age_us, f.enc_inner_age_us);
   EXPECT_EQ(g.time_us, f.time_us);
+  EXPECT_EQ(g.seq_tail, f.seq_tail);
+}
+
+TEST(FpgaFrame, RoundTripAndLayout) {
+  const rins::FpgaFrame f = sample_frame();
+  std::uint8_t b[rins::kFrameBytes];
+  rins::encode_frame(f, b);
+  EXPECT_EQ(b[0], 0x5A);  // sync 0xA55A little-endian
+  EXPECT_EQ(b[1], 0xA5);
+  EXPECT_EQ(b[2], 0xFE);  // seq low byte
+  EXPECT_EQ(b[4], 0x00);  // INT32_MIN = 0x80000000
+  EXPECT_EQ(b[7], 0x80);
+  rins::FpgaFrame g{};
+  ASSERT_EQ(rins::decode_frame(b, &g), rins::FrameDecode::kOk);
+  expect_same_fields(g, f);
 }
 
 TEST(FpgaFrame, EverySingleBitFlipIsDetected) {
@@ -77,6 +82,27 @@ TEST(FpgaFrame, TornReadIsReportedAsTorn) {
   EXPECT_EQ(rins::decode_frame(mixed, &g), rins::FrameDecode::kTorn);
   mixed[0] = 0;
   EXPECT_EQ(rins::decode_frame(mixed, &g), rins::FrameDecode::kBadSync);
+}
+
+// decode_frame_words on the window's words == decode_frame on the bytes: result and every field.
+void expect_word_decode_as_bytes(const std::uint8_t b[rins::kFrameBytes]) {
+  std::uint16_t w[rins::kFrameWords];
+  for (std::size_t i = 0; i < rins::kFrameWords; ++i) w[i] = static_cast<std::uint16_t>(b[2 * i] | (b[2 * i + 1] << 8));
+  rins::FpgaFrame g{}, h{};
+  ASSERT_EQ(rins::decode_frame_words(w, &h), rins::decode_frame(b, &g));
+  expect_same_fields(h, g);
+}
+
+TEST(FpgaFrame, WordDecodeMatchesByteDecodeOnIntactAndDamagedFrames) {
+  std::uint8_t b[rins::kFrameBytes];
+  rins::encode_frame(sample_frame(), b);
+  expect_word_decode_as_bytes(b);
+  for (std::size_t bit = 0; bit < 8 * rins::kFrameBytes; ++bit) {  // bad sync, torn, bad check
+    std::uint8_t c[rins::kFrameBytes];
+    for (std::size_t i = 0; i < rins::kFrameBytes; ++i) c[i] = b[i];
+    c[bit / 8] = static_cast<std::uint8_t>(c[bit / 8] ^ (1u << (bit % 8)));
+    expect_word_decode_as_bytes(c);
+  }
 }
 
 }  // namespace

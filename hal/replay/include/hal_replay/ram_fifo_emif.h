@@ -26,12 +26,14 @@ class RamFifoEmif final : public hal::FpgaEmif {
       if (drops_ < 0xFFFFu) ++drops_;
       return;
     }
-    std::memcpy(fifo_[(head_ + level_) % kDepth], frame, kFrameBytes);
+    std::uint16_t* w = fifo_[(head_ + level_) % kDepth];
+    for (std::size_t i = 0; i < kFrameWords; ++i)
+      w[i] = static_cast<std::uint16_t>(frame[2 * i] | (frame[2 * i + 1] << 8));  // the window's words
     ++level_;
   }
   int level() const { return level_; }
-  // The frame latched last (valid when level() > 0).
-  const std::uint8_t* last() const { return fifo_[(head_ + level_ + kDepth - 1) % kDepth]; }
+  // The words of the frame latched last (valid when level() > 0).
+  const std::uint16_t* last() const { return fifo_[(head_ + level_ + kDepth - 1) % kDepth]; }
 
   // The read window in one call (the same words as n read16 calls; other addresses word by word).
   void read_words16(std::uint16_t first, std::uint16_t* out, std::uint16_t n) override {
@@ -40,15 +42,16 @@ class RamFifoEmif final : public hal::FpgaEmif {
       for (std::uint16_t i = 0; i < n; ++i) out[i] = read16(static_cast<std::uint16_t>(first + i));
       return;
     }
-    const std::uint8_t* p = fifo_[head_] + 2 * (first - f::kRegWindow);
-    for (std::uint16_t i = 0; i < n; ++i) out[i] = static_cast<std::uint16_t>(p[2 * i] | (p[2 * i + 1] << 8));
+    if (n == f::kWindowWords) {  // the whole window: a constant-size copy the compiler inlines
+      std::memcpy(out, fifo_[head_], sizeof fifo_[0]);
+      return;
+    }
+    std::memcpy(out, fifo_[head_] + (first - f::kRegWindow), n * sizeof(std::uint16_t));
   }
   std::uint16_t read16(std::uint16_t a) override {
     namespace f = hal::fpga;
     if (a >= f::kRegWindow && a < f::kRegWindow + f::kWindowWords) {
-      if (level_ == 0) return 0;
-      const std::uint8_t* p = fifo_[head_] + 2 * (a - f::kRegWindow);
-      return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+      return level_ == 0 ? 0 : fifo_[head_][a - f::kRegWindow];
     }
     switch (a) {
       case f::kRegId: return f::kFpgaId;
@@ -85,7 +88,7 @@ class RamFifoEmif final : public hal::FpgaEmif {
   }
 
  private:
-  std::uint8_t fifo_[kDepth][kFrameBytes] = {};
+  alignas(4) std::uint16_t fifo_[kDepth][kFrameWords] = {};
   int head_ = 0;
   int level_ = 0;
   bool overflow_ = false;
