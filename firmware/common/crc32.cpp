@@ -1,5 +1,7 @@
 #include "common/crc32.h"
 
+#include <cstring>
+
 namespace rins {
 namespace {
 
@@ -32,25 +34,54 @@ inline std::uint32_t step8(const std::uint32_t (&T)[8][256], std::uint32_t c, st
          T[3][hi & 0xFFu] ^ T[2][(hi >> 8) & 0xFFu] ^ T[1][(hi >> 16) & 0xFFu] ^ T[0][hi >> 24];
 }
 
+// w[0] | w[1] << 16: one (unaligned) load where the byte order allows it.
+inline std::uint32_t pair_le(const std::uint16_t* w) {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+  std::uint32_t v;
+  std::memcpy(&v, w, sizeof v);
+  return v;
+#else
+  return w[0] | (static_cast<std::uint32_t>(w[1]) << 16);
+#endif
+}
+
+// One slicing-by-4 step over the 4 bytes of c (the state xor the data).
+inline std::uint32_t step4(const std::uint32_t* t0, const std::uint32_t* t1, const std::uint32_t* t2,
+                           const std::uint32_t* t3, std::uint32_t c) {
+  return t3[c & 0xFFu] ^ t2[(c >> 8) & 0xFFu] ^ t1[(c >> 16) & 0xFFu] ^ t0[c >> 24];
+}
+
+// The odd last word (i == n - 1), byte by byte.
+inline std::uint32_t tail_word(const std::uint32_t* t0, std::uint32_t c, const std::uint16_t* w, std::size_t i,
+                               std::size_t n) {
+  if (i >= n) return c;
+  c = t0[(c ^ w[i]) & 0xFFu] ^ (c >> 8);
+  return t0[(c ^ (w[i] >> 8)) & 0xFFu] ^ (c >> 8);
+}
+
 }  // namespace
 
-std::uint32_t crc32_words16(const std::uint16_t* w, std::size_t n) {
-  const std::uint32_t(&T)[8][256] = kTables.t;
+std::uint32_t crc32_words16_slice4(const std::uint16_t* w, std::size_t n) {
+  const std::uint32_t* t0 = kTables.t[0];
+  const std::uint32_t* t1 = kTables.t[1];
+  const std::uint32_t* t2 = kTables.t[2];
+  const std::uint32_t* t3 = kTables.t[3];
   std::uint32_t c = 0xFFFFFFFFu;
   std::size_t i = 0;
-  for (; i + 4u <= n; i += 4u)
-    c = step8(T, c, w[i] | (static_cast<std::uint32_t>(w[i + 1]) << 16),
-              w[i + 2] | (static_cast<std::uint32_t>(w[i + 3]) << 16));
-  if (i + 2u <= n) {  // slicing-by-4 over one word pair
-    c ^= w[i] | (static_cast<std::uint32_t>(w[i + 1]) << 16);
-    c = T[3][c & 0xFFu] ^ T[2][(c >> 8) & 0xFFu] ^ T[1][(c >> 16) & 0xFFu] ^ T[0][c >> 24];
+  for (; i + 2u <= n; i += 2u) c = step4(t0, t1, t2, t3, c ^ pair_le(w + i));
+  return tail_word(t0, c, w, i, n) ^ 0xFFFFFFFFu;
+}
+
+std::uint32_t crc32_words16_slice8(const std::uint16_t* w, std::size_t n) {
+  std::uint32_t c = 0xFFFFFFFFu;
+  std::size_t i = 0;
+  for (; i + 4u <= n; i += 4u) c = step8(kTables.t, c, pair_le(w + i), pair_le(w + i + 2));
+  if (i + 2u <= n) {  // the last pair
+    const std::uint32_t(&T)[8][256] = kTables.t;
+    c = step4(T[0], T[1], T[2], T[3], c ^ pair_le(w + i));
     i += 2u;
   }
-  if (i < n) {
-    c = T[0][(c ^ w[i]) & 0xFFu] ^ (c >> 8);
-    c = T[0][(c ^ (w[i] >> 8)) & 0xFFu] ^ (c >> 8);
-  }
-  return c ^ 0xFFFFFFFFu;
+  return tail_word(kTables.t[0], c, w, i, n) ^ 0xFFFFFFFFu;
 }
 
 std::uint32_t crc32_update(std::uint32_t crc, const void* data, std::size_t len) {

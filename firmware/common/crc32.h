@@ -12,7 +12,17 @@ namespace rins {
 std::uint32_t crc32_update(std::uint32_t crc, const void* data, std::size_t len);
 inline std::uint32_t crc32(const void* data, std::size_t len) { return crc32_update(0u, data, len); }
 // CRC of the bytes of n 16-bit words sent little-endian (the EMIF window's order): equals crc32() of
-// those bytes on any host. Slicing-by-8 over word pairs, no byte buffer.
-std::uint32_t crc32_words16(const std::uint16_t* words, std::size_t n);
+// those bytes on any host, no byte buffer. Two equal variants: slicing-by-4 with one table pointer
+// each (Thumb-2: a lookup is extract + indexed load + eor; ~14 instructions per word pair) and
+// slicing-by-8 (shorter dependency chain, faster where registers and addressing modes allow: x86-64).
+std::uint32_t crc32_words16_slice4(const std::uint16_t* words, std::size_t n);
+std::uint32_t crc32_words16_slice8(const std::uint16_t* words, std::size_t n);
+inline std::uint32_t crc32_words16(const std::uint16_t* words, std::size_t n) {
+#if defined(__thumb__)
+  return crc32_words16_slice4(words, n);
+#else
+  return crc32_words16_slice8(words, n);
+#endif
+}
 
 }  // namespace rins

@@ -222,7 +222,8 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
     if (missing_run_ < (1 << 30)) ++missing_run_;  // saturates after ~3 days without a frame
   }
   // Push into the delay line; pop the entry that is fog_delay_samples old.
-  line_[(line_head_ + line_len_) % kRing] = e;
+  const int tail = line_head_ + line_len_;  // < 2 kRing: a compare instead of a division
+  line_[tail < kRing ? tail : tail - kRing] = e;
   ++line_len_;
   for (int i = 0; i < 3; ++i) out->fog_counts[i] = fog[i];
   if (line_len_ > cfg_.fog_delay_samples) {
@@ -233,7 +234,7 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
     out->time_us = o.time_us;
     out->seq = o.seq;
     out->flags = static_cast<std::uint16_t>(o.flags | fog_flags);
-    line_head_ = (line_head_ + 1) % kRing;
+    line_head_ = line_head_ + 1 < kRing ? line_head_ + 1 : 0;
     --line_len_;
   } else {
     for (int i = 0; i < 3; ++i) {

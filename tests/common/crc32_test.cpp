@@ -47,8 +47,10 @@ TEST(Crc32, WordsAreTheirLittleEndianBytes) {
     b[2 * i] = static_cast<unsigned char>(w[i] & 0xFFu);
     b[2 * i + 1] = static_cast<unsigned char>(w[i] >> 8);
   }
-  for (std::size_t n : {0u, 1u, 2u, 3u, 4u, 5u, 6u, 7u, 30u, 31u, 500u})
-    EXPECT_EQ(rins::crc32_words16(w, n), rins::crc32(b, 2 * n)) << n;
+  for (std::size_t n : {0u, 1u, 2u, 3u, 4u, 5u, 6u, 7u, 30u, 31u, 500u}) {
+    EXPECT_EQ(rins::crc32_words16_slice4(w, n), rins::crc32(b, 2 * n)) << n;
+    EXPECT_EQ(rins::crc32_words16_slice8(w, n), rins::crc32(b, 2 * n)) << n;
+  }
 }
 
 }  // namespace
