@@ -8,11 +8,12 @@ navigation), reads the image's per-mode, per-stage SysTick figures and converts 
 counts. Fails when
   (a) the worst 200 Hz cycle (ISR + the background pass after it) of any mode exceeds the budget:
       10 % of the 5 ms cycle at 480 MHz = 240,000 cycles, i.e. 160,000 instructions at the assumed
-      1.5 cycles per instruction (docs/timing.md; the figure at CPI 2.0 is printed as well), or
+      1.5 cycles per instruction (docs/timing.md; the figure at CPI 2.0 is printed as well),
+  (c) ingest (the input stage's worst cycle / 20 frames) of any mode exceeds INPUT_BUDGET_PER_FRAME, or
   (b) the worst of any stage in any mode grows by more than 10 % (at least 20 instructions) over
       tests/timing/baseline.json ("mode.stage" keys; modes the run does not reach are not checked).
 
-Usage: check_budget.py GEN ELF WORKDIR BASELINE.json [--expect-fail budget|growth]
+Usage: check_budget.py GEN ELF WORKDIR BASELINE.json [--expect-fail budget|growth|input]
                        [--update-baseline] [--report OUT.json] [--scenario-s S]
 --expect-fail REASON inverts the verdict: exit 0 only if the check fails for that reason (used to
 prove the test catches a deliberately slowed build). --scenario-s shortens the recording (default: the
@@ -41,6 +42,11 @@ BUDGET_INSTRUCTIONS = BUDGET_CYCLES / CPI_ASSUMED                # 160,000
 FIRMWARE_RAM_LIMIT = 128 * 1024  # static RAM of the firmware beside the frame buffers
 # Static objects of the replay image that hold frames, not firmware state (targets/replay/replay.cpp).
 REPLAY_BUFFER_SYMBOLS = ("g_board_mem", "g_rec_work")
+# Ingest (the input stage: EMIF latch reader + front end) per 4 kHz frame, worst cycle / 20, every
+# mode: the current figure with ~15 % margin (issue 17's target is 300; the CRC-32 of each frame alone
+# is ~260 on the M7, docs/timing.md).
+INPUT_BUDGET_PER_FRAME = 1300
+FRAMES_PER_CYCLE = 20
 GROWTH_LIMIT = 1.10
 SCENARIO_S = "92"
 
@@ -103,6 +109,10 @@ def verdict(res, baseline):
             v.append(("budget", "%s: worst 200 Hz cycle %d instructions > budget %d (%d %% of 5 ms at "
                       "480 MHz, CPI %.1f)" % (mode, worst, BUDGET_INSTRUCTIONS, round(100 * BUDGET_FRACTION),
                                               CPI_ASSUMED)))
+        per_frame = r["input"]["worst_instructions"] / FRAMES_PER_CYCLE
+        if per_frame > INPUT_BUDGET_PER_FRAME:
+            v.append(("input", "%s: ingest %.0f instructions per frame (worst input stage / %d) > %d" %
+                      (mode, per_frame, FRAMES_PER_CYCLE, INPUT_BUDGET_PER_FRAME)))
     for key, b in baseline.get("worst_instructions", {}).items():
         mode, _, name = key.partition(".")
         m = res["modes"].get(mode, {}).get(name, {}).get("worst_instructions")
@@ -142,6 +152,9 @@ def main(argv):
         w = r["cycle"]["worst_instructions"]
         print("  worst cycle in %-8s %7d instructions (cycle %d) = %5.1f %% of the budget; mean %d" %
               (mode, w, r["cycle"]["worst_at"], 100.0 * w / BUDGET_INSTRUCTIONS, r["cycle"]["mean_instructions"]))
+    print("  ingest per frame (worst input stage / %d): %s; budget %d" %
+          (FRAMES_PER_CYCLE, ", ".join("%s %.0f" % (m, r["input"]["worst_instructions"] / FRAMES_PER_CYCLE)
+                                       for m, r in res["modes"].items()), INPUT_BUDGET_PER_FRAME))
     worst = res["worst_cycle_instructions"]
     print("  worst cycle %d instructions = %.1f %% of the %d-instruction budget; at 480 MHz "
           "%.1f us = %.1f %% of 5 ms with CPI %.1f (%.1f %% with CPI %.1f); stack peak %d bytes" %
