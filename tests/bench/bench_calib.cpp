@@ -6,11 +6,14 @@
 //  - one epoch's measurement update: 3 sequential scalar Joseph updates (position rows, the
 //    default) and 6 (with the velocity rows, the target replay's configuration);
 //  - one navigation cycle of the filter's ISR part (F rows + Phi accumulation);
+//  - the same split per epoch (20 cycles, one background pass each, manual time): Arg 0 times the
+//    ISR part (us per cycle), Arg 1 the background passes (us per piece of the epoch's work);
 //  - the whole default calibration in-process through the emulation harness (what rins-emu
 //    calibrate runs): 2100 s of 4 kHz frames -> emulated board -> app::Firmware (EMIF reader, front
 //    end, compensation, alignment, strapdown, the 43-state filter) (scenarios/paper-table2.toml), one core.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cmath>
 
 #include <memory>
@@ -145,24 +148,54 @@ void BM_EpochUpdate(benchmark::State& st) {
 }
 BENCHMARK(BM_EpochUpdate)->Arg(3)->Arg(0);
 
-void BM_FilterCycleIsr(benchmark::State& st) {
-  auto f = std::make_unique<CalibrationFilter>();
-  CalibConfig cfg = default_calib_config(2.9e-8, 1.96e-5, 1.5e-9, 5e-6);
-  BaseSite site;
-  site.lat_rad = 0.49;
-  f->init(cfg, ImuParams(), site);
+// A default filter on a static base turning about x, with the cycle's kinematics and measurement point.
+struct FilterCycle {
+  std::unique_ptr<CalibrationFilter> f = std::make_unique<CalibrationFilter>();
   ErrorModelPoint pt;
-  pt.lat_rad = 0.49;
-  pt.w_ib_b_radps = Vec3(0.35, 0.0, 0.0);
-  pt.f_b_mps2 = pt.f1_b_mps2 = Vec3(0.0, 0.0, 9.79);
   MeasurementPoint mp;
-  mp.lat_rad = 0.49;
+  FilterCycle() {
+    BaseSite site;
+    site.lat_rad = 0.49;
+    f->init(default_calib_config(2.9e-8, 1.96e-5, 1.5e-9, 5e-6), ImuParams(), site);
+    pt.lat_rad = 0.49;
+    pt.w_ib_b_radps = Vec3(0.35, 0.0, 0.0);
+    pt.f_b_mps2 = pt.f1_b_mps2 = Vec3(0.0, 0.0, 9.79);
+    mp.lat_rad = 0.49;
+  }
+};
+
+void BM_FilterCycleIsr(benchmark::State& st) {
+  FilterCycle c;
+  auto& f = c.f;
+  const ErrorModelPoint& pt = c.pt;
+  const MeasurementPoint& mp = c.mp;
   for (auto _ : st) {
     benchmark::DoNotOptimize(f->on_cycle_isr(pt, mp, 0.005));
     f->background_slice();
   }
 }
 BENCHMARK(BM_FilterCycleIsr);
+
+void BM_FilterIsrAndSlices(benchmark::State& st) {
+  const bool slices = st.range(0) != 0;
+  FilterCycle c;
+  auto& f = c.f;
+  using Clock = std::chrono::steady_clock;
+  for (auto _ : st) {
+    Clock::duration d{};
+    for (int k = 0; k < 20; ++k) {
+      const auto t0 = Clock::now();
+      benchmark::DoNotOptimize(f->on_cycle_isr(c.pt, c.mp, 0.005));
+      const auto t1 = Clock::now();
+      f->background_slice();
+      d += slices ? Clock::now() - t1 : t1 - t0;
+    }
+    st.SetIterationTime(std::chrono::duration<double>(d).count());
+  }
+  st.SetItemsProcessed(st.iterations() * (slices ? f->pieces_per_epoch() : 20));
+  st.counters["pieces_per_epoch"] = f->pieces_per_epoch();
+}
+BENCHMARK(BM_FilterIsrAndSlices)->Arg(0)->Arg(1)->UseManualTime();
 
 void BM_WholeDefaultCalibration(benchmark::State& st) {
   const std::string file = std::string(__FILE__);

@@ -48,6 +48,22 @@ static void BM_GenerateInMemory(benchmark::State& st) {
 }
 BENCHMARK(BM_GenerateInMemory)->Unit(benchmark::kMillisecond)->Iterations(1);
 
+// One frame of synthesis (truth interval, FOG and PIGA models, encoders, encode_frame): time per
+// iteration = ns per frame, from one generator over the paper scenario (static alignment first).
+static void BM_SynthesisFrame(benchmark::State& st) {
+  const Scenario s = paper();
+  GeneratorOptions o;
+  o.fill_truth_state = false;
+  FrameGenerator g(s, 1, o);
+  std::uint8_t b[kFrameBytes];
+  for (auto _ : st) {
+    if (!g.next(b)) st.SkipWithError("scenario ended");
+    benchmark::DoNotOptimize(b[60]);
+  }
+  st.SetItemsProcessed(st.iterations());
+}
+BENCHMARK(BM_SynthesisFrame);
+
 // Frames per second through the recording writer to a file.
 static void BM_GenerateToFile(benchmark::State& st) {
   const Scenario s = paper();

@@ -1,12 +1,15 @@
 // Benchmarks of the firmware front end and the 200 Hz ISR on the host (no emulator overhead: the
 // heap-free FakeBoard of tests/app/fake_board.h stands in for the EMIF window).
-//   BM_FrameIngest   one cycle of 20 frames: EMIF reads (32 words each) + decode/check + sequencing
+//   BM_FrameIngest   one cycle of 20 frames (manual time: the fake FPGA's latching untimed): EMIF reads (32 words each) + decode/check + sequencing
 //                    (EmifLatchReader) + pulse counting + FOG delay line (FrontEnd); items = frames
+//   BM_FrontEnd      the front end alone on the same cycles (manual time: the reader's part untimed)
 //   BM_IsrCycle      one complete ISR in navigation mode without a calibration filter: ingest +
 //                    compensation (non-zero parameters) + strapdown update + loop accounting
 //   BM_Compensation  one sample of the per-sample compensation
 //   BM_PulseCounter  one counter difference
 #include <benchmark/benchmark.h>
+
+#include <chrono>
 
 #include "../app/fake_board.h"
 #include "app/compensation.h"
@@ -27,26 +30,46 @@ static io::FrontEndConfig fe_config() {
   return fc;
 }
 
-static void BM_FrameIngest(benchmark::State& st) {
-  static test::FakeBoard board;
-  io::EmifLatchReader reader(board);
+// The reader and the front end on the fake board's frames.
+struct Ingest {
+  test::FakeBoard board;
+  io::EmifLatchReader reader{board};
   io::FrontEnd fe;
-  fe.configure(fe_config());
   io::Slot slots[io::kSamplesPerCycle];
   io::AlignedCycle cyc;
+  Ingest() { fe.configure(fe_config()); }
+};
+
+static void BM_FrameIngest(benchmark::State& st) {
+  static Ingest in;
   for (auto _ : st) {
-    st.PauseTiming();
-    board.latch_cycle();
-    st.ResumeTiming();
-    reader.poll();
-    const std::uint16_t tf = reader.take_cycle(slots);
-    fe.process(slots, tf, &cyc);
-    benchmark::DoNotOptimize(cyc);
+    in.board.latch_cycle();
+    const auto t0 = std::chrono::steady_clock::now();
+    in.reader.poll();
+    const std::uint16_t tf = in.reader.take_cycle(in.slots);
+    in.fe.process(in.slots, tf, &in.cyc);
+    benchmark::DoNotOptimize(in.cyc);
+    st.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   st.SetItemsProcessed(st.iterations() * io::kSamplesPerCycle);
-  st.counters["missing"] = reader.counters().missing;
+  st.counters["missing"] = in.reader.counters().missing;
 }
-BENCHMARK(BM_FrameIngest);
+BENCHMARK(BM_FrameIngest)->UseManualTime();
+
+static void BM_FrontEnd(benchmark::State& st) {
+  static Ingest in;
+  for (auto _ : st) {
+    in.board.latch_cycle();
+    in.reader.poll();
+    const std::uint16_t tf = in.reader.take_cycle(in.slots);
+    const auto t0 = std::chrono::steady_clock::now();
+    in.fe.process(in.slots, tf, &in.cyc);
+    benchmark::DoNotOptimize(in.cyc);
+    st.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  st.SetItemsProcessed(st.iterations() * io::kSamplesPerCycle);
+}
+BENCHMARK(BM_FrontEnd)->UseManualTime();
 
 static ImuParams table2_params() {
   ImuParams p;
