@@ -97,7 +97,11 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
       if (d[i] > bound || d[i] < -bound) overrange = true;
     }
     const int gap = span - 1;  // frames lost since the last present one
-    if (have_last_ && missing_run_ > gap) {
+    if (gap == 0 && missing_run_ == 0) {
+      // The next frame, none missing (the usual case): the else branch below reduces to this
+      // (nothing in the line to fill, no credit, run_held_ is 0 while missing_run_ is).
+      for (int i = 0; i < 3; ++i) e.pulses[i] = static_cast<std::int32_t>(d[i]);
+    } else if (have_last_ && missing_run_ > gap) {
       // The stream stalled: no counter covers the missing time. Samples the stream ran ahead before
       // (credit) cover the first ones: their pulses replace the held ones (the difference on this
       // sample); the held rates of the rest stay (extrapolated).
