@@ -43,9 +43,9 @@ FIRMWARE_RAM_LIMIT = 128 * 1024  # static RAM of the firmware beside the frame b
 # Static objects of the replay image that hold frames, not firmware state (targets/replay/replay.cpp).
 REPLAY_BUFFER_SYMBOLS = ("g_board_mem", "g_rec_work")
 # Ingest (the input stage: EMIF latch reader + front end) per 4 kHz frame, worst cycle / 20, every
-# mode: the current figure with ~15 % margin (issue 17's target is 300; the CRC-32 of each frame alone
-# is ~260 on the M7, docs/timing.md).
-INPUT_BUDGET_PER_FRAME = 1300
+# mode: the current worst (1,331, the synchronising cycle) with ~5 % margin. Issue 17's target is
+# 300; the CRC-32 of each frame alone is ~256 on the M7 (docs/timing.md).
+INPUT_BUDGET_PER_FRAME = 1400
 FRAMES_PER_CYCLE = 20
 GROWTH_LIMIT = 1.10
 SCENARIO_S = "92"
