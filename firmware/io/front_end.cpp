@@ -97,7 +97,11 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
       if (d[i] > bound || d[i] < -bound) overrange = true;
     }
     const int gap = span - 1;  // frames lost since the last present one
-    if (have_last_ && missing_run_ > gap) {
+    if (gap == 0 && missing_run_ == 0) {
+      // The next frame, none missing (the usual case): the else branch below reduces to this
+      // (nothing in the line to fill, no credit, run_held_ is 0 while missing_run_ is).
+      for (int i = 0; i < 3; ++i) e.pulses[i] = static_cast<std::int32_t>(d[i]);
+    } else if (have_last_ && missing_run_ > gap) {
       // The stream stalled: no counter covers the missing time. Samples the stream ran ahead before
       // (credit) cover the first ones: their pulses replace the held ones (the difference on this
       // sample); the held rates of the rest stay (extrapolated).
@@ -129,6 +133,10 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
         const std::int64_t later = credit ? d[i] * ahead / (gap + 1) : 0;
         credit_pulses_[i] += later;
         const std::int64_t rest = d[i] - later - (run_held_[i] - in_line);
+        if (fill == 0) {  // no missing entry in the line (the usual case): no 64-bit division
+          e.pulses[i] = static_cast<std::int32_t>(rest);
+          continue;
+        }
         const std::int64_t share = rest / parts;  // truncation toward zero; remainder on this sample
         for (int k = 0; k < fill; ++k) line_[(line_head_ + line_len_ - 1 - k) % kRing].pulses[i] = static_cast<std::int32_t>(share);
         e.pulses[i] = static_cast<std::int32_t>(rest - share * fill);
@@ -218,7 +226,8 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
     if (missing_run_ < (1 << 30)) ++missing_run_;  // saturates after ~3 days without a frame
   }
   // Push into the delay line; pop the entry that is fog_delay_samples old.
-  line_[(line_head_ + line_len_) % kRing] = e;
+  const int tail = line_head_ + line_len_;  // < 2 kRing: a compare instead of a division
+  line_[tail < kRing ? tail : tail - kRing] = e;
   ++line_len_;
   for (int i = 0; i < 3; ++i) out->fog_counts[i] = fog[i];
   if (line_len_ > cfg_.fog_delay_samples) {
@@ -229,7 +238,7 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
     out->time_us = o.time_us;
     out->seq = o.seq;
     out->flags = static_cast<std::uint16_t>(o.flags | fog_flags);
-    line_head_ = (line_head_ + 1) % kRing;
+    line_head_ = line_head_ + 1 < kRing ? line_head_ + 1 : 0;
     --line_len_;
   } else {
     for (int i = 0; i < 3; ++i) {
