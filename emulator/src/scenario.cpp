@@ -129,6 +129,14 @@ void check_unknown(const Ctx& c, const toml::table& t, const std::string& sectio
   }
 }
 
+// An array of three numbers, each in [lo, hi].
+void get_vec3(const Ctx& c, const std::string& key, const toml::node& v, double lo, double hi, double out[3]) {
+  if (!v.is_array() || v.as_array()->size() != 3)
+    fail(c.file, v.source(), "'" + key + "' must be an array of 3 numbers (base x, y, z or E, N, U)");
+  for (int k = 0; k < 3; ++k)
+    out[k] = get_num(c, key + "[" + std::to_string(k) + "]", *v.as_array()->get(static_cast<std::size_t>(k)), lo, hi);
+}
+
 double move_duration_s(double angle_rad, double rate_radps, double accel_radps2) {
   const double a = std::fabs(angle_rad);
   if (a == 0.0) return 0.0;
@@ -204,6 +212,16 @@ void validate_scenario(const Scenario& s) {
     if (!std::isfinite(imu_param_si(s.truth, i)) || !std::isfinite(imu_param_si(s.prior, i)))
       bad(std::string("non-finite parameter ") + imu_param_info(i).name);
   if (std::fabs(s.truth.accel_lag_s) > 0.01) bad("truth timing.accel_lag out of range");
+  const BaseMotion& m = s.base_motion;
+  for (int k = 0; k < 3; ++k)
+    if (!in(m.sway_amplitude_deg[k], 0, 5) || !in(m.sway_period_s[k], 0.1, 1000) || !in(m.sway_phase_deg[k], -360, 360) ||
+        !in(m.vibration_amplitude_m[k], 0, 0.1) || !in(m.vibration_period_s[k], 0.01, 1000) ||
+        !in(m.vibration_phase_deg[k], -360, 360))
+      bad("base_motion sway/vibration values out of range");
+  if (!in(m.random_angle_sigma_deg, 0, 1) || !in(m.random_angle_tau_s, 0.01, 1000) ||
+      !in(m.random_displacement_sigma_m, 0, 0.1) || !in(m.random_displacement_tau_s, 0.01, 1000) ||
+      !in(m.random_bandwidth_hz, 0.01, 50))
+    bad("base_motion random values out of range");
 }
 
 Scenario parse_scenario(const std::string& text, const std::string& file) {
@@ -217,7 +235,8 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   Scenario s = default_scenario();
   s.source = file;
   check_unknown(c, root, "the top level",
-                {"schema", "seed", "site", "timeline", "path", "truth", "prior", "noise", "board", "filter"});
+                {"schema", "seed", "site", "timeline", "path", "truth", "prior", "noise", "board", "filter",
+                 "base_motion"});
   const toml::source_region root_src = root.source();
   if (auto* v = root.get("schema")) {
     s.schema = get_str(c, "schema", *v);
@@ -364,6 +383,29 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
       f.midpoint_linearisation = get_bool(c, "filter.midpoint_linearisation", *x);
     if (auto* x = t.get("cycles_per_step")) f.cycles_per_step = static_cast<int>(get_int(c, "filter.cycles_per_step", *x, 1, 200));
   }
+  if (auto* v = root.get("base_motion")) {
+    const auto& t = get_table(c, "base_motion", *v);
+    check_unknown(c, t, "[base_motion]",
+                  {"sway_amplitude_deg", "sway_period_s", "sway_phase_deg", "random_angle_sigma_deg",
+                   "random_angle_tau_s", "vibration_amplitude_m", "vibration_period_s", "vibration_phase_deg",
+                   "random_displacement_sigma_m", "random_displacement_tau_s", "random_bandwidth_hz"});
+    BaseMotion& m = s.base_motion;
+    if (auto* x = t.get("sway_amplitude_deg")) get_vec3(c, "base_motion.sway_amplitude_deg", *x, 0, 5, m.sway_amplitude_deg);
+    if (auto* x = t.get("sway_period_s")) get_vec3(c, "base_motion.sway_period_s", *x, 0.1, 1000, m.sway_period_s);
+    if (auto* x = t.get("sway_phase_deg")) get_vec3(c, "base_motion.sway_phase_deg", *x, -360, 360, m.sway_phase_deg);
+    if (auto* x = t.get("random_angle_sigma_deg"))
+      m.random_angle_sigma_deg = get_num(c, "base_motion.random_angle_sigma_deg", *x, 0, 1);
+    if (auto* x = t.get("random_angle_tau_s")) m.random_angle_tau_s = get_num(c, "base_motion.random_angle_tau_s", *x, 0.01, 1000);
+    if (auto* x = t.get("vibration_amplitude_m"))
+      get_vec3(c, "base_motion.vibration_amplitude_m", *x, 0, 0.1, m.vibration_amplitude_m);
+    if (auto* x = t.get("vibration_period_s")) get_vec3(c, "base_motion.vibration_period_s", *x, 0.01, 1000, m.vibration_period_s);
+    if (auto* x = t.get("vibration_phase_deg")) get_vec3(c, "base_motion.vibration_phase_deg", *x, -360, 360, m.vibration_phase_deg);
+    if (auto* x = t.get("random_displacement_sigma_m"))
+      m.random_displacement_sigma_m = get_num(c, "base_motion.random_displacement_sigma_m", *x, 0, 0.1);
+    if (auto* x = t.get("random_displacement_tau_s"))
+      m.random_displacement_tau_s = get_num(c, "base_motion.random_displacement_tau_s", *x, 0.01, 1000);
+    if (auto* x = t.get("random_bandwidth_hz")) m.random_bandwidth_hz = get_num(c, "base_motion.random_bandwidth_hz", *x, 0.01, 50);
+  }
   validate_scenario(s);
   return s;
 }
@@ -420,6 +462,24 @@ std::string canonical_text(const Scenario& s) {
     put("board.base_heading_deg", s.board.base_heading_deg);
     put("board.base_pitch_deg", s.board.base_pitch_deg);
     put("board.base_roll_deg", s.board.base_roll_deg);
+  }
+  // Base motion: only when present (digests of still-base scenarios do not change).
+  const BaseMotion& m = s.base_motion;
+  if (m.active()) {
+    for (int k = 0; k < 3; ++k) {
+      const std::string ax = std::to_string(k);
+      put(("base_motion.sway_amplitude_deg." + ax).c_str(), m.sway_amplitude_deg[k]);
+      put(("base_motion.sway_period_s." + ax).c_str(), m.sway_period_s[k]);
+      put(("base_motion.sway_phase_deg." + ax).c_str(), m.sway_phase_deg[k]);
+      put(("base_motion.vibration_amplitude_m." + ax).c_str(), m.vibration_amplitude_m[k]);
+      put(("base_motion.vibration_period_s." + ax).c_str(), m.vibration_period_s[k]);
+      put(("base_motion.vibration_phase_deg." + ax).c_str(), m.vibration_phase_deg[k]);
+    }
+    put("base_motion.random_angle_sigma_deg", m.random_angle_sigma_deg);
+    put("base_motion.random_angle_tau_s", m.random_angle_tau_s);
+    put("base_motion.random_displacement_sigma_m", m.random_displacement_sigma_m);
+    put("base_motion.random_displacement_tau_s", m.random_displacement_tau_s);
+    put("base_motion.random_bandwidth_hz", m.random_bandwidth_hz);
   }
   return o;
 }

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "common/units.h"
+#include "emu/sensors.h"
 
 namespace rins::emu {
 namespace {
@@ -79,7 +80,65 @@ inline Mat3 cbn_from(int outer_axis, double co, double so, double ci, double si)
   return Ro * Rz;  // C_b_t = R_outer(theta_o) * Rz(theta_i)
 }
 
+// Sum of sines with its first two derivatives.
+void sines(const std::vector<MotionSine>& v, double t, double* x, double* xd, double* xdd) {
+  *x = *xd = *xdd = 0.0;
+  for (const MotionSine& c : v) {
+    const double a = c.w * t + c.ph, s = std::sin(a), co = std::cos(a);
+    *x += c.amp * s;
+    *xd += c.amp * c.w * co;
+    *xdd -= c.amp * c.w * c.w * s;
+  }
+}
+
+// A first-order Gauss-Markov spectrum (sigma, tau) cut off at bw_hz as K sines: frequencies from the
+// (truncated Lorentzian) spectrum shape, random phases, equal power; variance sigma^2 times the
+// fraction of the spectrum below the cut-off.
+void add_gm_sines(Rng* rng, double sigma, double tau_s, double bw_hz, std::vector<MotionSine>* out) {
+  if (!(sigma > 0.0)) return;
+  const double wmax = 2.0 * units::kPi * bw_hz, frac_angle = std::atan(wmax * tau_s);
+  const double frac = frac_angle / (0.5 * units::kPi);
+  const double amp = sigma * std::sqrt(2.0 * frac / kBaseMotionComponents);
+  for (int k = 0; k < kBaseMotionComponents; ++k) {
+    const double w = std::tan(rng->uniform() * frac_angle) / tau_s;
+    out->push_back({amp, w, 2.0 * units::kPi * rng->uniform()});
+  }
+}
+
+inline Mat3 rot_x(double a) {
+  Mat3 R;
+  R << 1.0, 0.0, 0.0, 0.0, std::cos(a), -std::sin(a), 0.0, std::sin(a), std::cos(a);
+  return R;
+}
+inline Mat3 rot_y(double a) {
+  Mat3 R;
+  R << std::cos(a), 0.0, std::sin(a), 0.0, 1.0, 0.0, -std::sin(a), 0.0, std::cos(a);
+  return R;
+}
+inline Mat3 rot_z(double a) {
+  Mat3 R;
+  R << std::cos(a), -std::sin(a), 0.0, std::sin(a), std::cos(a), 0.0, 0.0, 0.0, 1.0;
+  return R;
+}
+
 }  // namespace
+
+void TruthModel::base_state(double t, BaseState* b) const {
+  double a[3], ad[3], add[3];
+  for (int k = 0; k < 3; ++k) sines(ang_[k], t, &a[k], &ad[k], &add[k]);
+  for (int k = 0; k < 3; ++k) sines(lin_[k], t, &b->p_n(k), &b->v_n(k), &b->a_n(k));
+  // S = Rz(a_z) Rx(a_x) Ry(a_y); S^T dS/dt = [w]x with w = a_z' Ry^T Rx^T e_z + a_x' Ry^T e_x + a_y' e_y.
+  const Mat3 Rx = rot_x(a[0]), Ry = rot_y(a[1]), Rz = rot_z(a[2]);
+  b->S = Rz * Rx * Ry;
+  const Vec3 ex = Vec3::UnitX(), ey = Vec3::UnitY(), ez = Vec3::UnitZ();
+  const Vec3 u = Ry.transpose() * (Rx.transpose() * ez);
+  const Vec3 v = Ry.transpose() * ex;
+  b->w_t = ad[2] * u + ad[0] * v + ad[1] * ey;
+  // d(Ry^T Rx^T)/dt = -a_y' [e_y]x Ry^T Rx^T - a_x' Ry^T [e_x]x Rx^T;  d(Ry^T)/dt = -a_y' [e_y]x Ry^T.
+  const Vec3 du = -ad[1] * ey.cross(u) - ad[0] * (Ry.transpose() * ex.cross(Rx.transpose() * ez));
+  const Vec3 dv = -ad[1] * ey.cross(v);
+  b->wdot_t = add[2] * u + ad[2] * du + add[0] * v + ad[0] * dv + add[1] * ey;
+}
 
 double TruthModel::normal_gravity(double lat_rad, double h_m) {
   const double a = 6378137.0, f = 1.0 / 298.257223563, m = 0.00344978650684;
@@ -106,6 +165,24 @@ TruthModel::TruthModel(const Scenario& s, MotionSource source) : scn_(s), source
     base_level_ = h == 0.0 && p == 0.0 && r == 0.0;
   }
   accel_radps2_ = s.path.accel_dps2 * units::kDeg_rad;
+  const BaseMotion& bm = s.base_motion;
+  moving_base_ = bm.active();
+  if (moving_base_) {
+    for (int k = 0; k < 3; ++k) {
+      if (bm.sway_amplitude_deg[k] > 0.0)
+        ang_[k].push_back({bm.sway_amplitude_deg[k] * units::kDeg_rad, 2.0 * units::kPi / bm.sway_period_s[k],
+                           bm.sway_phase_deg[k] * units::kDeg_rad});
+      if (bm.vibration_amplitude_m[k] > 0.0)
+        lin_[k].push_back({bm.vibration_amplitude_m[k], 2.0 * units::kPi / bm.vibration_period_s[k],
+                           bm.vibration_phase_deg[k] * units::kDeg_rad});
+    }
+    Rng rng(s.seed, 0xBA5Eull);  // its own stream: the sensor noise streams are unchanged
+    for (int k = 0; k < 3; ++k)
+      add_gm_sines(&rng, bm.random_angle_sigma_deg * units::kDeg_rad, bm.random_angle_tau_s, bm.random_bandwidth_hz,
+                   &ang_[k]);
+    for (int k = 0; k < 3; ++k)
+      add_gm_sines(&rng, bm.random_displacement_sigma_m, bm.random_displacement_tau_s, bm.random_bandwidth_hz, &lin_[k]);
+  }
   if (source == MotionSource::kScenarioPath) {
     const double rate = s.path.rate_dps * units::kDeg_rad;
     for (std::size_t k = 0; k < s.path.stages.size(); ++k) {
@@ -219,7 +296,7 @@ void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f) const {
   const Mat3 Cbn = base_level_ ? cbn_from(outer_axis_, co, so, ci, si) : Mat3(C_t_n_ * cbn_from(outer_axis_, co, so, ci, si));
   const Vec3 wie_b = Cbn.transpose() * omega_ie_n_;
   const Vec3 g_b = g_mps2_ * Cbn.row(2).transpose();
-  if (!p.moving) {
+  if (!p.moving && !moving_base_) {
     *w = wie_b;
     *f = g_b;
     return;
@@ -228,6 +305,21 @@ void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f) const {
   const Vec3 u = ao_b * ro;
   const Vec3 wtb = u + Vec3(0.0, 0.0, ri);
   const Vec3 wdot = ao_b * p.ao - ri * Vec3(-u.y(), u.x(), 0.0) + Vec3(0.0, 0.0, p.ai);
+  if (moving_base_) {
+    BaseState bs;
+    base_state(t, &bs);
+    const Mat3 Cbt = cbn_from(outer_axis_, co, so, ci, si);
+    const Mat3 Cbn_m = C_t_n_ * bs.S * Cbt;
+    const Vec3 ws_b = Cbt.transpose() * bs.w_t;
+    const Vec3 wnb = ws_b + wtb;
+    const Vec3 wdot_nb = Cbt.transpose() * bs.wdot_t - wtb.cross(ws_b) + wdot;
+    const Vec3 wie_bm = Cbn_m.transpose() * omega_ie_n_;
+    const Vec3 fn = Vec3(0.0, 0.0, g_mps2_) + bs.a_n + 2.0 * omega_ie_n_.cross(bs.v_n);
+    const Vec3 vrel = wnb.cross(r_b_);
+    *w = wie_bm + wnb;
+    *f = Cbn_m.transpose() * fn + wdot_nb.cross(r_b_) + wnb.cross(vrel) + 2.0 * wie_bm.cross(vrel);
+    return;
+  }
   const Vec3 vrel = wtb.cross(r_b_);
   *w = wie_b + wtb;
   *f = g_b + wdot.cross(r_b_) + wtb.cross(vrel) + 2.0 * wie_b.cross(vrel);
@@ -253,6 +345,16 @@ void TruthModel::eval_state(const Piece& p, double t, TruthState* st) const {
   st->f_b_mps2 = f;
   const Vec3 ao_b = rzT_axis(outer_axis_, ci, si);
   st->omega_tb_b_radps = ao_b * ro + Vec3(0.0, 0.0, ri);
+  if (moving_base_) {
+    BaseState bs;
+    base_state(t, &bs);
+    const Mat3 Cbt = cbn_from(outer_axis_, co, so, ci, si);
+    st->C_b_n = C_t_n_ * bs.S * Cbt;
+    const Vec3 wnb = Cbt.transpose() * bs.w_t + st->omega_tb_b_radps;
+    st->imu_offset_n_m = bs.p_n + st->C_b_n * l_outer_b_;
+    st->imu_velocity_n_mps = bs.v_n + st->C_b_n * wnb.cross(l_outer_b_);
+    return;
+  }
   st->imu_offset_n_m = st->C_b_n * l_outer_b_;
   st->imu_velocity_n_mps = st->C_b_n * st->omega_tb_b_radps.cross(l_outer_b_);
 }
@@ -282,7 +384,7 @@ Increment TruthModel::interval_len(double a_s, double len_s) const {
     const double avail = p->t1 - cur;
     const double seg = avail >= rem ? rem : avail;  // the last part uses the exact remainder
     if (seg > 0.0) {
-      if (!p->moving) {
+      if (!p->moving && !moving_base_) {
         inc.dtheta_rad += seg * p->w_static;
         inc.dv_mps += seg * p->f_static;
         inc.f2_m2ps3 += seg * p->f2_static;
@@ -310,7 +412,13 @@ TruthState TruthModel::state(double t_s) const {
 Mat3 TruthModel::C_b_n(double t_s) const {
   double o, i;
   gimbal_angles(t_s, &o, &i);
-  return C_t_n_ * cbn_from(outer_axis_, std::cos(o), std::sin(o), std::cos(i), std::sin(i));
+  const Mat3 Cbt = cbn_from(outer_axis_, std::cos(o), std::sin(o), std::cos(i), std::sin(i));
+  if (moving_base_) {
+    BaseState bs;
+    base_state(t_s, &bs);
+    return C_t_n_ * bs.S * Cbt;
+  }
+  return C_t_n_ * Cbt;
 }
 
 void TruthModel::gimbal_angles(double t_s, double* outer_rad, double* inner_rad) const {

@@ -304,3 +304,44 @@ TEST(Truth, BaseOrientationFollowsTheEulerConvention) {
   c.board.base_heading_deg = 1.0;
   EXPECT_NE(scenario_digest(b), scenario_digest(c));
 }
+
+// [base_motion]: sway (deterministic + random) and vibration against finite differences of the
+// truth attitude and of the IMU-centre position, during a gimbal move; off means bit-identical.
+TEST(Truth, BaseMotionRateAndSpecificForceMatchFiniteDifferences) {
+  Scenario s = default_scenario();
+  s.truth.lever_outer_m = Vec3(0.030, -0.020, 0.040);  // no inner lever: imu_offset is the triad centre
+  BaseMotion& m = s.base_motion;
+  m.sway_amplitude_deg[0] = 0.8;
+  m.sway_amplitude_deg[1] = 0.5;
+  m.sway_amplitude_deg[2] = 0.3;
+  m.sway_period_s[0] = 5.0;
+  m.sway_period_s[1] = 7.0;
+  m.sway_period_s[2] = 11.0;
+  m.sway_phase_deg[1] = 30.0;
+  m.random_angle_sigma_deg = 0.05;
+  m.vibration_amplitude_m[0] = 2e-4;
+  m.vibration_amplitude_m[2] = 1e-4;
+  m.vibration_period_s[0] = 0.5;
+  m.random_displacement_sigma_m = 1e-4;
+  TruthModel t(s, MotionSource::kCommands);
+  t.command_move(GimbalAxis::kOuter, 100.0 * kDeg_rad, 20.0 * kDeg_rad, 10.0);
+  const double h = 1e-4;
+  for (double tc : {3.3, 10.6, 12.0, 15.3, 41.7}) {
+    const TruthState st = t.state(tc);
+    const Vec3 pm = t.state(tc - h).imu_offset_n_m, p0 = st.imu_offset_n_m, pp = t.state(tc + h).imu_offset_n_m;
+    const Vec3 v = (pp - pm) / (2 * h), acc = (pp - 2 * p0 + pm) / (h * h);
+    EXPECT_LT((st.imu_velocity_n_mps - v).norm(), 2e-8) << tc;  // FD: h^2/6 p''' up to 5 Hz
+    const Vec3 f_n = acc + 2.0 * t.omega_ie_n().cross(v) + Vec3(0, 0, t.gravity_mps2());
+    EXPECT_LT((st.f_b_mps2 - st.C_b_n.transpose() * f_n).norm(), 1e-6) << tc;
+    const Mat3 W = st.C_b_n.transpose() * (t.C_b_n(tc + h) - t.C_b_n(tc - h)) / (2 * h);
+    const Vec3 w_ib = Vec3(W(2, 1), W(0, 2), W(1, 0)) + st.C_b_n.transpose() * t.omega_ie_n();
+    EXPECT_LT((st.omega_ib_b_radps - w_ib).norm(), 1e-8) << tc;
+    EXPECT_GT((st.C_b_n - TruthModel(default_scenario(), MotionSource::kCommands).C_b_n(tc)).norm(), 1e-4);
+  }
+  // Off: the still base's pieces stay closed-form (exact constant increments).
+  const Scenario still = default_scenario();
+  EXPECT_FALSE(still.base_motion.active());
+  const TruthModel ts(still);
+  const Increment inc = ts.interval_len(10.0, 2.5e-4);
+  EXPECT_EQ(inc.dtheta_rad, ts.C_b_n(10.0).transpose() * ts.omega_ie_n() * 2.5e-4);
+}

@@ -100,6 +100,31 @@ struct FilterOptions {
   int cycles_per_step = 20;                // navigation cycles per Kalman epoch (1..200)
 };
 
+// [base_motion]: sway and vibration of the base (docs/emulator.md "[base_motion]"); default none. The
+// sway turns the base about its rotation centre: S(t) = Rz(a_z) Rx(a_x) Ry(a_y) between the nominal
+// base frame ([board] base_*_deg) and the swaying one, a_k = deterministic sine + random part. The
+// vibration displaces the base in ENU. Random parts: first-order Gauss-Markov spectra (sigma, tau)
+// cut off at random_bandwidth_hz, synthesised as kBaseMotionComponents sines per axis from the
+// scenario's seed; everything is analytic in time, so the truth attitude/increments stay exact.
+constexpr int kBaseMotionComponents = 16;
+struct BaseMotion {
+  double sway_amplitude_deg[3] = {0.0, 0.0, 0.0};  // about base x, y, z
+  double sway_period_s[3] = {10.0, 10.0, 10.0};
+  double sway_phase_deg[3] = {0.0, 0.0, 0.0};
+  double random_angle_sigma_deg = 0.0;             // per axis
+  double random_angle_tau_s = 1.0;
+  double vibration_amplitude_m[3] = {0.0, 0.0, 0.0};  // displacement E, N, U
+  double vibration_period_s[3] = {1.0, 1.0, 1.0};
+  double vibration_phase_deg[3] = {0.0, 0.0, 0.0};
+  double random_displacement_sigma_m = 0.0;        // per axis
+  double random_displacement_tau_s = 1.0;
+  double random_bandwidth_hz = 5.0;                // cut-off of both random parts
+  bool active() const {
+    bool a = random_angle_sigma_deg > 0.0 || random_displacement_sigma_m > 0.0;
+    for (int k = 0; k < 3; ++k) a = a || sway_amplitude_deg[k] > 0.0 || vibration_amplitude_m[k] > 0.0;
+    return a;
+  }
+};
 struct Scenario {
   std::string schema = "rins-scenario/1";
   std::uint64_t seed = 1;
@@ -111,6 +136,7 @@ struct Scenario {
   Noise noise;
   Board board;
   FilterOptions filter;
+  BaseMotion base_motion;
   std::string source;  // file it was loaded from ("<default>" for default_scenario())
 
   double path_start_s() const { return timeline.coarse_alignment_s + timeline.fine_alignment_s; }

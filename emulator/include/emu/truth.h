@@ -14,6 +14,11 @@
 //     f_b = C_n_b * (0, 0, g) + wdot x r + w x (w x r) + 2 (C_n_b omega_ie_n) x (w x r),   w = omega_tb_b
 // (gravity gradient and centrifugal change over r, < 1e-9 m/s^2, are neglected; documented).
 //
+// Base motion ([base_motion], off by default): the base frame sways, C_b_n = C_t_n S(t) C_b_t, with
+// the sway rate and acceleration in closed form, and the rotation centre moves by p_n(t) (ENU); then
+//     f_b = C_n_b ((0, 0, g) + a_n + 2 omega_ie_n x v_n) + wdot x r + w x (w x r) + 2 (C_n_b omega_ie_n) x (w x r)
+// with w = omega_nb_b (sway + gimbal). Every piece is then integrated by Gauss-Legendre.
+//
 // Motion sources: by default the scenario path (Table 1) drives the gimbal. With
 // MotionSource::kCommands the gimbal is static at zero until command_move() schedules rotations
 // (hardware-in-the-loop: the firmware's emulated motion controller calls it).
@@ -62,6 +67,11 @@ struct Move {
   double rate_radps = 0.0;  // cruise rate magnitude (> 0)
   double accel_radps2 = 0.0;
   double t_end_s = 0.0;     // computed
+};
+
+// One component of the base motion: amp sin(w t + ph).
+struct MotionSine {
+  double amp, w, ph;
 };
 
 class TruthModel {
@@ -114,6 +124,14 @@ class TruthModel {
   void eval(const Piece& p, double t, Vec3* w, Vec3* f) const;
   void eval_state(const Piece& p, double t, TruthState* st) const;
   void add_gl(const Piece& p, double a, double len, Increment* inc) const;
+  // Base motion at t: sway S (swaying base -> nominal base), its rate and acceleration (swaying base
+  // frame, rad/s, rad/s^2), rotation-centre displacement, velocity and acceleration (ENU).
+  struct BaseState {
+    Mat3 S = Mat3::Identity();
+    Vec3 w_t = Vec3::Zero(), wdot_t = Vec3::Zero();
+    Vec3 p_n = Vec3::Zero(), v_n = Vec3::Zero(), a_n = Vec3::Zero();
+  };
+  void base_state(double t, BaseState* b) const;
 
   Scenario scn_;
   MotionSource source_;
@@ -128,6 +146,8 @@ class TruthModel {
   std::vector<Move> moves_;
   std::vector<Piece> pieces_;
   mutable std::size_t hint_ = 0;
+  bool moving_base_ = false;
+  std::vector<MotionSine> ang_[3], lin_[3];  // sway angles (rad) about base x, y, z; displacement E, N, U (m)
   double commit_s_ = -1e300;
 };
 
