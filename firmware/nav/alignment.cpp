@@ -11,6 +11,39 @@ namespace {
 inline bool finite3(const Vec3& v) {
   return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
 }
+
+// 1 - cos x, x - sin x, x^2/2 - (1 - cos x), x^3/6 - (x - sin x) without cancellation.
+inline double c1(double x) {
+  const double h = std::sin(0.5 * x);
+  return 2.0 * h * h;
+}
+inline double s3(double x) {
+  if (std::fabs(x) > 0.5) return x - std::sin(x);
+  const double x2 = x * x;
+  return x * x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0))));
+}
+inline double c2(double x) {
+  if (std::fabs(x) > 0.5) return 0.5 * x * x - c1(x);
+  const double x2 = x * x;
+  return x2 * x2 / 24.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0 * (1.0 - x2 / 132.0))));
+}
+inline double c3(double x) {
+  if (std::fabs(x) > 0.5) return x * x * x / 6.0 - s3(x);
+  const double x2 = x * x;
+  return x * x2 * x2 / 120.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0 * (1.0 - x2 / 156.0))));
+}
+
+// Orthonormal triad of two non-parallel vectors (a, a x b, a x (a x b)); false when degenerate.
+inline bool triad(const Vec3& a, const Vec3& b, double min_sin, Mat3* M) {
+  const double na = a.norm(), nb = b.norm();
+  const Vec3 c = a.cross(b);
+  const double nc = c.norm();
+  if (!(na > 0.0) || !(nb > 0.0) || !(nc > min_sin * na * nb)) return false;
+  M->col(0) = a / na;
+  M->col(1) = c / nc;
+  M->col(2) = M->col(0).cross(M->col(1));
+  return true;
+}
 }  // namespace
 
 // ------------------------------------------------------------------------------------ coarse
@@ -19,6 +52,10 @@ void CoarseAlignment::reset() {
   dv_acc_mps_.setZero();
   T_acc_s_ = 0.0;
   rejected_ = 0;
+  q_i_b_ = Quat::Identity();
+  v_i_mps_.setZero();
+  s_i_m_.setZero();
+  d_i_ms_.setZero();
 }
 
 void CoarseAlignment::add_cycle(const Vec3& dtheta_sum_rad, const Vec3& dv_sum_mps, double T_s) {
@@ -29,6 +66,13 @@ void CoarseAlignment::add_cycle(const Vec3& dtheta_sum_rad, const Vec3& dv_sum_m
   dtheta_acc_rad_ += dtheta_sum_rad;
   dv_acc_mps_ += dv_sum_mps;
   T_acc_s_ += T_s;
+  // Inertial frame: the cycle's velocity increment with its rotation term at the cycle-start attitude,
+  // then the attitude; s and d by the trapezoid rule (about 250 flops per cycle).
+  const Vec3 v0 = v_i_mps_, s0 = s_i_m_;
+  v_i_mps_ += q_i_b_ * (dv_sum_mps + 0.5 * dtheta_sum_rad.cross(dv_sum_mps));
+  q_i_b_ = normalized(q_i_b_ * quat_from_rotvec(dtheta_sum_rad));
+  s_i_m_ += 0.5 * T_s * (v0 + v_i_mps_);
+  d_i_ms_ += 0.5 * T_s * (s0 + s_i_m_);
 }
 
 Vec3 CoarseAlignment::mean_omega_ib_b_radps() const {
@@ -41,6 +85,36 @@ Vec3 CoarseAlignment::mean_f_b_mps2() const {
 
 CoarseStatus CoarseAlignment::solve(double lat_rad, double h_m, Quat* q_b_n) const {
   if (!(T_acc_s_ > 0.0)) return CoarseStatus::kNoData;
+  return cfg_.method == CoarseMethod::kAnalytic ? solve_analytic(lat_rad, h_m, q_b_n)
+                                                : solve_inertial(lat_rad, h_m, q_b_n);
+}
+
+// The still-base specific force (0, 0, g) of n, seen in the inertial frame n0 (n at the window start)
+// that the Earth turns by a = W t about u = (0, cos L, sin L): f(t) = g [e_U cos a + e_E cos L sin a +
+// u sin L (1 - cos a)]. Integrated once, twice, three times in closed form, these are the models of
+// v, s and d; the double vector (s primary, d) gives C_n0_i, and C_n_b(T) = R_u(-W T) C_n0_i C_i_b(T).
+CoarseStatus CoarseAlignment::solve_inertial(double lat_rad, double h_m, Quat* q_b_n) const {
+  const double g = normal_gravity_mps2(lat_rad, h_m);
+  const double W = wgs84::kOmegaIe_radps, T = T_acc_s_, a = W * T;
+  const double cL = std::cos(lat_rad), sL = std::sin(lat_rad);
+  const Vec3 eU(0.0, 0.0, 1.0), eE(1.0, 0.0, 0.0), u(0.0, cL, sL);
+  const double W2 = W * W, W3 = W2 * W;
+  const Vec3 s_m = g * (eU * (c1(a) / W2) + eE * (cL * s3(a) / W2) + u * (sL * c2(a) / W2));
+  const Vec3 d_m = g * (eU * (s3(a) / W3) + eE * (cL * c2(a) / W3) + u * (sL * c3(a) / W3));
+  if (!finite3(s_i_m_) || !finite3(d_i_ms_)) return CoarseStatus::kDegenerate;
+  if (std::fabs(s_i_m_.norm() / s_m.norm() - 1.0) > cfg_.gravity_tol_rel) return CoarseStatus::kBadGravity;
+  // The pair's angle is about W T cos L / 12; refuse below a tenth of it at |L| = 89.4 deg.
+  const double min_sin = 1e-3 * a / 12.0;
+  Mat3 Mm, Mi;
+  if (!triad(s_m, d_m, min_sin, &Mm) || !triad(s_i_m_, d_i_ms_, min_sin, &Mi)) return CoarseStatus::kDegenerate;
+  const Mat3 C_n0_i = Mm * Mi.transpose();
+  const Mat3 C_n_n0 = Eigen::AngleAxisd(-a, u).toRotationMatrix();
+  const Mat3 C_b_n = C_n_n0 * C_n0_i * q_i_b_.toRotationMatrix();
+  if (q_b_n != nullptr) *q_b_n = normalized(quat_from_dcm(C_b_n));
+  return CoarseStatus::kOk;
+}
+
+CoarseStatus CoarseAlignment::solve_analytic(double lat_rad, double h_m, Quat* q_b_n) const {
   const Vec3 f_b = mean_f_b_mps2();
   const Vec3 w_b = mean_omega_ib_b_radps();
   const double g = normal_gravity_mps2(lat_rad, h_m);

@@ -1,6 +1,8 @@
-// Self-alignment on a static base (docs/nav.md section 4).
-// Coarse: analytic double-vector (gravity + earth rate) attitude from increments averaged over
-//   <= 120 s. Fine: a 12-state Kalman filter with zero-velocity measurements, cycle by cycle, over
+// Self-alignment on a static or swaying base (docs/nav.md section 4).
+// Coarse (default kInertial): attitude integrated in the body-inertial frame, specific force
+//   integrated twice in it, double vector against gravity's apparent rotation in the earth-fixed
+//   inertial frame: insensitive to angular sway and linear vibration. kAnalytic: the double vector
+//   (gravity + earth rate) on averaged increments (a still base only). Fine: a 12-state Kalman filter with zero-velocity measurements, cycle by cycle, over
 //   <= 180 s; gives attitude and its 3x3 phi covariance.
 // Firmware code: fixed-size Eigen only, no heap, bounded loops, C++14.
 #pragma once
@@ -23,9 +25,15 @@ enum class CoarseStatus : uint8_t {
   kDegenerate = 4,      // f and omega (nearly) parallel (at a pole) or non-finite input
 };
 
+enum class CoarseMethod : uint8_t {
+  kInertial = 0,   // inertial-frame method (default; docs/nav.md 4.1)
+  kAnalytic = 1,   // double vector on the window means (still base only)
+};
+
 struct CoarseConfig {
-  double gravity_tol_rel = 1e-3;        // |f| / g - 1 limit
-  double earth_rate_tol_radps = 3e-5;   // | |omega| - W | limit (rad/s); gyro bias + noise margin
+  CoarseMethod method = CoarseMethod::kInertial;
+  double gravity_tol_rel = 1e-3;        // |f| / g - 1 limit (kInertial: |integrated force| / model)
+  double earth_rate_tol_radps = 3e-5;   // kAnalytic: | |omega| - W | limit (rad/s); bias + noise margin
 };
 
 class CoarseAlignment {
@@ -34,16 +42,26 @@ class CoarseAlignment {
   // Add one navigation cycle: sums of its increments and its length T_s (>0). Non-finite or
   // bad input is ignored and counted.
   void add_cycle(const Vec3& dtheta_sum_rad, const Vec3& dv_sum_mps, double T_s);
-  // Attitude from the accumulated means (double-vector: up from gravity, east from omega x f).
+  // Attitude at the end of the accumulated window (config().method).
   CoarseStatus solve(double lat_rad, double h_m, Quat* q_b_n) const;
   double duration_s() const { return T_acc_s_; }
   uint32_t rejected() const { return rejected_; }
   Vec3 mean_omega_ib_b_radps() const;
   Vec3 mean_f_b_mps2() const;
   void set_config(const CoarseConfig& c) { cfg_ = c; }
+  const CoarseConfig& config() const { return cfg_; }
 
  private:
+  CoarseStatus solve_analytic(double lat_rad, double h_m, Quat* q_b_n) const;
+  CoarseStatus solve_inertial(double lat_rad, double h_m, Quat* q_b_n) const;
+
   CoarseConfig cfg_{};
+  // Inertial method: body attitude in the body-inertial frame (body at the window start), the
+  // specific force integrated once (velocity), twice (s) and three times (d) in that frame.
+  Quat q_i_b_ = Quat::Identity();
+  Vec3 v_i_mps_ = Vec3::Zero();
+  Vec3 s_i_m_ = Vec3::Zero();
+  Vec3 d_i_ms_ = Vec3::Zero();
   Vec3 dtheta_acc_rad_ = Vec3::Zero();
   Vec3 dv_acc_mps_ = Vec3::Zero();
   double T_acc_s_ = 0.0;

@@ -85,52 +85,120 @@ Mat3 random_attitude(std::mt19937_64& rng, double tilt_max_rad) {
 }
 }  // namespace
 
+CoarseConfig coarse_cfg(CoarseMethod m) {
+  CoarseConfig c;
+  c.method = m;
+  return c;
+}
+
+// Both methods on 5 s of exact still-base increments. The inertial method's second vector is only
+// W T / 12 = 3e-5 rad from the first after 5 s, so its rounding floor is 10x the analytic one.
 TEST(CoarseAlignment, PerfectSensorsAnyAttitude) {
-  std::mt19937_64 rng(3);
   const EarthState es = earth_state(kLat, kH, Vec3::Zero());
-  for (int i = 0; i < 50; ++i) {
-    const Mat3 C = random_attitude(rng, 1.5);  // up to +-86 deg tilt
-    CoarseAlignment ca;
-    for (int k = 0; k < 1000; ++k) {
-      ca.add_cycle(C.transpose() * es.omega_ie_n_radps * kT, -(C.transpose() * es.g_n_mps2) * kT, kT);
+  for (CoarseMethod m : {CoarseMethod::kAnalytic, CoarseMethod::kInertial}) {
+    std::mt19937_64 rng(3);
+    for (int i = 0; i < 50; ++i) {
+      const Mat3 C = random_attitude(rng, 1.5);  // up to +-86 deg tilt
+      CoarseAlignment ca;
+      ca.set_config(coarse_cfg(m));
+      for (int k = 0; k < 1000; ++k) {
+        ca.add_cycle(C.transpose() * es.omega_ie_n_radps * kT, -(C.transpose() * es.g_n_mps2) * kT, kT);
+      }
+      Quat q;
+      ASSERT_EQ(ca.solve(kLat, kH, &q), CoarseStatus::kOk);
+      EXPECT_LT(attitude_error_phi(q, quat_from_dcm(C)).norm(), m == CoarseMethod::kAnalytic ? 1e-10 : 1e-9) << i;
     }
-    Quat q;
-    ASSERT_EQ(ca.solve(kLat, kH, &q), CoarseStatus::kOk);
-    EXPECT_LT(attitude_error_phi(q, quat_from_dcm(C)).norm(), 1e-10) << i;
   }
 }
 
 TEST(CoarseAlignment, BiasLimitsAndBadInput) {
   // Level, heading 0 (b = n): tilt phi_E = -ba_N/g, phi_N = ba_E/g; heading phi_U = -bg_E/(W cos L)
-  // + tan L * ba_E / g (double-vector with gravity as the primary vector).
+  // + tan L * ba_E / g for both methods (gravity, or its integral, as the primary vector).
   const EarthState es = earth_state(kLat, kH, Vec3::Zero());
   const Vec3 bg(0.01 * units::kDph_radps, 0, 0), ba(30 * units::kUg_mps2, -20 * units::kUg_mps2, 0);
-  CoarseAlignment ca;
-  for (int k = 0; k < 1000; ++k) ca.add_cycle((es.omega_ie_n_radps + bg) * kT, (-es.g_n_mps2 + ba) * kT, kT);
   Quat q;
-  ASSERT_EQ(ca.solve(kLat, kH, &q), CoarseStatus::kOk);
-  const Vec3 phi = attitude_error_phi(q, Quat::Identity());
-  const double g = es.g_mps2, Wc = wgs84::kOmegaIe_radps * std::cos(kLat);
-  EXPECT_NEAR(phi.x(), -ba.y() / g, 1e-3 * std::fabs(ba.y() / g));
-  EXPECT_NEAR(phi.y(), ba.x() / g, 1e-3 * std::fabs(ba.x() / g));
-  const double head_lim = -bg.x() / Wc + std::tan(kLat) * ba.x() / g;
-  EXPECT_NEAR(phi.z(), head_lim, 2e-3 * std::fabs(head_lim));
-  // Bad input.
-  CoarseAlignment empty;
-  EXPECT_EQ(empty.solve(kLat, kH, &q), CoarseStatus::kNoData);
-  CoarseAlignment moving;
-  moving.add_cycle(es.omega_ie_n_radps * kT, Vec3(0, 1.0, 9.8) * kT, kT);
-  EXPECT_EQ(moving.solve(kLat, kH, &q), CoarseStatus::kBadGravity);
-  CoarseAlignment rotating;
+  for (CoarseMethod m : {CoarseMethod::kAnalytic, CoarseMethod::kInertial}) {
+    CoarseAlignment ca;
+    ca.set_config(coarse_cfg(m));
+    for (int k = 0; k < 1000; ++k) ca.add_cycle((es.omega_ie_n_radps + bg) * kT, (-es.g_n_mps2 + ba) * kT, kT);
+    ASSERT_EQ(ca.solve(kLat, kH, &q), CoarseStatus::kOk);
+    const Vec3 phi = attitude_error_phi(q, Quat::Identity());
+    const double g = es.g_mps2, Wc = wgs84::kOmegaIe_radps * std::cos(kLat);
+    EXPECT_NEAR(phi.x(), -ba.y() / g, 1e-3 * std::fabs(ba.y() / g));
+    EXPECT_NEAR(phi.y(), ba.x() / g, 1e-3 * std::fabs(ba.x() / g));
+    const double head_lim = -bg.x() / Wc + std::tan(kLat) * ba.x() / g;
+    EXPECT_NEAR(phi.z(), head_lim, 2e-3 * std::fabs(head_lim));
+    // Bad input.
+    CoarseAlignment empty;
+    empty.set_config(coarse_cfg(m));
+    EXPECT_EQ(empty.solve(kLat, kH, &q), CoarseStatus::kNoData);
+    CoarseAlignment moving;
+    moving.set_config(coarse_cfg(m));
+    moving.add_cycle(es.omega_ie_n_radps * kT, Vec3(0, 1.0, 9.8) * kT, kT);
+    EXPECT_EQ(moving.solve(kLat, kH, &q), CoarseStatus::kBadGravity);
+    CoarseAlignment pole;
+    pole.set_config(coarse_cfg(m));
+    for (int k = 0; k < 1000; ++k)
+      pole.add_cycle(Vec3(0, 0, wgs84::kOmegaIe_radps) * kT, Vec3(0, 0, normal_gravity_mps2(kLat, kH)) * kT, kT);
+    EXPECT_EQ(pole.solve(kLat, kH, &q), CoarseStatus::kDegenerate);
+  }
+  CoarseAlignment rotating;  // the analytic method's earth-rate check
+  rotating.set_config(coarse_cfg(CoarseMethod::kAnalytic));
   rotating.add_cycle(Vec3(0, 0, 0.01) * kT, -es.g_n_mps2 * kT, kT);
   EXPECT_EQ(rotating.solve(kLat, kH, &q), CoarseStatus::kBadEarthRate);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   rotating.add_cycle(Vec3(nan, 0, 0), Vec3::Zero(), kT);
   rotating.add_cycle(Vec3::Zero(), Vec3::Zero(), -1.0);
   EXPECT_EQ(rotating.rejected(), 2u);
-  CoarseAlignment pole;
-  pole.add_cycle(Vec3(0, 0, wgs84::kOmegaIe_radps) * kT, Vec3(0, 0, normal_gravity_mps2(kLat, kH)) * kT, kT);
-  EXPECT_EQ(pole.solve(kLat, kH, &q), CoarseStatus::kDegenerate);
+}
+
+// Swaying base (1/0.7/0.5 deg at 5/7/11 s about x/y/z, IMU at the sway centre), perfect sensors, 120 s:
+// exact per-cycle rotation vectors of the inertial-frame attitude and Gauss-Legendre integrals of the
+// specific force. The analytic method's window means are biased by the sway; the inertial one is not.
+TEST(CoarseAlignment, InertialMethodIgnoresSway) {
+  const EarthState es = earth_state(kLat, kH, Vec3::Zero());
+  const double W = wgs84::kOmegaIe_radps, g = es.g_mps2;
+  const Vec3 u(0.0, std::cos(kLat), std::sin(kLat));
+  Euler e0;
+  e0.heading_rad = 0.7;
+  e0.pitch_rad = 0.01;
+  e0.roll_rad = -0.02;
+  const Mat3 C0 = dcm_from_euler(e0);
+  const double amp[3] = {1.0 * kDeg_rad, 0.7 * kDeg_rad, 0.5 * kDeg_rad}, per[3] = {5.0, 7.0, 11.0};
+  auto C_b_n = [&](double t) {
+    Vec3 th;
+    for (int k = 0; k < 3; ++k) th(k) = amp[k] * std::sin(2.0 * units::kPi * t / per[k] + k);
+    return Mat3(C0 * quat_from_rotvec(th).toRotationMatrix());
+  };
+  auto C_i_b = [&](double t) { return Mat3(Eigen::AngleAxisd(W * t, u).toRotationMatrix() * C_b_n(t)); };
+  const double x3 = std::sqrt(0.6), wq[3] = {5.0 / 18, 8.0 / 18, 5.0 / 18};
+  for (CoarseMethod m : {CoarseMethod::kAnalytic, CoarseMethod::kInertial}) {
+    CoarseAlignment ca;
+    ca.set_config(coarse_cfg(m));
+    const int nc = static_cast<int>(kCoarseS / kT + 0.5);
+    for (int i = 0; i < nc; ++i) {
+      const double a = i * kT, b = (i + 1) * kT;
+      const Vec3 dth = rotvec_from_quat(Quat(C_i_b(a).transpose() * C_i_b(b)));
+      Vec3 dv = Vec3::Zero();
+      for (int k = 0; k < 3; ++k) {
+        const double t = 0.5 * (a + b) + 0.5 * kT * (k - 1) * x3;
+        dv += wq[k] * kT * (C_b_n(t).transpose() * Vec3(0, 0, g));
+      }
+      ca.add_cycle(dth, dv, kT);
+    }
+    Quat q;
+    ASSERT_EQ(ca.solve(kLat, kH, &q), CoarseStatus::kOk);
+    const Vec3 phi = attitude_error_phi(q, quat_from_dcm(C_b_n(nc * kT)));
+    if (m == CoarseMethod::kInertial) {
+      std::printf("inertial coarse on the swaying base: phi %.4f %.4f %.4f arcsec\n", phi.x() / kArcsec_rad,
+                  phi.y() / kArcsec_rad, phi.z() / kArcsec_rad);
+      EXPECT_LT(phi.norm(), 0.5 * kArcsec_rad);  // per-cycle rotation term is first order (0.13 here)
+    } else {
+      std::printf("analytic coarse on the swaying base: phi %.1f %.1f %.1f arcsec\n", phi.x() / kArcsec_rad,
+                  phi.y() / kArcsec_rad, phi.z() / kArcsec_rad);
+      EXPECT_GT(phi.norm(), 60.0 * kArcsec_rad);
+    }
+  }
 }
 
 TEST(FineAlignment, RejectsBadInput) {
