@@ -236,7 +236,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   s.source = file;
   check_unknown(c, root, "the top level",
                 {"schema", "seed", "site", "timeline", "path", "truth", "prior", "noise", "board", "filter",
-                 "base_motion"});
+                 "base_motion", "alignment"});
   const toml::source_region root_src = root.source();
   if (auto* v = root.get("schema")) {
     s.schema = get_str(c, "schema", *v);
@@ -405,6 +405,21 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     if (auto* x = t.get("random_displacement_tau_s"))
       m.random_displacement_tau_s = get_num(c, "base_motion.random_displacement_tau_s", *x, 0.01, 1000);
     if (auto* x = t.get("random_bandwidth_hz")) m.random_bandwidth_hz = get_num(c, "base_motion.random_bandwidth_hz", *x, 0.01, 50);
+  }
+  if (auto* v = root.get("alignment")) {
+    const auto& t = get_table(c, "alignment", *v);
+    check_unknown(c, t, "[alignment]",
+                  {"coarse_method", "zero_velocity_sigma_mps", "gyro_bias_sigma_dph", "accel_bias_sigma_ug"});
+    AlignmentOptions& a = s.alignment;
+    if (auto* x = t.get("coarse_method")) {
+      a.coarse_method = get_str(c, "alignment.coarse_method", *x);
+      if (a.coarse_method != "inertial" && a.coarse_method != "analytic")
+        fail(file, x->source(), "alignment.coarse_method must be \"inertial\" or \"analytic\", not \"" + a.coarse_method + "\"");
+    }
+    if (auto* x = t.get("zero_velocity_sigma_mps"))
+      a.zero_velocity_sigma_mps = get_num(c, "alignment.zero_velocity_sigma_mps", *x, 1e-9, 1);
+    if (auto* x = t.get("gyro_bias_sigma_dph")) a.gyro_bias_sigma_dph = get_num(c, "alignment.gyro_bias_sigma_dph", *x, 1e-6, 100);
+    if (auto* x = t.get("accel_bias_sigma_ug")) a.accel_bias_sigma_ug = get_num(c, "alignment.accel_bias_sigma_ug", *x, 1e-3, 1e5);
   }
   validate_scenario(s);
   return s;

@@ -128,6 +128,9 @@ void CycleProcessor::process(const IncrementCycle& cyc, const PathStatus& path) 
         Quat q;
         if (coarse_.solve(cfg_.lat_rad, cfg_.h_m, &q) == nav::CoarseStatus::kOk) {
           q_aligned_ = q;
+          nav::FineConfig fc = cfg_.fine;  // lever-arm velocity of sway from the current parameters
+          fc.lever_b_m = comp_.params().lever_outer_m + comp_.params().lever_inner_m;
+          fine_.set_config(fc);
           fine_.start(q, cfg_.lat_rad, cfg_.h_m, t_s_);
           fine_end_s_ = coarse_end_s_ + cfg_.fine_s;
           set_mode(Mode::kFineAlign);

@@ -145,6 +145,7 @@ void FineAlignment::start(const Quat& q_b_n, double lat_rad, double h_m, double 
   if (cfg_.decimation > 200) cfg_.decimation = 200;
   q_b_n_ = normalized(q_b_n);
   v_n_mps_.setZero();
+  w_nb_b_radps_.setZero();
   bg_radps_.setZero();
   ba_mps2_.setZero();
   lat_rad_ = lat_rad;
@@ -202,6 +203,7 @@ FineStatus FineAlignment::step(const Vec3& dphi_rad, const Vec3& dv_b_mps, doubl
   const Vec3 dv_b_n = q_b_n_ * dv_b;
   const Vec3 dv_sf_n = dv_b_n - 0.5 * zeta.cross(dv_b_n);
   v_n_mps_ += dv_sf_n + (earth_.g_n_mps2 - 2.0 * earth_.omega_ie_n_radps.cross(v_n_mps_)) * T_s;
+  w_nb_b_radps_ = dphi / T_s - q_b_n_.conjugate() * earth_.omega_ie_n_radps;
   q_b_n_ = normalized(quat_from_rotvec(-zeta) * q_b_n_ * quat_from_rotvec(dphi));
   t_s_ += T_s;
   T_since_kf_s_ += T_s;
@@ -240,13 +242,14 @@ void FineAlignment::kalman_step(double T) {
   // Zero-velocity measurement, three sequential scalar updates (Joseph form).
   FineVec x = FineVec::Zero();
   const double r = cfg_.zero_velocity_sigma_mps * cfg_.zero_velocity_sigma_mps;
+  const Vec3 v_lever_n = q_b_n_ * w_nb_b_radps_.cross(cfg_.lever_b_m);
   for (int j = 0; j < 3; ++j) {
     const int m = I::kDv + j;
     const FineVec Ph = P.col(m);
     const double s = Ph(m) + r;
     if (!(s > 0.0)) continue;
     const FineVec K = Ph / s;
-    const double innov = v_n_mps_(j) - x(m);
+    const double innov = v_n_mps_(j) - v_lever_n(j) - x(m);
     x += K * innov;
     P = P - K * Ph.transpose() - Ph * K.transpose() + (K * s) * K.transpose();
   }

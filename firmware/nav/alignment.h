@@ -75,7 +75,7 @@ class CoarseAlignment {
 //   phi_dot = phi x omega_ie_n - C_b_n (b_g + w_g)
 //   dv_dot  = f_n x phi + C_b_n (b_a + w_a) - 2 omega_ie_n x dv
 //   b_g_dot = 0, b_a_dot = 0
-// Measurement: z = v_computed - 0 = dv + r.
+// Measurement: z = v_computed - C_b_n (omega_nb_b x lever) = dv + r (lever-arm velocity of sway).
 struct FineIdx {
   enum : int { kPhi = 0, kDv = 3, kBg = 6, kBa = 9, kN = 12 };
 };
@@ -87,6 +87,9 @@ struct FineConfig {
   double gyro_arw_rad_per_sqrt_s = 2.908882086657216e-8;   // 1e-4 deg/sqrt(h)
   double accel_vrw_mps_per_sqrt_s = 9.80665e-6;             // 1 ug/sqrt(Hz)
   double zero_velocity_sigma_mps = 1e-5;  // measurement noise (base vibration, quantisation)
+  // Rotation centre -> accelerometer-triad centre (body, m): on a swaying base that point moves by
+  // C_b_n (omega_nb_b x lever); the zero-velocity measurement takes it out.
+  Vec3 lever_b_m = Vec3::Zero();
   // Initial attitude uncertainty. With start_after_coarse (default) the initial phi is modelled
   // as the coarse alignment's error on the same static base: the bias-induced part
   // (tilt = accel bias / g, heading = -east gyro bias / (W cos L) + tan L east accel bias / g) is
@@ -140,6 +143,7 @@ class FineAlignment {
   Vec3 v_n_mps_ = Vec3::Zero();
   Vec3 bg_radps_ = Vec3::Zero();
   Vec3 ba_mps2_ = Vec3::Zero();
+  Vec3 w_nb_b_radps_ = Vec3::Zero();  // last cycle's body rate w.r.t. n (lever-arm velocity)
   double lat_rad_ = 0.0;
   double h_m_ = 0.0;
   EarthState earth_{};

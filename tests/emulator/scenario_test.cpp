@@ -122,3 +122,27 @@ TEST(Scenario, DigestTracksContentNotSeed) {
   c.path.stages[3].angle_rad = -c.path.stages[3].angle_rad;
   EXPECT_NE(scenario_digest(a), scenario_digest(c));
 }
+
+TEST(Scenario, BaseMotionAndAlignmentKeys) {
+  const Scenario s = parse_scenario(kHead + "[base_motion]\nsway_amplitude_deg = [0.5, 0.3, 0.2]\n"
+                                            "sway_period_s = [7, 9, 13]\nrandom_angle_sigma_deg = 0.02\n"
+                                            "[alignment]\ncoarse_method = \"analytic\"\nzero_velocity_sigma_mps = 1e-3\n",
+                                    "t.toml");
+  EXPECT_TRUE(s.base_motion.active());
+  EXPECT_EQ(s.base_motion.sway_period_s[2], 13.0);
+  EXPECT_EQ(s.alignment.coarse_method, "analytic");
+  EXPECT_EQ(s.alignment.zero_velocity_sigma_mps, 1e-3);
+  // The table enters the digest; without it the digest is the still base's.
+  const Scenario still = parse_scenario(kHead, "t.toml");
+  EXPECT_FALSE(still.base_motion.active());
+  EXPECT_NE(scenario_digest(s), scenario_digest(still));
+  EXPECT_EQ(scenario_digest(parse_scenario(kHead + "[base_motion]\n", "t.toml")), scenario_digest(still));
+  std::string m = error_of(kHead + "[base_motion]\nsway_amplitude_deg = [0.5, 0.3]\n");
+  EXPECT_NE(m.find("t.toml:7:22: 'base_motion.sway_amplitude_deg' must be an array of 3 numbers"), std::string::npos) << m;
+  m = error_of(kHead + "[base_motion]\nsway_period_s = [7, 0.01, 13]\n");
+  EXPECT_NE(m.find("'base_motion.sway_period_s[1]' = 0.01 is out of range [0.1, 1000]"), std::string::npos) << m;
+  m = error_of(kHead + "[base_motion]\nsway_amplitud_deg = [1, 1, 1]\n");
+  EXPECT_NE(m.find("t.toml:7:1: unknown key 'sway_amplitud_deg' in [base_motion]"), std::string::npos) << m;
+  m = error_of(kHead + "[alignment]\ncoarse_method = \"psins\"\n");
+  EXPECT_NE(m.find("alignment.coarse_method must be \"inertial\" or \"analytic\""), std::string::npos) << m;
+}

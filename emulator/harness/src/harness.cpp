@@ -55,6 +55,13 @@ app::FirmwareConfig make_firmware_config(const Scenario& s, double fog_lsb, doub
   c.strapdown.h_ref_m = s.site.height_m;
   c.coarse_s = s.timeline.coarse_alignment_s;
   c.fine_s = s.timeline.fine_alignment_s;
+  // [alignment]; the fine alignment's white noise is the sensors' ([noise]).
+  c.coarse.method = s.alignment.coarse_method == "analytic" ? nav::CoarseMethod::kAnalytic : nav::CoarseMethod::kInertial;
+  c.fine.zero_velocity_sigma_mps = s.alignment.zero_velocity_sigma_mps;
+  c.fine.gyro_bias_sigma_radps = s.alignment.gyro_bias_sigma_dph * units::kDph_radps;
+  c.fine.accel_bias_sigma_mps2 = s.alignment.accel_bias_sigma_ug * units::kUg_mps2;
+  c.fine.gyro_arw_rad_per_sqrt_s = std::max(1e-12, s.noise.gyro_arw_dpsh * units::kDpsh_radps);
+  c.fine.accel_vrw_mps_per_sqrt_s = std::max(1e-12, s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2);
   c.prior = s.prior;
   c.use_store = true;
   const std::size_t n = std::min<std::size_t>(s.path.stages.size(), app::kMaxStages);

@@ -100,6 +100,14 @@ struct FilterOptions {
   int cycles_per_step = 20;                // navigation cycles per Kalman epoch (1..200)
 };
 
+// [alignment]: options of the firmware's coarse and fine alignment (docs/emulator.md "[alignment]");
+// the fine alignment's white-noise model is the scenario's [noise]. Echoed by rins-emu align.
+struct AlignmentOptions {
+  std::string coarse_method = "inertial";  // "inertial" | "analytic"
+  double zero_velocity_sigma_mps = 1e-5;   // zero-velocity measurement noise (base motion, quantisation)
+  double gyro_bias_sigma_dph = 0.01;       // fine alignment's gyro bias prior (1 sigma)
+  double accel_bias_sigma_ug = 50.0;       // accel bias prior (1 sigma)
+};
 // [base_motion]: sway and vibration of the base (docs/emulator.md "[base_motion]"); default none. The
 // sway turns the base about its rotation centre: S(t) = Rz(a_z) Rx(a_x) Ry(a_y) between the nominal
 // base frame ([board] base_*_deg) and the swaying one, a_k = deterministic sine + random part. The
@@ -137,6 +145,7 @@ struct Scenario {
   Board board;
   FilterOptions filter;
   BaseMotion base_motion;
+  AlignmentOptions alignment;
   std::string source;  // file it was loaded from ("<default>" for default_scenario())
 
   double path_start_s() const { return timeline.coarse_alignment_s + timeline.fine_alignment_s; }
