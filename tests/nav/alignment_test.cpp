@@ -288,3 +288,41 @@ TEST(FineAlignment, SigmaConsistentWithErrorOverSeeds) {
               sig_mean.z() / kArcsec_rad, err_rms.x() / kArcsec_rad, err_rms.y() / kArcsec_rad,
               err_rms.z() / kArcsec_rad, head_lim / kArcsec_rad);
 }
+
+// A degree-level heading error at the start (a coarse result from a bad window): with the initial
+// sigma set to match (1 deg, no coarse correlation) the 180 s fine alignment pulls it in to the
+// noise level of a start at the true attitude (same data), and the sigma covers the error.
+TEST(FineAlignment, ConvergesFromADegreeLevelHeadingError) {
+  const EarthState es = earth_state(kLat, kH, Vec3::Zero());
+  FineConfig fc;
+  fc.start_after_coarse = false;
+  fc.init_heading_sigma_rad = 1.0 * kDeg_rad;
+  fc.init_tilt_sigma_rad = 60.0 * kArcsec_rad;
+  fc.gyro_bias_sigma_radps = 1e-4 * units::kDph_radps;  // a calibrated IMU: the noise limit shows
+  fc.accel_bias_sigma_mps2 = 1.0 * units::kUg_mps2;
+  Euler e0;
+  e0.heading_rad = 2.0;
+  const Mat3 C = dcm_from_euler(e0);
+  const Vec3 w_b = C.transpose() * es.omega_ie_n_radps, f_b = -(C.transpose() * es.g_n_mps2);
+  const Quat q_true = quat_from_dcm(C);
+  double err[3];
+  for (int k = 0; k < 3; ++k) {
+    const double dpsi = (k == 0 ? 0.0 : (k == 1 ? 1.0 : -2.0)) * kDeg_rad;
+    std::mt19937_64 rng(77);  // the same noise in every start
+    std::normal_distribution<double> N01(0.0, 1.0);
+    const double sg = fc.gyro_arw_rad_per_sqrt_s * std::sqrt(kT), sa = fc.accel_vrw_mps_per_sqrt_s * std::sqrt(kT);
+    FineAlignment fa;
+    fa.set_config(fc);
+    fa.start(quat_from_rotvec(Vec3(0, 0, dpsi)) * q_true, kLat, kH, 0.0);
+    for (int i = 0; i < static_cast<int>(kFineS / kT + 0.5); ++i)
+      fa.step(w_b * kT + sg * Vec3(N01(rng), N01(rng), N01(rng)), f_b * kT + sa * Vec3(N01(rng), N01(rng), N01(rng)), kT);
+    const Vec3 phi = attitude_error_phi(fa.q_b_n(), q_true);
+    const double sig = std::sqrt(fa.attitude_covariance()(2, 2));
+    err[k] = phi.z();
+    std::printf("fine from %+.0f deg heading error: %.2f arcsec (sigma %.2f)\n", dpsi / kDeg_rad, phi.z() / kArcsec_rad,
+                sig / kArcsec_rad);
+    EXPECT_LT(std::fabs(phi.z()), 3.0 * sig) << k;
+  }
+  EXPECT_NEAR(err[1], err[0], 1.0 * kArcsec_rad);  // the small-angle residual is gone after 180 s (0.03 here)
+  EXPECT_NEAR(err[2], err[0], 1.0 * kArcsec_rad);
+}
