@@ -129,6 +129,14 @@ void check_unknown(const Ctx& c, const toml::table& t, const std::string& sectio
   }
 }
 
+// An array of three numbers, each in [lo, hi].
+void get_vec3(const Ctx& c, const std::string& key, const toml::node& v, double lo, double hi, double out[3]) {
+  if (!v.is_array() || v.as_array()->size() != 3)
+    fail(c.file, v.source(), "'" + key + "' must be an array of 3 numbers (base x, y, z or E, N, U)");
+  for (int k = 0; k < 3; ++k)
+    out[k] = get_num(c, key + "[" + std::to_string(k) + "]", *v.as_array()->get(static_cast<std::size_t>(k)), lo, hi);
+}
+
 double move_duration_s(double angle_rad, double rate_radps, double accel_radps2) {
   const double a = std::fabs(angle_rad);
   if (a == 0.0) return 0.0;
@@ -206,6 +214,16 @@ void validate_scenario(const Scenario& s) {
   if (std::fabs(s.truth.accel_lag_s) > 0.01) bad("truth timing.accel_lag out of range");
   for (const Vec3& d : s.imu.accel_offset_m)
     if (!d.allFinite() || d.cwiseAbs().maxCoeff() > 1.0) bad("imu.accel_offsets_m out of range [-1, 1] m");
+  const BaseMotion& m = s.base_motion;
+  for (int k = 0; k < 3; ++k)
+    if (!in(m.sway_amplitude_deg[k], 0, 5) || !in(m.sway_period_s[k], 0.1, 1000) || !in(m.sway_phase_deg[k], -360, 360) ||
+        !in(m.vibration_amplitude_m[k], 0, 0.1) || !in(m.vibration_period_s[k], 0.01, 1000) ||
+        !in(m.vibration_phase_deg[k], -360, 360))
+      bad("base_motion sway/vibration values out of range");
+  if (!in(m.random_angle_sigma_deg, 0, 1) || !in(m.random_angle_tau_s, 0.01, 1000) ||
+      !in(m.random_displacement_sigma_m, 0, 0.1) || !in(m.random_displacement_tau_s, 0.01, 1000) ||
+      !in(m.random_bandwidth_hz, 0.01, 50))
+    bad("base_motion random values out of range");
 }
 
 Scenario parse_scenario(const std::string& text, const std::string& file) {
@@ -219,7 +237,8 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   Scenario s = default_scenario();
   s.source = file;
   check_unknown(c, root, "the top level",
-                {"schema", "seed", "site", "timeline", "path", "truth", "prior", "imu", "noise", "board", "filter"});
+                {"schema", "seed", "site", "timeline", "path", "truth", "prior", "imu", "noise", "board", "filter",
+                 "base_motion", "alignment"});
   const toml::source_region root_src = root.source();
   if (auto* v = root.get("schema")) {
     s.schema = get_str(c, "schema", *v);
@@ -392,6 +411,44 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     if (auto* x = t.get("cycles_per_step")) f.cycles_per_step = static_cast<int>(get_int(c, "filter.cycles_per_step", *x, 1, 200));
     if (auto* x = t.get("size_prior_sigma_mm")) f.size_prior_sigma_mm = get_num(c, "filter.size_prior_sigma_mm", *x, 1e-3, 1000);
   }
+  if (auto* v = root.get("base_motion")) {
+    const auto& t = get_table(c, "base_motion", *v);
+    check_unknown(c, t, "[base_motion]",
+                  {"sway_amplitude_deg", "sway_period_s", "sway_phase_deg", "random_angle_sigma_deg",
+                   "random_angle_tau_s", "vibration_amplitude_m", "vibration_period_s", "vibration_phase_deg",
+                   "random_displacement_sigma_m", "random_displacement_tau_s", "random_bandwidth_hz"});
+    BaseMotion& m = s.base_motion;
+    if (auto* x = t.get("sway_amplitude_deg")) get_vec3(c, "base_motion.sway_amplitude_deg", *x, 0, 5, m.sway_amplitude_deg);
+    if (auto* x = t.get("sway_period_s")) get_vec3(c, "base_motion.sway_period_s", *x, 0.1, 1000, m.sway_period_s);
+    if (auto* x = t.get("sway_phase_deg")) get_vec3(c, "base_motion.sway_phase_deg", *x, -360, 360, m.sway_phase_deg);
+    if (auto* x = t.get("random_angle_sigma_deg"))
+      m.random_angle_sigma_deg = get_num(c, "base_motion.random_angle_sigma_deg", *x, 0, 1);
+    if (auto* x = t.get("random_angle_tau_s")) m.random_angle_tau_s = get_num(c, "base_motion.random_angle_tau_s", *x, 0.01, 1000);
+    if (auto* x = t.get("vibration_amplitude_m"))
+      get_vec3(c, "base_motion.vibration_amplitude_m", *x, 0, 0.1, m.vibration_amplitude_m);
+    if (auto* x = t.get("vibration_period_s")) get_vec3(c, "base_motion.vibration_period_s", *x, 0.01, 1000, m.vibration_period_s);
+    if (auto* x = t.get("vibration_phase_deg")) get_vec3(c, "base_motion.vibration_phase_deg", *x, -360, 360, m.vibration_phase_deg);
+    if (auto* x = t.get("random_displacement_sigma_m"))
+      m.random_displacement_sigma_m = get_num(c, "base_motion.random_displacement_sigma_m", *x, 0, 0.1);
+    if (auto* x = t.get("random_displacement_tau_s"))
+      m.random_displacement_tau_s = get_num(c, "base_motion.random_displacement_tau_s", *x, 0.01, 1000);
+    if (auto* x = t.get("random_bandwidth_hz")) m.random_bandwidth_hz = get_num(c, "base_motion.random_bandwidth_hz", *x, 0.01, 50);
+  }
+  if (auto* v = root.get("alignment")) {
+    const auto& t = get_table(c, "alignment", *v);
+    check_unknown(c, t, "[alignment]",
+                  {"coarse_method", "zero_velocity_sigma_mps", "gyro_bias_sigma_dph", "accel_bias_sigma_ug"});
+    AlignmentOptions& a = s.alignment;
+    if (auto* x = t.get("coarse_method")) {
+      a.coarse_method = get_str(c, "alignment.coarse_method", *x);
+      if (a.coarse_method != "inertial" && a.coarse_method != "analytic")
+        fail(file, x->source(), "alignment.coarse_method must be \"inertial\" or \"analytic\", not \"" + a.coarse_method + "\"");
+    }
+    if (auto* x = t.get("zero_velocity_sigma_mps"))
+      a.zero_velocity_sigma_mps = get_num(c, "alignment.zero_velocity_sigma_mps", *x, 1e-9, 1);
+    if (auto* x = t.get("gyro_bias_sigma_dph")) a.gyro_bias_sigma_dph = get_num(c, "alignment.gyro_bias_sigma_dph", *x, 1e-6, 100);
+    if (auto* x = t.get("accel_bias_sigma_ug")) a.accel_bias_sigma_ug = get_num(c, "alignment.accel_bias_sigma_ug", *x, 1e-3, 1e5);
+  }
   validate_scenario(s);
   return s;
 }
@@ -468,6 +525,24 @@ std::string canonical_text(const Scenario& s) {
         const std::string key = buf;
         put(key.c_str(), s.imu.accel_offset_m[i][k]);
       }
+  // Base motion: only when present (digests of still-base scenarios do not change).
+  const BaseMotion& m = s.base_motion;
+  if (m.active()) {
+    for (int k = 0; k < 3; ++k) {
+      const std::string ax = std::to_string(k);
+      put(("base_motion.sway_amplitude_deg." + ax).c_str(), m.sway_amplitude_deg[k]);
+      put(("base_motion.sway_period_s." + ax).c_str(), m.sway_period_s[k]);
+      put(("base_motion.sway_phase_deg." + ax).c_str(), m.sway_phase_deg[k]);
+      put(("base_motion.vibration_amplitude_m." + ax).c_str(), m.vibration_amplitude_m[k]);
+      put(("base_motion.vibration_period_s." + ax).c_str(), m.vibration_period_s[k]);
+      put(("base_motion.vibration_phase_deg." + ax).c_str(), m.vibration_phase_deg[k]);
+    }
+    put("base_motion.random_angle_sigma_deg", m.random_angle_sigma_deg);
+    put("base_motion.random_angle_tau_s", m.random_angle_tau_s);
+    put("base_motion.random_displacement_sigma_m", m.random_displacement_sigma_m);
+    put("base_motion.random_displacement_tau_s", m.random_displacement_tau_s);
+    put("base_motion.random_bandwidth_hz", m.random_bandwidth_hz);
+  }
   return o;
 }
 

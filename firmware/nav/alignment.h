@@ -1,6 +1,8 @@
-// Self-alignment on a static base (docs/nav.md section 4).
-// Coarse: analytic double-vector (gravity + earth rate) attitude from increments averaged over
-//   <= 120 s. Fine: a 12-state Kalman filter with zero-velocity measurements, cycle by cycle, over
+// Self-alignment on a static or swaying base (docs/nav.md section 4).
+// Coarse (default kInertial): attitude integrated in the body-inertial frame, specific force
+//   integrated twice in it, double vector against gravity's apparent rotation in the earth-fixed
+//   inertial frame: insensitive to angular sway and linear vibration. kAnalytic: the double vector
+//   (gravity + earth rate) on averaged increments (a still base only). Fine: a 12-state Kalman filter with zero-velocity measurements, cycle by cycle, over
 //   <= 180 s; gives attitude and its 3x3 phi covariance.
 // Firmware code: fixed-size Eigen only, no heap, bounded loops, C++14.
 #pragma once
@@ -23,9 +25,15 @@ enum class CoarseStatus : uint8_t {
   kDegenerate = 4,      // f and omega (nearly) parallel (at a pole) or non-finite input
 };
 
+enum class CoarseMethod : uint8_t {
+  kInertial = 0,   // inertial-frame method (default; docs/nav.md 4.1)
+  kAnalytic = 1,   // double vector on the window means (still base only)
+};
+
 struct CoarseConfig {
-  double gravity_tol_rel = 1e-3;        // |f| / g - 1 limit
-  double earth_rate_tol_radps = 3e-5;   // | |omega| - W | limit (rad/s); gyro bias + noise margin
+  CoarseMethod method = CoarseMethod::kInertial;
+  double gravity_tol_rel = 1e-3;        // |f| / g - 1 limit (kInertial: |integrated force| / model)
+  double earth_rate_tol_radps = 3e-5;   // kAnalytic: | |omega| - W | limit (rad/s); bias + noise margin
 };
 
 class CoarseAlignment {
@@ -34,16 +42,26 @@ class CoarseAlignment {
   // Add one navigation cycle: sums of its increments and its length T_s (>0). Non-finite or
   // bad input is ignored and counted.
   void add_cycle(const Vec3& dtheta_sum_rad, const Vec3& dv_sum_mps, double T_s);
-  // Attitude from the accumulated means (double-vector: up from gravity, east from omega x f).
+  // Attitude at the end of the accumulated window (config().method).
   CoarseStatus solve(double lat_rad, double h_m, Quat* q_b_n) const;
   double duration_s() const { return T_acc_s_; }
   uint32_t rejected() const { return rejected_; }
   Vec3 mean_omega_ib_b_radps() const;
   Vec3 mean_f_b_mps2() const;
   void set_config(const CoarseConfig& c) { cfg_ = c; }
+  const CoarseConfig& config() const { return cfg_; }
 
  private:
+  CoarseStatus solve_analytic(double lat_rad, double h_m, Quat* q_b_n) const;
+  CoarseStatus solve_inertial(double lat_rad, double h_m, Quat* q_b_n) const;
+
   CoarseConfig cfg_{};
+  // Inertial method: body attitude in the body-inertial frame (body at the window start), the
+  // specific force integrated once (velocity), twice (s) and three times (d) in that frame.
+  Quat q_i_b_ = Quat::Identity();
+  Vec3 v_i_mps_ = Vec3::Zero();
+  Vec3 s_i_m_ = Vec3::Zero();
+  Vec3 d_i_ms_ = Vec3::Zero();
   Vec3 dtheta_acc_rad_ = Vec3::Zero();
   Vec3 dv_acc_mps_ = Vec3::Zero();
   double T_acc_s_ = 0.0;
@@ -57,7 +75,7 @@ class CoarseAlignment {
 //   phi_dot = phi x omega_ie_n - C_b_n (b_g + w_g)
 //   dv_dot  = f_n x phi + C_b_n (b_a + w_a) - 2 omega_ie_n x dv
 //   b_g_dot = 0, b_a_dot = 0
-// Measurement: z = v_computed - 0 = dv + r.
+// Measurement: z = v_computed - C_b_n (omega_nb_b x lever) = dv + r (lever-arm velocity of sway).
 struct FineIdx {
   enum : int { kPhi = 0, kDv = 3, kBg = 6, kBa = 9, kN = 12 };
 };
@@ -69,6 +87,9 @@ struct FineConfig {
   double gyro_arw_rad_per_sqrt_s = 2.908882086657216e-8;   // 1e-4 deg/sqrt(h)
   double accel_vrw_mps_per_sqrt_s = 9.80665e-6;             // 1 ug/sqrt(Hz)
   double zero_velocity_sigma_mps = 1e-5;  // measurement noise (base vibration, quantisation)
+  // Rotation centre -> accelerometer-triad centre (body, m): on a swaying base that point moves by
+  // C_b_n (omega_nb_b x lever); the zero-velocity measurement takes it out.
+  Vec3 lever_b_m = Vec3::Zero();
   // Initial attitude uncertainty. With start_after_coarse (default) the initial phi is modelled
   // as the coarse alignment's error on the same static base: the bias-induced part
   // (tilt = accel bias / g, heading = -east gyro bias / (W cos L) + tan L east accel bias / g) is
@@ -122,6 +143,7 @@ class FineAlignment {
   Vec3 v_n_mps_ = Vec3::Zero();
   Vec3 bg_radps_ = Vec3::Zero();
   Vec3 ba_mps2_ = Vec3::Zero();
+  Vec3 w_nb_b_radps_ = Vec3::Zero();  // last cycle's body rate w.r.t. n (lever-arm velocity)
   double lat_rad_ = 0.0;
   double h_m_ = 0.0;
   EarthState earth_{};
