@@ -15,6 +15,7 @@
 #include "commands.h"
 #include "emu/flash_file.h"
 #include "emu/harness.h"
+#include "emu/path_check.h"
 #include "emu/results.h"
 
 namespace {
@@ -31,17 +32,7 @@ struct CalibrateArgs {
 };
 
 void run(const CalibrateArgs& a) {
-  Scenario s;
-  try {
-    s = load_scenario(a.scenario);
-  } catch (const ScenarioError& e) {
-    throw cli::InputError(e.what());
-  }
-  if (!a.model.empty()) {
-    if (a.model != "paper" && a.model != "traditional")
-      throw cli::InputError("--model: '" + a.model + "' is not paper or traditional");
-    s.filter.model = a.model;
-  }
+  Scenario s = cli::load_scenario_arg(a.scenario, a.model);
   HarnessOptions o;
   o.seed = a.have_seed ? a.seed : s.seed;
   o.imu_csv = a.imu_csv;
@@ -90,6 +81,8 @@ void run(const CalibrateArgs& a) {
                 r.diag.gated, r.diag.recoveries, a.out.c_str(), r.has_truth ? ",truth.json" : "",
                 a.flash.empty() ? "" : (" and " + a.flash).c_str(), wall);
   if (r.passes == 1 && !r.calibrated_start) std::fprintf(stderr, "calibrate: warning: %s\n", kNominalStartWarning);
+  if (!r.poorly_observable.empty())
+    std::fprintf(stderr, "calibrate: warning: %s\n", poorly_observable_warning(r.poorly_observable).c_str());
   if (!damage.empty()) throw cli::DamagedInput(a.out + ": the calibration completed on damaged input: " + damage);
 }
 

@@ -22,6 +22,7 @@
 #include "common/units.h"
 #include "emu/flash_file.h"
 #include "emu/harness.h"
+#include "emu/path_check.h"
 #include "emu/recording.h"
 #include "emu/results.h"
 #include "emu/scenario.h"
@@ -385,6 +386,8 @@ void run(const RunArgs& a) {
       std::printf("%s: wrote calibration.json%s, convergence.csv (boot %d, %u epochs, %u gated)\n", a.out.c_str(),
                   r.has_truth ? ", truth.json" : "", r.passes, r.diag.epochs, r.diag.gated);
     if (r.passes == 1 && !r.calibrated_start) std::fprintf(stderr, "rins-emu run: warning: %s\n", kNominalStartWarning);
+    if (!r.poorly_observable.empty())
+      std::fprintf(stderr, "rins-emu run: warning: %s\n", poorly_observable_warning(r.poorly_observable).c_str());
   }
   if (!damage.empty()) throw cli::DamagedInput(a.out + ": the run completed on damaged input: " + damage);
 }

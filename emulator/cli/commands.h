@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "emu/scenario.h"
+
 namespace rins::emu::cli {
 
 struct InputError : std::runtime_error {
@@ -53,6 +55,22 @@ inline int parse_passes(const std::string& v) {
   }
   if (end != v.size() || n < 1 || n > 5) throw InputError("--passes: '" + v + "' is not 1..5 or auto");
   return n;
+}
+
+// The scenario of --scenario (a bad file is an InputError) with --model applied when not empty.
+inline emu::Scenario load_scenario_arg(const std::string& file, const std::string& model) {
+  emu::Scenario s;
+  try {
+    s = emu::load_scenario(file);
+  } catch (const emu::ScenarioError& e) {
+    throw InputError(e.what());
+  }
+  if (!model.empty()) {
+    if (model != "paper" && model != "traditional")
+      throw InputError("--model: '" + model + "' is not paper or traditional");
+    s.filter.model = model;
+  }
+  return s;
 }
 
 struct RegisterCommand {

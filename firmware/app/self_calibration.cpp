@@ -64,6 +64,38 @@ void GimbalTracker::update(double outer_rad, double inner_rad, bool encoder_ok, 
   have_w_ = true;
 }
 
+void filter_points(const CycleKinematics& k, const calib::CompensationMatrices& m, calib::ErrorModelPoint* pt,
+                   calib::MeasurementPoint* mp) {
+  const double W = nav::wgs84::kOmegaIe_radps;
+  const Vec3 wie_n(0.0, W * std::cos(k.lat_rad), W * std::sin(k.lat_rad));
+  const Vec3 wie_b = k.C_rate_mid.transpose() * wie_n;
+  const Vec3& w_tb = k.w_tb_radps;
+  const Vec3& wdot_tb = k.wdot_tb_radps2;
+  // Regressors: the relative rate plus the earth rate in body; d/dt (C_n_b w_ie) = -(w_nb x C_n_b w_ie).
+  const Vec3 w_reg = w_tb + wie_b;
+  const Vec3 wdot_reg = wdot_tb - w_tb.cross(wie_b);
+  *pt = calib::ErrorModelPoint();
+  pt->C_b_n = k.C_mid;
+  pt->v_n_mps = k.v_n_mps;
+  pt->lat_rad = k.lat_rad;
+  pt->h_m = k.h_m;
+  pt->w_ib_b_radps = w_reg;
+  pt->wdot_ib_b_radps2 = wdot_reg;
+  pt->kw_rate_independent = false;  // app::Compensation drives Kw with the compensated gyro rate
+  calib::stationary_base_forces(k.C_mid, k.lat_rad, k.h_m, w_reg, wdot_reg, m, &pt->f_b_mps2, &pt->f1_b_mps2);
+  *mp = calib::MeasurementPoint();
+  mp->C_b_n = k.C_end;
+  mp->have_C_lin = k.have_lin;
+  if (k.have_lin) mp->C_b_n_lin = k.C_lin_end;
+  mp->v_n_mps = k.v_n_mps;
+  mp->lat_rad = k.lat_rad;
+  mp->lon_rad = k.lon_rad;
+  mp->h_m = k.h_m;
+  mp->w_ib_b_radps = w_tb + 0.5 * k.T_s * wdot_tb + k.C_end.transpose() * wie_n;
+  mp->w_error_free = true;  // encoders + earth rate: no gyro error in the lever-arm rate
+  mp->wdot_ib_b_radps2 = wdot_tb;
+}
+
 void SelfCalibration::configure(const SelfCalConfig& cfg) {
   cfg_ = cfg;
   site_.lat_rad = cfg.lat_rad;
@@ -118,42 +150,26 @@ void SelfCalibration::on_cycle(const CalCycle& cyc) {
 
   const bool enc_ok = (cyc.flags & io::kCycleEncoderStale) == 0u;
   gimbal_.update(cyc.enc_outer_rad, cyc.enc_inner_rad, enc_ok, cd.dtheta_sum_rad - wie_b * T, T);
-  const Vec3& w_tb = gimbal_.rate_radps();
-  const Vec3& wdot_tb = gimbal_.accel_radps2();
-  // Regressors: the relative rate plus the earth rate in body; d/dt (C_n_b w_ie) = -(w_nb x C_n_b w_ie).
-  const Vec3 w_reg = w_tb + wie_b;
-  const Vec3 wdot_reg = wdot_tb - w_tb.cross(wie_b);
-
-  Mat3 C_mid = cd.C_b_n_mid;
-  Mat3 C_lin_end = C_end;
+  CycleKinematics k;
+  k.w_tb_radps = gimbal_.rate_radps();
+  k.wdot_tb_radps2 = gimbal_.accel_radps2();
+  k.C_rate_mid = cd.C_b_n_mid;
+  k.C_mid = cd.C_b_n_mid;
+  k.C_end = C_end;
   if (use_reference_) {
     reference_.update(C_end, gimbal_.C_b_t_end(), T, cfg_.filter.reference_attitude_tau_s);
-    C_mid = reference_.at(gimbal_.C_b_t_mid());
-    C_lin_end = reference_.at(gimbal_.C_b_t_end());
+    k.C_mid = reference_.at(gimbal_.C_b_t_mid());
+    k.have_lin = true;
+    k.C_lin_end = reference_.at(gimbal_.C_b_t_end());
   }
+  k.v_n_mps = s.v_n_mps;
+  k.lat_rad = s.lat_rad;
+  k.lon_rad = s.lon_rad;
+  k.h_m = s.h_m;
+  k.T_s = T;
   calib::ErrorModelPoint pt;
-  pt.C_b_n = C_mid;
-  pt.v_n_mps = s.v_n_mps;
-  pt.lat_rad = s.lat_rad;
-  pt.h_m = s.h_m;
-  pt.w_ib_b_radps = w_reg;
-  pt.wdot_ib_b_radps2 = wdot_reg;
-  pt.kw_rate_independent = false;  // app::Compensation drives Kw with the compensated gyro rate
-  calib::stationary_base_forces(C_mid, s.lat_rad, s.h_m, w_reg, wdot_reg, filter_.matrices(), &pt.f_b_mps2,
-                                &pt.f1_b_mps2);
   calib::MeasurementPoint mp;
-  mp.C_b_n = C_end;
-  if (use_reference_) {
-    mp.have_C_lin = true;
-    mp.C_b_n_lin = C_lin_end;
-  }
-  mp.v_n_mps = s.v_n_mps;
-  mp.lat_rad = s.lat_rad;
-  mp.lon_rad = s.lon_rad;
-  mp.h_m = s.h_m;
-  mp.w_ib_b_radps = w_tb + 0.5 * T * wdot_tb + C_end.transpose() * wie_n;
-  mp.w_error_free = true;  // encoders + earth rate: no gyro error in the lever-arm rate
-  mp.wdot_ib_b_radps2 = wdot_tb;
+  filter_points(k, filter_.matrices(), &pt, &mp);
   ++c_.cycles;
   t_last_s_ = cyc.t_s;
   if (filter_.on_cycle_isr(pt, mp, T)) {

@@ -67,6 +67,26 @@ class GimbalTracker {
   std::uint32_t fallbacks_ = 0;
 };
 
+// The kinematics of one cycle the filter's inputs are built from (SelfCalibration::on_cycle; rins-emu
+// path-check builds them from the nominal trajectory): the gimbal rate relative to the base (mean over
+// the cycle, rad/s) and its change (rad/s^2), body frame; the attitudes (body -> ENU) at the cycle
+// midpoint for the earth rate in body (the strapdown's) and for F (C_mid), at the cycle end for z
+// (C_end) and for H (C_lin_end when have_lin); the navigation velocity and position at the cycle end.
+struct CycleKinematics {
+  Vec3 w_tb_radps = Vec3::Zero(), wdot_tb_radps2 = Vec3::Zero();
+  Mat3 C_rate_mid = Mat3::Identity(), C_mid = Mat3::Identity(), C_end = Mat3::Identity();
+  bool have_lin = false;
+  Mat3 C_lin_end = Mat3::Identity();
+  Vec3 v_n_mps = Vec3::Zero();
+  double lat_rad = 0.0, lon_rad = 0.0, h_m = 0.0;
+  double T_s = 0.0;
+};
+// The filter's error-model point (F) and measurement point (H, z) of a cycle, with the regressors
+// w = w_tb + C_n_b w_ie (encoders + earth rate) and the noise-free stationary-base forces at the
+// filter's current compensation m.
+void filter_points(const CycleKinematics& k, const calib::CompensationMatrices& m, calib::ErrorModelPoint* pt,
+                   calib::MeasurementPoint* mp);
+
 struct SelfCalConfig {
   calib::CalibConfig filter;  // calib::default_calib_config() from the sensor specs
   double lat_rad = 0.0, lon_rad = 0.0, h_m = 0.0;  // the rotation centre (the static base site)

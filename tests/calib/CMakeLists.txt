@@ -1,6 +1,10 @@
 rins_add_gtest(calib_test SOURCES model_fd_test.cpp filter_linear_test.cpp robustness_test.cpp reference_attitude_test.cpp
                convergence_history_test.cpp
                LIBS rins_harness rins_calib rins_nav rins_emulator rins_io)
+# rins-emu path-check: predicted sigmas = the filter's own (Table 2), an inner-axis-only path (~15 s).
+rins_add_gtest(calib_path_check_test SOURCES path_check_test.cpp
+               LIBS rins_harness rins_calib rins_nav rins_emulator rins_io)
+target_compile_definitions(calib_path_check_test PRIVATE RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Monte Carlo and end-to-end runs: Release CI pass only.
 rins_add_gtest(calib_slow_test SOURCES filter_linear_mc_test.cpp end_to_end_test.cpp
                LIBS rins_harness rins_calib rins_nav rins_emulator rins_io LABELS slow TIMEOUT 900)
@@ -28,4 +32,8 @@ if(TARGET rins-emu)
   add_test(NAME calib_far_prior_converges
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/far_prior_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_far_prior_converges PROPERTIES LABELS slow TIMEOUT 300)
+  # path-check's predicted sigmas against a 30-run Monte Carlo of Table 2 (2 boots). ~6 min on 2 cores.
+  add_test(NAME calib_path_check_montecarlo
+           COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/path_check_mc.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml 30 $d; rc=$?; rm -rf $d; exit $rc")
+  set_tests_properties(calib_path_check_montecarlo PROPERTIES LABELS slow TIMEOUT 1800)
 endif()

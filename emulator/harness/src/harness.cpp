@@ -73,8 +73,27 @@ app::FirmwareConfig make_firmware_config(const Scenario& s, double fog_lsb, doub
   return c;
 }
 
-// The self-calibration the firmware is built with: the filter's noise model from the sensor specs
-// (the scenario's [noise], or [filter] overrides), the [filter] options, the site as rotation centre.
+// The firmware's motion commands turn the emulated gimbal (TruthModel in kCommands mode).
+class TruthSink final : public hal_emu::MotionSink {
+ public:
+  explicit TruthSink(TruthModel& t) : t_(t) {}
+  double command_move(hal::motion::AxisId axis, double angle_rad, double rate_radps, double t_start_s) override {
+    try {
+      return t_.command_move(axis == hal::motion::AxisId::kOuter ? GimbalAxis::kOuter : GimbalAxis::kInner,
+                             angle_rad, rate_radps, t_start_s);
+    } catch (const std::exception&) {
+      ++refused;
+      return -1.0;
+    }
+  }
+  int refused = 0;
+
+ private:
+  TruthModel& t_;
+};
+
+}  // namespace
+
 app::SelfCalConfig make_selfcal_config(const Scenario& s) {
   const FilterOptions& o = s.filter;
   app::SelfCalConfig c;
@@ -97,27 +116,6 @@ app::SelfCalConfig make_selfcal_config(const Scenario& s) {
   c.h_m = s.site.height_m;
   return c;
 }
-
-// The firmware's motion commands turn the emulated gimbal (TruthModel in kCommands mode).
-class TruthSink final : public hal_emu::MotionSink {
- public:
-  explicit TruthSink(TruthModel& t) : t_(t) {}
-  double command_move(hal::motion::AxisId axis, double angle_rad, double rate_radps, double t_start_s) override {
-    try {
-      return t_.command_move(axis == hal::motion::AxisId::kOuter ? GimbalAxis::kOuter : GimbalAxis::kInner,
-                             angle_rad, rate_radps, t_start_s);
-    } catch (const std::exception&) {
-      ++refused;
-      return -1.0;
-    }
-  }
-  int refused = 0;
-
- private:
-  TruthModel& t_;
-};
-
-}  // namespace
 
 // ---- board input: frames through the emulated board ---------------------------------------------
 struct Harness::BoardBoot {

@@ -8,6 +8,7 @@
 
 #include "app/link_service.h"
 #include "common/units.h"
+#include "emu/path_check.h"
 #include "nav/attitude.h"
 
 namespace rins::emu {
@@ -19,6 +20,7 @@ RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcess
   r.estimate = f.estimate_total();
   for (int i = 0; i < kNumImuParams; ++i) r.sigma_si[i] = f.param_sigma(i);
   sc.lever_sum(&r.lever_sum_m, &r.lever_sum_sigma_m);
+  r.poorly_observable = poorly_observable_names(observability_entries(f));
   r.alignment = app::attitude_sigma(proc.aligned_attitude(), proc.fine_alignment().attitude_covariance());
   r.duration_s = sc.last_time_s();
   r.path_s = sc.last_time_s() - sc.start_time_s();
@@ -94,6 +96,8 @@ nlohmann::json calibration_json(const RunResult& r) {
   j["derived"] = ls;
   j["warnings"] = nlohmann::json::array();
   if (r.passes == 1 && !r.calibrated_start) j["warnings"].push_back(kNominalStartWarning);
+  if (!r.poorly_observable.empty()) j["warnings"].push_back(poorly_observable_warning(r.poorly_observable));
+  j["poorly_observable"] = r.poorly_observable;
   const FilterOptions& o = r.filter;
   j["filter"] = {{"epochs", r.diag.epochs},
                  {"scalar_updates", r.diag.updates},

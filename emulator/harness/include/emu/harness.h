@@ -68,6 +68,11 @@ double default_boot_duration_s(const Scenario& s, bool selfcal);
 // missing frames, front-end plausibility) and the invalid cycles, or "" for clean input.
 std::string input_damage_summary(const app::Firmware& fw, std::size_t recording_damage);
 
+// The self-calibration the firmware is built with for a scenario: the filter's noise model from the
+// sensor specs (the scenario's [noise], or [filter] overrides), the [filter] options, the site as
+// rotation centre (rins-emu path-check runs the same filter configuration).
+app::SelfCalConfig make_selfcal_config(const Scenario& s);
+
 // Flash geometry of the emulated board (hal_emu::BoardConfig defaults).
 hal_emu::EmuFlash make_board_flash();
 

@@ -41,6 +41,8 @@ struct RunResult {
   double path_s = 0.0;            // rotation-path time with the filter
   // lever.outer + lever.inner (the only combination the data determine), value and sigma (m)
   Vec3 lever_sum_m = Vec3::Zero(), lever_sum_sigma_m = Vec3::Zero();
+  // Parameters and lever sums whose final sigma stays above half the prior sigma (emu/path_check.h).
+  std::vector<std::string> poorly_observable;
   // 1 Hz history of every boot's rotation path, one row per second (the columns of convergence.csv):
   // t_s (boot cycle time), (value, sigma) per parameter and per lever sum x/y/z (report units),
   // pass (boot, 1-based), t_path_s (s since that boot's path start).
