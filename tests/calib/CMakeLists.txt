@@ -1,7 +1,8 @@
 rins_add_gtest(calib_test SOURCES model_fd_test.cpp filter_linear_test.cpp robustness_test.cpp reference_attitude_test.cpp
                convergence_history_test.cpp
                LIBS rins_harness rins_calib rins_nav rins_emulator rins_io)
-# rins-emu path-check: predicted sigmas = the filter's own (Table 2), an inner-axis-only path (~15 s).
+# rins-emu path-check: predicted sigmas = the filter's own (Table 2), an inner-axis-only path, the
+# 15-minute path (~15 s CPU).
 rins_add_gtest(calib_path_check_test SOURCES path_check_test.cpp
                LIBS rins_harness rins_calib rins_nav rins_emulator rins_io)
 target_compile_definitions(calib_path_check_test PRIVATE RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,6 +1,6 @@
 // rins-emu path-check (emu/path_check.h): its predicted sigmas are the firmware filter's own on the
 // same path, and on an inner-axis-only path it names exactly what that motion cannot excite; a
-// calibration on that path marks the same parameters in calibration.json.
+// calibration on that path marks the same parameters in calibration.json; the 15-minute path.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -70,6 +70,25 @@ TEST(PathCheck, InnerOnlyPathNamesTheUnobservableParameters) {
   EXPECT_EQ(j["poorly_observable"].size(), pc.poorly_observable.size());
   ASSERT_EQ(j["warnings"].size(), 1u);
   EXPECT_NE(j["warnings"][0].get<std::string>().find("timing.accel_lag"), std::string::npos);
+}
+
+// scenarios/path-15min.toml (docs/calibration-model.md section 9): at most 900 s of path, nothing
+// poorly observable, every predicted sigma within the 1.9x of Table 2's the design reached (the
+// 1.5x target is not met; the table in the docs).
+TEST(PathCheck, FifteenMinutePathAgainstTable2) {
+  const PathCheckResult ref = path_check(scenario_file("paper-table2.toml"), PathCheckOptions());
+  const PathCheckResult p15 = path_check(scenario_file("path-15min.toml"), PathCheckOptions());
+  EXPECT_LE(p15.path_s, 900.0 + 1e-9);
+  EXPECT_TRUE(p15.poorly_observable.empty());
+  ASSERT_EQ(ref.entries.size(), p15.entries.size());
+  double worst = 0.0;
+  for (std::size_t i = 0; i < ref.entries.size(); ++i) {
+    if (!ref.entries[i].checked) continue;
+    const double r = p15.entries[i].sigma / ref.entries[i].sigma;
+    worst = std::max(worst, r);
+    EXPECT_LT(r, 1.9) << ref.entries[i].name;
+  }
+  EXPECT_GT(worst, 1.0);  // half the time cannot beat the 18-stage path everywhere
 }
 
 TEST(PathCheck, CalibrateMarksTheUnobservableParametersOnTheInnerOnlyPath) {
