@@ -2,7 +2,7 @@
 // the predicted final sigma of every parameter and lever sum from the firmware filter's covariance
 // recursion along the nominal trajectory (no noise, no estimates), the weakest directions, and a
 // warning naming the parameters the path leaves poorly observable (docs/calibration-model.md
-// section 9). Text table to stdout (or JSON with --json), the warning to stderr.
+// section 10). Text table to stdout (or JSON with --json), the warning to stderr.
 #include <chrono>
 #include <cstdio>
 #include <string>

@@ -72,7 +72,7 @@ TEST(PathCheck, InnerOnlyPathNamesTheUnobservableParameters) {
   EXPECT_NE(j["warnings"][0].get<std::string>().find("timing.accel_lag"), std::string::npos);
 }
 
-// scenarios/path-15min.toml (docs/calibration-model.md section 9): at most 900 s of path, nothing
+// scenarios/path-15min.toml (docs/calibration-model.md section 10): at most 900 s of path, nothing
 // poorly observable, every predicted sigma within the 1.9x of Table 2's the design reached (the
 // 1.5x target is not met; the table in the docs).
 TEST(PathCheck, FifteenMinutePathAgainstTable2) {

@@ -31,6 +31,13 @@ namespace rins::emu {
 constexpr double kMinRunDurationS = 0.005;
 constexpr double kMaxRunDurationS = 1e7;
 
+// Increment logs: the rates accepted, and the lowest white-noise levels the filter takes from a log
+// (a noise-free log; docs/calibration-model.md "Noise from the data").
+constexpr double kMinLogRateHz = 50.0;
+constexpr double kMaxLogRateHz = 4000.0;
+constexpr double kLogArwFloor_dpsh = 1e-6;     // deg/sqrt(h)
+constexpr double kLogVrwFloor_ugpsHz = 1e-3;   // ug/sqrt(Hz)
+
 // Bad input (file, field or option named in the message): the CLI maps it to exit status 2.
 struct HarnessInputError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -70,8 +77,10 @@ std::string input_damage_summary(const app::Firmware& fw, std::size_t recording_
 
 // The self-calibration the firmware is built with for a scenario: the filter's noise model from the
 // sensor specs (the scenario's [noise], or [filter] overrides), the [filter] options, the site as
-// rotation centre (rins-emu path-check runs the same filter configuration).
-app::SelfCalConfig make_selfcal_config(const Scenario& s);
+// rotation centre (rins-emu path-check runs the same filter configuration). data_arw / data_vrw
+// (deg/sqrt(h), ug/sqrt(Hz)) >= 0: the levels an increment log's static part gave (the [filter] keys
+// still win).
+app::SelfCalConfig make_selfcal_config(const Scenario& s, double data_arw = -1.0, double data_vrw = -1.0);
 
 // Flash geometry of the emulated board (hal_emu::BoardConfig defaults).
 hal_emu::EmuFlash make_board_flash();
@@ -142,6 +151,7 @@ class Harness {
   struct LogBoot;
   void sample(double t_s);
   void finish_boot_result();
+  void probe_log();
   int boots_planned() const;  // options.passes, or the auto rule given the boots so far
 
   Scenario s_;
@@ -151,6 +161,9 @@ class Harness {
   double duration_s_ = 0.0;
   std::string damage_;
   std::vector<std::uint8_t> flash_;
+  NoiseLevel gyro_noise_, accel_noise_;
+  double log_end_s_ = 0.0;   // increment log: cycle time of its last row
+  double log_stop_s_ = 0.0;  // > 0: the rotation path closes here ([path]'s end or --duration)
   std::unique_ptr<BoardBoot> bb_;
   std::unique_ptr<LogBoot> lb_;
   int boots_ = 0;

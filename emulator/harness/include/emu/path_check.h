@@ -1,4 +1,4 @@
-// Observability of a rotation path (rins-emu path-check, docs/calibration-model.md section 9): the
+// Observability of a rotation path (rins-emu path-check, docs/calibration-model.md section 10): the
 // firmware's own filter (calib::CalibrationFilter, the scenario's model, Q, R and options) run over
 // the scenario's nominal trajectory with the covariance recursion only (zero residuals, no noise, no
 // estimate moves), F and H built per cycle as app::SelfCalibration builds them from the gimbal
