@@ -81,11 +81,28 @@ app::FirmwareConfig make_firmware_config(const Scenario& s, double fog_lsb, doub
   return c;
 }
 
-// The self-calibration the firmware is built with: the filter's noise model from the sensor specs
-// (the scenario's [noise], or [filter] overrides), the [filter] options, the site as rotation centre.
-// data_arw / data_vrw (deg/sqrt(h), ug/sqrt(Hz)) >= 0: the levels an increment log's static part gave
-// (the [filter] keys still win).
-app::SelfCalConfig make_selfcal_config(const Scenario& s, double data_arw = -1.0, double data_vrw = -1.0) {
+// The firmware's motion commands turn the emulated gimbal (TruthModel in kCommands mode).
+class TruthSink final : public hal_emu::MotionSink {
+ public:
+  explicit TruthSink(TruthModel& t) : t_(t) {}
+  double command_move(hal::motion::AxisId axis, double angle_rad, double rate_radps, double t_start_s) override {
+    try {
+      return t_.command_move(axis == hal::motion::AxisId::kOuter ? GimbalAxis::kOuter : GimbalAxis::kInner,
+                             angle_rad, rate_radps, t_start_s);
+    } catch (const std::exception&) {
+      ++refused;
+      return -1.0;
+    }
+  }
+  int refused = 0;
+
+ private:
+  TruthModel& t_;
+};
+
+}  // namespace
+
+app::SelfCalConfig make_selfcal_config(const Scenario& s, double data_arw, double data_vrw) {
   const FilterOptions& o = s.filter;
   app::SelfCalConfig c;
   const double arw = (o.gyro_arw_dpsh > 0.0 ? o.gyro_arw_dpsh : (data_arw >= 0.0 ? data_arw : s.noise.gyro_arw_dpsh)) *
@@ -113,27 +130,6 @@ app::SelfCalConfig make_selfcal_config(const Scenario& s, double data_arw = -1.0
   c.h_m = s.site.height_m;
   return c;
 }
-
-// The firmware's motion commands turn the emulated gimbal (TruthModel in kCommands mode).
-class TruthSink final : public hal_emu::MotionSink {
- public:
-  explicit TruthSink(TruthModel& t) : t_(t) {}
-  double command_move(hal::motion::AxisId axis, double angle_rad, double rate_radps, double t_start_s) override {
-    try {
-      return t_.command_move(axis == hal::motion::AxisId::kOuter ? GimbalAxis::kOuter : GimbalAxis::kInner,
-                             angle_rad, rate_radps, t_start_s);
-    } catch (const std::exception&) {
-      ++refused;
-      return -1.0;
-    }
-  }
-  int refused = 0;
-
- private:
-  TruthModel& t_;
-};
-
-}  // namespace
 
 // ---- board input: frames through the emulated board ---------------------------------------------
 struct Harness::BoardBoot {

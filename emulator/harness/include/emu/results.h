@@ -60,6 +60,8 @@ struct RunResult {
   // size-effect parameters (calib::SizeParam order), value and sigma (m): estimated by paper-size,
   // zero with the prior sigma otherwise
   calib::SizeVec size_m = calib::SizeVec::Zero(), size_sigma_m = calib::SizeVec::Zero();
+  // Parameters and lever sums whose final sigma stays above half the prior sigma (emu/path_check.h).
+  std::vector<std::string> poorly_observable;
   // 1 Hz history of every boot's rotation path, one row per second (the columns of convergence.csv):
   // t_s (boot cycle time), (value, sigma) per parameter and per lever sum x/y/z (report units),
   // pass (boot, 1-based), t_path_s (s since that boot's path start).
