@@ -37,9 +37,9 @@ if(TARGET rins-emu)
   # 2 boots: consistent (docs/calibration-results.md section 7). ~15 min on 2 cores.
   add_test(NAME calib_size_effect_consistency
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/size_effect_consistency_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2-size.toml $d; rc=$?; rm -rf $d; exit $rc")
-  set_tests_properties(calib_size_effect_consistency PROPERTIES LABELS slow TIMEOUT 2400)
+  set_tests_properties(calib_size_effect_consistency PROPERTIES LABELS "slow;long" TIMEOUT 2400)
   # path-check's predicted sigmas against a 30-run Monte Carlo of Table 2 (2 boots). ~6 min on 2 cores.
   add_test(NAME calib_path_check_montecarlo
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/path_check_mc.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml 30 $d; rc=$?; rm -rf $d; exit $rc")
-  set_tests_properties(calib_path_check_montecarlo PROPERTIES LABELS slow TIMEOUT 1800)
+  set_tests_properties(calib_path_check_montecarlo PROPERTIES LABELS "slow;long" TIMEOUT 1800)
 endif()

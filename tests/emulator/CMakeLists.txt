@@ -60,5 +60,5 @@ if(TARGET rins-emu)
   add_test(NAME emulator_align_sway_montecarlo
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/align_montecarlo.py --rins-emu $<TARGET_FILE:rins-emu>
                    --seeds 30)
-  set_tests_properties(emulator_align_sway_montecarlo PROPERTIES LABELS slow TIMEOUT 3600)
+  set_tests_properties(emulator_align_sway_montecarlo PROPERTIES LABELS "slow;long" TIMEOUT 3600)
 endif()
