@@ -76,7 +76,8 @@ TEST(CalibRobustness, TooShortCsvIsAnErrorNotAResult) {
   // 100 Hz, 200 s of a static IMU: coarse + fine alignment (300 s) are not even complete.
   const std::string p = write_csv("short", static_rows(100.0, 200.0));
   const std::string e = error_of(p);
-  EXPECT_NE(e.find("too short"), std::string::npos) << e;
+  EXPECT_NE(e.find("the log ends at t = 200.000 s, before the end of fine alignment at 300.000 s"), std::string::npos) << e;
+  EXPECT_NE(e.find("[timeline]"), std::string::npos) << e;
 }
 
 TEST(CalibRobustness, NonFiniteCycleIsCountedAndSkipped) {
