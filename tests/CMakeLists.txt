@@ -1,5 +1,5 @@
 # Tests: one directory per module, GoogleTest, registered with gtest_discover_tests.
-# Labels: "fast" (< 10 s each), "slow" (long runs, Monte Carlo); "long" (Monte Carlo studies of 10-20 min,
+# Labels: "fast" (< 10 s each), "slow" (long runs, Monte Carlo); "long" (Monte Carlo studies of 2-17 min,
 # run by `ctest --preset host-long`, not by the README's test command); "bench" for benchmark smoke runs.
 find_package(GTest REQUIRED)
 include(GoogleTest)

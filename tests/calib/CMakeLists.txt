@@ -34,7 +34,7 @@ if(TARGET rins-emu)
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/far_prior_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_far_prior_converges PROPERTIES LABELS slow TIMEOUT 300)
   # Each accelerometer at its own point (Table 2 + 1-6 cm offsets), model paper-size, 30 seeds,
-  # 2 boots: consistent (docs/calibration-results.md section 7). ~15 min on 2 cores.
+  # 2 boots: consistent (docs/calibration-results.md section 7). ~2 min on 2 quiet cores.
   add_test(NAME calib_size_effect_consistency
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/size_effect_consistency_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2-size.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_size_effect_consistency PROPERTIES LABELS "slow;long" TIMEOUT 2400)
