@@ -47,12 +47,12 @@ if(TARGET rins-emu)
                              RINS_EMU_BIN="$<TARGET_FILE:rins-emu>")
   add_dependencies(app_calibrate_store_test rins-emu)
 endif()
-# Soak: 1 h of navigation on the emulated board in the default suite, 24 h as a slow test.
+# Soak: 1 h of navigation on the emulated board in the default suite, 24 h as a long test (ctest --preset host-long; label long only, the asan preset leaves out slow|long).
 if(TARGET rins_harness)
   rins_add_gtest(app_soak_test SOURCES soak_test.cpp LIBS rins_harness rins_app rins_hal_emu TIMEOUT 300)
-  target_compile_definitions(app_soak_test PRIVATE RINS_SOAK_HOURS=1.0 RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  rins_add_gtest(app_soak_24h_test SOURCES soak_test.cpp LIBS rins_harness rins_app rins_hal_emu LABELS slow TIMEOUT 3600)
-  target_compile_definitions(app_soak_24h_test PRIVATE RINS_SOAK_HOURS=24.0 RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_definitions(app_soak_test PRIVATE RINS_SOAK_HOURS=1.0 RINS_SOAK_SUITE=Soak1h RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  rins_add_gtest(app_soak_24h_test SOURCES soak_test.cpp LIBS rins_harness rins_app rins_hal_emu LABELS long TIMEOUT 3600)
+  target_compile_definitions(app_soak_24h_test PRIVATE RINS_SOAK_HOURS=24.0 RINS_SOAK_SUITE=Soak24h RINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 # The link service in the firmware across restarts: replay mark, parameter checks (fast).
 rins_add_gtest(app_link_service_test SOURCES link_service_test.cpp LIBS rins_app rins_hal_emu rins_nav rins_link)

@@ -39,7 +39,7 @@ class Watch final : public emu::HarnessObserver {
 
 }  // namespace
 
-TEST(Soak, NavigationOnTheEmulatedBoardStaysConsistent) {
+TEST(RINS_SOAK_SUITE, NavigationOnTheEmulatedBoardStaysConsistent) {
   const double hours = RINS_SOAK_HOURS;
   const double duration_s = hours * 3600.0;
   emu::Scenario s = emu::load_scenario(std::string(RINS_SOURCE_DIR) + "/scenarios/short-static.toml");
