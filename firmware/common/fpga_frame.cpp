@@ -44,7 +44,12 @@ void encode_frame(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
   put16(out + 46, f.enc_inner_age_us);
   put32(out + 48, f.time_us);
   put16(out + 56, f.seq_tail);
-  put32(out + 60, crc32(out, kFrameCheckedBytes));
+  // The check word over the 30 words the EMIF window gives: crc32_words16 equals crc32() of these
+  // bytes (slicing-by-8 on the host, ~3x fewer instructions than the byte loop; only the emulator
+  // and the emulated FPGA encode frames).
+  std::uint16_t w[kFrameCheckedBytes / 2];
+  for (std::size_t i = 0; i < kFrameCheckedBytes / 2; ++i) w[i] = get16(out + 2 * i);
+  put32(out + 60, crc32_words16(w, kFrameCheckedBytes / 2));
 }
 
 void parse_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f) {
