@@ -17,8 +17,8 @@ FrameGenerator::FrameGenerator(const Scenario& s, std::uint64_t seed, GeneratorO
       seed_(seed),
       opt_(opt),
       truth_(std::make_unique<TruthModel>(s, opt.motion)),
-      fog_(s, seed),
-      piga_(s, seed),
+      fog_(s, seed, opt.noise_threads),
+      piga_(s, seed, opt.noise_threads),
       ts_(s.sample_period_s()),
       lag_s_(s.truth.accel_lag_s) {
   enc_.bits = s.board.encoder_bits;
@@ -33,6 +33,24 @@ FrameGenerator::FrameGenerator(const Scenario& s, std::uint64_t seed, GeneratorO
   for (long n = -(taps - 1); n < 0; ++n)
     fog_.step(truth_->interval_len(static_cast<double>(n) * ts_, ts_).dtheta_rad, dummy);
   for (int i = 0; i < 3; ++i) frame_.fog_status[i] = 0x0001u;  // bit0 valid
+}
+
+void FrameGenerator::save_state(State* st) const {
+  fog_.save(&st->fog);
+  piga_.save(&st->piga);
+  st->n = n_;
+  st->commit_s = truth_->commit_time_s();
+  st->frame = frame_;
+  st->truth_sample = truth_sample_;
+}
+
+void FrameGenerator::restore_state(const State& st) {
+  fog_.restore(st.fog);
+  piga_.restore(st.piga);
+  n_ = st.n;
+  truth_->rewind_commit(st.commit_s);
+  frame_ = st.frame;
+  truth_sample_ = st.truth_sample;
 }
 
 double FrameGenerator::time_s() const { return static_cast<double>(n_) * ts_; }

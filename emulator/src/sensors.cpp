@@ -2,6 +2,7 @@
 #include "emu/sensors.h"
 
 #include <cmath>
+#include <stdexcept>
 
 #include "common/units.h"
 
@@ -197,14 +198,14 @@ double DelayFir::group_delay_samples() const {
 }
 
 // ---------------------------------------------------------------------------------------------
-FogTriad::FogTriad(const Scenario& s, std::uint64_t seed)
+FogTriad::FogTriad(const Scenario& s, std::uint64_t seed, bool noise_thread)
     : M_(Mat3::Identity() + s.truth.S_g),
       ts_(s.sample_period_s()),
       arw_sd_(s.noise.gyro_arw_dpsh * units::kDpsh_radps * std::sqrt(s.sample_period_s())),
       fir_(s.board.fog_delay_s * s.board.frame_rate_hz, s.board.fog_cutoff_hz / s.board.frame_rate_hz),
       flicker_(s.noise.gyro_bias_instability_dph * units::kDph_radps, 1.0 / s.board.nav_rate_hz,
                Rng(seed, kStreamFogBias)),
-      white_(arw_sd_ > 0.0 ? std::make_unique<NormalStream>(Rng(seed, kStreamFogWhite)) : nullptr) {
+      white_(arw_sd_ > 0.0 ? std::make_unique<WhiteNoise>(Rng(seed, kStreamFogWhite), noise_thread) : nullptr) {
   // Only the lower triangle of S_g exists (b is defined by the gyro triad).
   M_(0, 1) = M_(0, 2) = M_(1, 2) = 0.0;
   b_dt_ = s.truth.b_g_radps * ts_;
@@ -254,8 +255,31 @@ void FogTriad::step(const Vec3& dth, std::int32_t counts[3]) {
 
 void FogTriad::step_bias() { flicker_.step(); }
 
+void FogTriad::save(State* st) const {
+  if (white_ && white_->threaded()) throw std::logic_error("FogTriad::save: white noise on a worker thread");
+  for (int a = 0; a < 3; ++a) {
+    st->hist[a] = hist_[a];
+    st->remainder[a] = q_[a].remainder;
+  }
+  st->pos = pos_;
+  st->flicker = flicker_;
+  if (white_) st->white = white_->rng();
+  st->last_x = last_x_;
+}
+
+void FogTriad::restore(const State& st) {
+  for (int a = 0; a < 3; ++a) {
+    hist_[a] = st.hist[a];
+    q_[a].remainder = st.remainder[a];
+  }
+  pos_ = st.pos;
+  flicker_ = st.flicker;
+  if (white_) white_->set_rng(st.white);
+  last_x_ = st.last_x;
+}
+
 // ---------------------------------------------------------------------------------------------
-PigaTriad::PigaTriad(const Scenario& s, std::uint64_t seed)
+PigaTriad::PigaTriad(const Scenario& s, std::uint64_t seed, bool noise_thread)
     : M_(Mat3::Identity() + s.truth.S_a),
       ts_(s.sample_period_s()),
       vrw_sd_(s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2 * std::sqrt(s.sample_period_s())),
@@ -263,7 +287,7 @@ PigaTriad::PigaTriad(const Scenario& s, std::uint64_t seed)
                                             : static_cast<std::uint32_t>((1ull << s.board.piga_counter_bits) - 1u)),
       flicker_(s.noise.accel_bias_instability_ug * units::kUg_mps2, 1.0 / s.board.nav_rate_hz,
                Rng(seed, kStreamPigaBias)),
-      white_(vrw_sd_ > 0.0 ? std::make_unique<NormalStream>(Rng(seed, kStreamPigaWhite)) : nullptr) {
+      white_(vrw_sd_ > 0.0 ? std::make_unique<WhiteNoise>(Rng(seed, kStreamPigaWhite), noise_thread) : nullptr) {
   b_dt_ = s.truth.b_a_mps2 * ts_;
   k2_ = s.truth.K2_mps2 / (units::kG0_mps2 * units::kG0_mps2);
   kw_ = s.truth.Kw_mps2_per_radps;
@@ -289,6 +313,29 @@ void PigaTriad::step(const Vec3& dv, const Vec3& f2, const Vec3& dth, std::uint3
 }
 
 void PigaTriad::step_bias() { flicker_.step(); }
+
+void PigaTriad::save(State* st) const {
+  if (white_ && white_->threaded()) throw std::logic_error("PigaTriad::save: white noise on a worker thread");
+  for (int a = 0; a < 3; ++a) {
+    st->counter[a] = counter_[a];
+    st->pulses[a] = pulses_[a];
+    st->remainder[a] = q_[a].remainder;
+  }
+  st->flicker = flicker_;
+  if (white_) st->white = white_->rng();
+  st->last_u = last_u_;
+}
+
+void PigaTriad::restore(const State& st) {
+  for (int a = 0; a < 3; ++a) {
+    counter_[a] = st.counter[a];
+    pulses_[a] = st.pulses[a];
+    q_[a].remainder = st.remainder[a];
+  }
+  flicker_ = st.flicker;
+  if (white_) white_->set_rng(st.white);
+  last_u_ = st.last_u;
+}
 
 // ---------------------------------------------------------------------------------------------
 std::uint32_t EncoderModel::quantize(double angle_rad) const {

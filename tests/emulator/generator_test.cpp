@@ -1,5 +1,6 @@
 // Frame generator: frame fields, FOG delay measured from the frames, encoders with age, PIGA
-// counters against truth, determinism, hardware-in-the-loop commands.
+// counters against truth, determinism, hardware-in-the-loop commands, the generator's saved state and
+// the synthesis thread (SynthesisPipeline) against the generator in place.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -16,6 +17,7 @@
 #include "common/units.h"
 #include "emu/frame_generator.h"
 #include "emu/recording.h"
+#include "emu/synthesis_pipeline.h"
 
 using namespace rins;
 using namespace rins::emu;
@@ -259,4 +261,89 @@ TEST(Generator, TruthStreamEqualsGeneratorTruth) {
     ASSERT_EQ(t.dv_mps, g.last_truth().dv_mps);
     ASSERT_EQ(t.C_b_n, g.last_truth().C_b_n);
   }
+}
+
+TEST(Generator, InPlaceNoiseAndARestoredStateGiveTheSameFrames) {
+  const Scenario s = default_scenario();  // all noise terms on
+  GeneratorOptions o;
+  o.duration_s = 6.0;
+  FrameGenerator a(s, 7, o);
+  o.noise_threads = false;
+  FrameGenerator b(s, 7, o);
+  std::uint8_t fa[kFrameBytes], fb[kFrameBytes];
+  std::vector<std::array<std::uint8_t, kFrameBytes>> after;
+  FrameGenerator::State st;
+  for (int k = 0; k < 8000; ++k) {
+    if (k == 5003) b.save_state(&st);
+    ASSERT_TRUE(a.next(fa));
+    ASSERT_TRUE(b.next(fb));
+    ASSERT_EQ(0, std::memcmp(fa, fb, kFrameBytes)) << "frame " << k;
+    if (k >= 5003) after.push_back({});
+    if (k >= 5003) std::memcpy(after.back().data(), fb, kFrameBytes);
+  }
+  const Vec3 fl_end = b.fog().flicker().value();
+  b.restore_state(st);
+  EXPECT_EQ(b.frames_done(), 5003u);
+  for (std::size_t k = 0; k < after.size(); ++k) {
+    ASSERT_TRUE(b.next(fb));
+    ASSERT_EQ(0, std::memcmp(after[k].data(), fb, kFrameBytes)) << "frame " << 5003 + k;
+  }
+  EXPECT_EQ(b.fog().flicker().value(), fl_end);
+  EXPECT_THROW(a.save_state(&st), std::logic_error);  // noise on worker threads: no state to save
+}
+
+TEST(SynthesisPipeline, CommandsGiveTheFramesOfTheGeneratorInPlace) {
+  const Scenario s = default_scenario();
+  GeneratorOptions o;
+  o.motion = MotionSource::kCommands;
+  o.duration_s = 12.0;
+  o.fill_truth_state = false;
+  FrameGenerator g(s, 3, o);
+  SynthesisPipeline p(s, 3, o);
+  const double ts = s.sample_period_s();
+  struct Cmd {
+    std::uint64_t at;  // after this many frames
+    GimbalAxis axis;
+    double angle_deg, t_start_s;
+  };
+  // Inside a chunk and right after one, both axes, a queued move, one refused (start in the past).
+  const Cmd cmds[] = {{4000, GimbalAxis::kOuter, 90.0, 4000 * ts + 2e-3},
+                      {4010, GimbalAxis::kInner, -180.0, 4010 * ts + 2e-3},
+                      {4400, GimbalAxis::kOuter, 90.0, 4400 * ts + 2e-3},
+                      {12345, GimbalAxis::kInner, 90.0, 12345 * ts - 1e-3},
+                      {36000, GimbalAxis::kInner, 90.0, 36000 * ts + 2e-3}};
+  std::size_t next_cmd = 0;
+  std::uint8_t fg[kFrameBytes], fp[kFrameBytes];
+  std::uint64_t n = 0;
+  for (;;) {
+    if (next_cmd < std::size(cmds) && cmds[next_cmd].at == n) {
+      const Cmd& c = cmds[next_cmd++];
+      double eg = -1.0, ep = -1.0;
+      bool tg = false, tp = false;
+      try {
+        eg = g.truth().command_move(c.axis, c.angle_deg * kDeg_rad, 20.0 * kDeg_rad, c.t_start_s);
+      } catch (const std::logic_error&) {
+        tg = true;
+      }
+      try {
+        ep = p.command_move(c.axis, c.angle_deg * kDeg_rad, 20.0 * kDeg_rad, c.t_start_s);
+      } catch (const std::logic_error&) {
+        tp = true;
+      }
+      EXPECT_EQ(tg, tp) << "command at " << c.at;
+      EXPECT_EQ(eg, ep) << "command at " << c.at;
+    }
+    const bool mg = g.next(fg), mp = p.next(fp);
+    ASSERT_EQ(mg, mp) << "frame " << n;
+    if (!mg) break;
+    ASSERT_EQ(0, std::memcmp(fg, fp, kFrameBytes)) << "frame " << n;
+    ASSERT_EQ(g.fog().flicker().value(), p.fog_flicker()) << "frame " << n;
+    ASSERT_EQ(g.piga().flicker().value(), p.piga_flicker()) << "frame " << n;
+    ++n;
+  }
+  EXPECT_EQ(n, g.total_frames());
+  EXPECT_EQ(next_cmd, std::size(cmds));
+  EXPECT_EQ(p.truth().moves().size(), g.truth().moves().size());
+  EXPECT_EQ(p.truth().C_b_n(11.0), g.truth().C_b_n(11.0));
+  EXPECT_FALSE(p.next(fp));
 }

@@ -12,6 +12,7 @@
 #include "emu/frame_generator.h"
 #include "emu/increment_log.h"
 #include "emu/recording.h"
+#include "emu/synthesis_pipeline.h"
 #include "io/front_end.h"
 
 namespace rins::emu {
@@ -81,14 +82,17 @@ app::FirmwareConfig make_firmware_config(const Scenario& s, double fog_lsb, doub
   return c;
 }
 
-// The firmware's motion commands turn the emulated gimbal (TruthModel in kCommands mode).
+// The firmware's motion commands turn the emulated gimbal (TruthModel in kCommands mode): the
+// generator's truth, or the pipeline's (SynthesisPipeline::command_move).
 class TruthSink final : public hal_emu::MotionSink {
  public:
-  explicit TruthSink(TruthModel& t) : t_(t) {}
+  explicit TruthSink(TruthModel& t) : t_(&t) {}
+  explicit TruthSink(SynthesisPipeline& p) : p_(&p) {}
   double command_move(hal::motion::AxisId axis, double angle_rad, double rate_radps, double t_start_s) override {
+    const GimbalAxis ax = axis == hal::motion::AxisId::kOuter ? GimbalAxis::kOuter : GimbalAxis::kInner;
     try {
-      return t_.command_move(axis == hal::motion::AxisId::kOuter ? GimbalAxis::kOuter : GimbalAxis::kInner,
-                             angle_rad, rate_radps, t_start_s);
+      return t_ != nullptr ? t_->command_move(ax, angle_rad, rate_radps, t_start_s)
+                           : p_->command_move(ax, angle_rad, rate_radps, t_start_s);
     } catch (const std::exception&) {
       ++refused;
       return -1.0;
@@ -97,7 +101,8 @@ class TruthSink final : public hal_emu::MotionSink {
   int refused = 0;
 
  private:
-  TruthModel& t_;
+  TruthModel* t_ = nullptr;
+  SynthesisPipeline* p_ = nullptr;
 };
 
 }  // namespace
@@ -134,7 +139,8 @@ app::SelfCalConfig make_selfcal_config(const Scenario& s, double data_arw, doubl
 // ---- board input: frames through the emulated board ---------------------------------------------
 struct Harness::BoardBoot {
   std::unique_ptr<hal_emu::EmuBoard> board;
-  std::unique_ptr<FrameGenerator> gen;
+  std::unique_ptr<FrameGenerator> gen;        // synthesized frames in place, or
+  std::unique_ptr<SynthesisPipeline> pipe;    // on the synthesis thread
   std::unique_ptr<RecordingReader> rec;
   std::unique_ptr<hal_emu::FrameSource> src;
   std::unique_ptr<TruthSink> sink;
@@ -425,7 +431,11 @@ const app::CycleProcessor& Harness::processor() const { return bb_ ? bb_->fw->pr
 const app::SelfCalibration* Harness::selfcal() const {
   return bb_ ? bb_->plugin.get() : (lb_ ? lb_->plugin.get() : nullptr);
 }
-const TruthModel* Harness::truth() const { return bb_ && bb_->gen ? &bb_->gen->truth() : nullptr; }
+const TruthModel* Harness::truth() const {
+  if (!bb_) return nullptr;
+  if (bb_->gen) return &bb_->gen->truth();
+  return bb_->pipe ? &bb_->pipe->truth() : nullptr;
+}
 
 void Harness::boot() {
   if (bb_ || lb_) end_boot();
@@ -504,12 +514,17 @@ void Harness::boot() {
     go.motion = MotionSource::kCommands;
     go.duration_s = opt_.endless ? 1e9 : duration_s_ + 0.1;  // endless: ~30 years of board time
     go.fill_truth_state = false;
-    B.gen = std::make_unique<FrameGenerator>(s_, opt_.seed, go);
-    B.sink = std::make_unique<TruthSink>(B.gen->truth());
+    if (opt_.synthesis_thread) {
+      B.pipe = std::make_unique<SynthesisPipeline>(s_, opt_.seed, go);
+      B.sink = std::make_unique<TruthSink>(*B.pipe);
+    } else {
+      B.gen = std::make_unique<FrameGenerator>(s_, opt_.seed, go);
+      B.sink = std::make_unique<TruthSink>(B.gen->truth());
+      B.src = std::make_unique<hal_emu::FrameSourceRef<FrameGenerator>>(*B.gen, true);  // intact frames
+    }
     B.board->set_motion_sink(B.sink.get());
-    B.src = std::make_unique<hal_emu::FrameSourceRef<FrameGenerator>>(*B.gen, true);  // intact frames
   }
-  B.board->set_frame_source(B.src.get());
+  B.board->set_frame_source(B.pipe ? B.pipe.get() : B.src.get());
   if (!flash_.empty() && !B.board->flash().load_image(flash_))
     throw HarnessInputError("flash image: not the board's size");
   if (selfcal) {
@@ -530,9 +545,9 @@ void Harness::boot() {
 
 void Harness::sample(double t) {
   const TruthModel* tm = truth();
-  if (tm != nullptr && bb_->gen && t > s_.total_duration_s() - kBiasTruthWindow_s && t <= s_.total_duration_s()) {
-    fl_g_ += bb_->gen->fog().flicker().value();
-    fl_a_ += bb_->gen->piga().flicker().value();
+  if (tm != nullptr && t > s_.total_duration_s() - kBiasTruthWindow_s && t <= s_.total_duration_s()) {
+    fl_g_ += bb_->gen ? bb_->gen->fog().flicker().value() : bb_->pipe->fog_flicker();
+    fl_a_ += bb_->gen ? bb_->gen->piga().flicker().value() : bb_->pipe->piga_flicker();
     ++fl_n_;
   }
   const app::SelfCalibration* sc = selfcal();
@@ -614,9 +629,9 @@ void Harness::finish_boot_result() {
   if (!sc->finished()) return;
   ++completed_;
   RunResult r = selfcal_result(*sc, processor());
-  if (bb_ && bb_->gen) {
+  if (const TruthModel* tm = truth()) {
     const double n = fl_n_ > 0 ? static_cast<double>(fl_n_) : 1.0;
-    fill_truth(s_, bb_->gen->truth(), sc->start_time_s(), fl_g_ / n, fl_a_ / n, &r);
+    fill_truth(s_, *tm, sc->start_time_s(), fl_g_ / n, fl_a_ / n, &r);
   }
   r.passes = boots_;
   r.passes_requested = opt_.passes;

@@ -30,6 +30,9 @@ struct GeneratorOptions {
   MotionSource motion = MotionSource::kScenarioPath;
   double duration_s = 0.0;  // <= 0: scenario total_duration_s()
   bool fill_truth_state = true;  // compute attitude/angles/rate of last_truth() (small cost)
+  // White noise drawn ahead on two worker threads (NormalStream); false: drawn in place (the same
+  // values), and the generator's state can be saved and restored (save_state / restore_state).
+  bool noise_threads = true;
 };
 
 class FrameGenerator {
@@ -49,6 +52,20 @@ class FrameGenerator {
   std::uint64_t seed() const { return seed_; }
   const FogTriad& fog() const { return fog_; }
   const PigaTriad& piga() const { return piga_; }
+
+  // The state next() advances (noise_threads false only): restore_state(st) after save_state(&st)
+  // makes the following frames those that followed the save. The truth's moves are not part of it:
+  // a restore is for going back before a command is applied (SynthesisPipeline).
+  struct State {
+    FogTriad::State fog;
+    PigaTriad::State piga;
+    std::uint64_t n = 0;
+    double commit_s = 0.0;
+    FpgaFrame frame{};
+    TruthSample truth_sample;
+  };
+  void save_state(State* st) const;
+  void restore_state(const State& st);
 
  private:
   Scenario scn_;

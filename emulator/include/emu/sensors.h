@@ -117,10 +117,39 @@ struct PulseQuantizer {
   }
 };
 
+// The white noise of a sensor triad: N(0,1) values from a NormalStream (drawn ahead on a worker
+// thread) or drawn in place from the Rng (copyable state: FrameGenerator::State). The same sequence.
+class WhiteNoise {
+ public:
+  WhiteNoise(Rng rng, bool worker_thread)
+      : rng_(rng), stream_(worker_thread ? std::make_unique<NormalStream>(rng) : nullptr) {}
+  double next() { return stream_ ? stream_->next() : rng_.normal(); }
+  // The in-place generator's state (meaningful without a worker thread only).
+  const Rng& rng() const { return rng_; }
+  void set_rng(const Rng& r) { rng_ = r; }
+  bool threaded() const { return stream_ != nullptr; }
+
+ private:
+  Rng rng_;
+  std::unique_ptr<NormalStream> stream_;
+};
+
 // FOG triad: error model + FIR delay + quantization.
 class FogTriad {
  public:
-  FogTriad(const Scenario& s, std::uint64_t seed);
+  // noise_thread: the white noise drawn ahead on a worker thread (else in place, state copyable).
+  FogTriad(const Scenario& s, std::uint64_t seed, bool noise_thread = true);
+  // Everything step()/step_bias() change (in-place white noise only): save, and restore later.
+  struct State {
+    std::vector<double> hist[3];
+    std::size_t pos = 0;
+    double remainder[3] = {0.0, 0.0, 0.0};
+    FlickerBias3 flicker{0.0, 1.0, Rng(0)};
+    Rng white{0};
+    Vec3 last_x = Vec3::Zero();
+  };
+  void save(State* st) const;
+  void restore(const State& st);
   // Warm-up: fill the filter history with a constant increment (the static state before t = 0).
   void prime(const Vec3& dtheta_true_rad);
   // One sample: true increment in, counts out (int32 per axis).
@@ -141,14 +170,24 @@ class FogTriad {
   std::size_t pos_ = 0;
   PulseQuantizer q_[3];
   FlickerBias3 flicker_;
-  std::unique_ptr<NormalStream> white_;  // ARW, only when arw_sd_ > 0
+  std::unique_ptr<WhiteNoise> white_;  // ARW, only when arw_sd_ > 0
   Vec3 last_x_ = Vec3::Zero();
 };
 
 // PIGA triad: error model + I/F pulses + free-running counters.
 class PigaTriad {
  public:
-  PigaTriad(const Scenario& s, std::uint64_t seed);
+  PigaTriad(const Scenario& s, std::uint64_t seed, bool noise_thread = true);
+  struct State {
+    std::uint32_t counter[3] = {0, 0, 0};
+    std::int64_t pulses[3] = {0, 0, 0};
+    double remainder[3] = {0.0, 0.0, 0.0};
+    FlickerBias3 flicker{0.0, 1.0, Rng(0)};
+    Rng white{0};
+    Vec3 last_u = Vec3::Zero();
+  };
+  void save(State* st) const;
+  void restore(const State& st);
   // dv, int f^2 and dtheta over the (lagged) accel interval.
   void step(const Vec3& dv_true_mps, const Vec3& f2_true, const Vec3& dtheta_true_rad,
             std::uint32_t counters[3]);
@@ -166,7 +205,7 @@ class PigaTriad {
   std::int64_t pulses_[3] = {0, 0, 0};
   PulseQuantizer q_[3];
   FlickerBias3 flicker_;
-  std::unique_ptr<NormalStream> white_;  // VRW, only when vrw_sd_ > 0
+  std::unique_ptr<WhiteNoise> white_;  // VRW, only when vrw_sd_ > 0
   Vec3 last_u_ = Vec3::Zero();
 };
 

@@ -100,6 +100,9 @@ class TruthModel {
   // The generator marks the latest time it has evaluated; commands must start at or after it.
   void commit_until(double t_s) { if (t_s > commit_s_) commit_s_ = t_s; }
   double commit_time_s() const { return commit_s_; }
+  // A generator going back to a saved state (FrameGenerator::restore_state) sets the commit time back
+  // to that state's; the moves stay (commands are applied after the restore).
+  void rewind_commit(double t_s) { commit_s_ = t_s; }
   // True while `axis` has a rotation in progress or scheduled after t_s.
   bool axis_busy(GimbalAxis axis, double t_s) const;
   const std::vector<Move>& moves() const { return moves_; }

@@ -56,6 +56,9 @@ struct HarnessOptions {
   int fifo_depth = 64;       // FPGA latch FIFO, frames
   double rate_hz = 1.0;      // navigation records per second (nav.csv)
   hal_emu::FrameFaults faults;          // injected into every boot's FPGA
+  // Synthesized frames made on a worker thread ahead of the board (SynthesisPipeline: the same
+  // frames, results and files as in place); false: the generator runs in place in the board's latch.
+  bool synthesis_thread = true;
   std::vector<std::uint8_t> flash;      // initial flash image (empty: erased)
   // rins-emu hil: a boot has no end time (the board runs on in navigation until rebooted or the
   // tool stops; generator input only), the firmware serves the board link (app::LinkService) on
