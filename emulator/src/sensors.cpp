@@ -4,6 +4,10 @@
 #include <cmath>
 #include <stdexcept>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "common/units.h"
 
 namespace rins::emu {
@@ -244,10 +248,19 @@ void FogTriad::step(const Vec3& dth, std::int32_t counts[3]) {
     const double* win = buf + pos_ + 1;
     double y0 = 0.0, y1 = 0.0;
     std::size_t j = 0;
+#if defined(__SSE2__)
+    // The two sums as the lanes of one register: lane 0 the even taps (y0), lane 1 the odd ones
+    // (y1), each product and sum rounded as in the scalar loop below, in the same order.
+    __m128d acc = _mm_setzero_pd();
+    for (; j + 1 < N; j += 2) acc = _mm_add_pd(acc, _mm_mul_pd(_mm_loadu_pd(hr + j), _mm_loadu_pd(win + j)));
+    y0 = _mm_cvtsd_f64(acc);
+    y1 = _mm_cvtsd_f64(_mm_unpackhi_pd(acc, acc));
+#else
     for (; j + 1 < N; j += 2) {
       y0 += hr[j] * win[j];
       y1 += hr[j + 1] * win[j + 1];
     }
+#endif
     if (j < N) y0 += hr[j] * win[j];
     counts[a] = static_cast<std::int32_t>(q_[a].step(y0 + y1));
   }

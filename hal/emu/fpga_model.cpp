@@ -97,6 +97,10 @@ bool FpgaModel::latch() {
   }
   e.index = n_++;
   ++c_.latched;
+  if (faults_.drop.empty() && faults_.swap_with_next.empty() && faults_.repeat.empty() && !have_held_) {
+    push(e);  // no stream fault injected (the usual case): the branches below reduce to this
+    return true;
+  }
   if (faults_.drop.count(e.index)) {
     ++c_.faults_applied;
   } else if (faults_.swap_with_next.count(e.index) && !have_held_) {
@@ -157,9 +161,10 @@ std::uint16_t FpgaModel::window_word(int w) {
   if (fault_cache_index_ != h.index || fault_cache_pass_ != head_pass_) {  // once per read pass
     fault_cache_index_ = h.index;
     fault_cache_pass_ = head_pass_;
-    fault_torn_ = (faults_.torn_always.count(h.index) != 0) ||
-                  (faults_.torn_once.count(h.index) != 0 && head_pass_ <= 1);
-    fault_flip_ = faults_.corrupt_read_once.count(h.index) != 0 && head_pass_ <= 1;
+    const bool any = !faults_.torn_always.empty() || !faults_.torn_once.empty() || !faults_.corrupt_read_once.empty();
+    fault_torn_ = any && ((faults_.torn_always.count(h.index) != 0) ||
+                          (faults_.torn_once.count(h.index) != 0 && head_pass_ <= 1));
+    fault_flip_ = any && faults_.corrupt_read_once.count(h.index) != 0 && head_pass_ <= 1;
   }
   if (fault_torn_ && w >= 16) {
     // The second half of the window was updated by the next sample before it was read: take that
@@ -190,10 +195,15 @@ void FpgaModel::read_window(int first_w, std::uint16_t* out, int n) {
     return;
   }
   const std::uint8_t* b = fifo_.front().bytes;
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+  // The frame's bytes are its little-endian words: one copy (the window is read 32 words a frame).
+  if (n > 1) std::memcpy(out + 1, b + 2 * (first_w + 1), 2 * static_cast<std::size_t>(n - 1));
+#else
   for (int i = 1; i < n; ++i) {
     const int w = first_w + i;
     out[i] = static_cast<std::uint16_t>(b[2 * w] | (b[2 * w + 1] << 8));
   }
+#endif
 }
 
 void FpgaModel::write16(std::uint16_t addr, std::uint16_t value) {
