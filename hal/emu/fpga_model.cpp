@@ -66,9 +66,9 @@ void FpgaModel::push(const Entry& e) {
     ++c_.overflow_drops;
     return;
   }
-  Entry x = e;
-  const bool touched = modify(e.index, x.bytes);
-  fifo_.push_back(x);
+  fifo_.push_back(e);  // the faults of frame e.index applied in place
+  Entry& x = fifo_.back();
+  const bool touched = modify(x.index, x.bytes);
   ++c_.pushed;
   if (src_intact_ && !touched) {  // an intact source frame, unchanged: parsed when asked for
     std::memcpy(last_bytes_, x.bytes, kFrameBytes);
