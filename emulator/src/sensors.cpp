@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -268,26 +269,31 @@ void FogTriad::step(const Vec3& dth, std::int32_t counts[3]) {
 
 void FogTriad::step_bias() { flicker_.step(); }
 
+namespace {
+void save_triad(const char* who, const PulseQuantizer* q, const FlickerBias3& fl, const WhiteNoise* w, TriadState* st) {
+  if (w != nullptr && w->threaded()) throw std::logic_error(std::string(who) + ": white noise on a worker thread");
+  for (int a = 0; a < 3; ++a) st->remainder[a] = q[a].remainder;
+  st->flicker = fl;
+  if (w != nullptr) st->white = w->rng();
+}
+void restore_triad(const TriadState& st, PulseQuantizer* q, FlickerBias3* fl, WhiteNoise* w) {
+  for (int a = 0; a < 3; ++a) q[a].remainder = st.remainder[a];
+  *fl = st.flicker;
+  if (w != nullptr) w->set_rng(st.white);
+}
+}  // namespace
+
 void FogTriad::save(State* st) const {
-  if (white_ && white_->threaded()) throw std::logic_error("FogTriad::save: white noise on a worker thread");
-  for (int a = 0; a < 3; ++a) {
-    st->hist[a] = hist_[a];
-    st->remainder[a] = q_[a].remainder;
-  }
+  save_triad("FogTriad::save", q_, flicker_, white_.get(), st);
+  for (int a = 0; a < 3; ++a) st->hist[a] = hist_[a];
   st->pos = pos_;
-  st->flicker = flicker_;
-  if (white_) st->white = white_->rng();
   st->last_x = last_x_;
 }
 
 void FogTriad::restore(const State& st) {
-  for (int a = 0; a < 3; ++a) {
-    hist_[a] = st.hist[a];
-    q_[a].remainder = st.remainder[a];
-  }
+  restore_triad(st, q_, &flicker_, white_.get());
+  for (int a = 0; a < 3; ++a) hist_[a] = st.hist[a];
   pos_ = st.pos;
-  flicker_ = st.flicker;
-  if (white_) white_->set_rng(st.white);
   last_x_ = st.last_x;
 }
 
@@ -328,25 +334,20 @@ void PigaTriad::step(const Vec3& dv, const Vec3& f2, const Vec3& dth, std::uint3
 void PigaTriad::step_bias() { flicker_.step(); }
 
 void PigaTriad::save(State* st) const {
-  if (white_ && white_->threaded()) throw std::logic_error("PigaTriad::save: white noise on a worker thread");
+  save_triad("PigaTriad::save", q_, flicker_, white_.get(), st);
   for (int a = 0; a < 3; ++a) {
     st->counter[a] = counter_[a];
     st->pulses[a] = pulses_[a];
-    st->remainder[a] = q_[a].remainder;
   }
-  st->flicker = flicker_;
-  if (white_) st->white = white_->rng();
   st->last_u = last_u_;
 }
 
 void PigaTriad::restore(const State& st) {
+  restore_triad(st, q_, &flicker_, white_.get());
   for (int a = 0; a < 3; ++a) {
     counter_[a] = st.counter[a];
     pulses_[a] = st.pulses[a];
-    q_[a].remainder = st.remainder[a];
   }
-  flicker_ = st.flicker;
-  if (white_) white_->set_rng(st.white);
   last_u_ = st.last_u;
 }
 

@@ -134,18 +134,23 @@ class WhiteNoise {
   std::unique_ptr<NormalStream> stream_;
 };
 
+// What both triads' states hold (FogTriad::State, PigaTriad::State): the quantizers' remainders,
+// the bias instability, the in-place white-noise generator.
+struct TriadState {
+  double remainder[3] = {0.0, 0.0, 0.0};
+  FlickerBias3 flicker{0.0, 1.0, Rng(0)};
+  Rng white{0};
+};
+
 // FOG triad: error model + FIR delay + quantization.
 class FogTriad {
  public:
   // noise_thread: the white noise drawn ahead on a worker thread (else in place, state copyable).
   FogTriad(const Scenario& s, std::uint64_t seed, bool noise_thread = true);
   // Everything step()/step_bias() change (in-place white noise only): save, and restore later.
-  struct State {
+  struct State : TriadState {
     std::vector<double> hist[3];
     std::size_t pos = 0;
-    double remainder[3] = {0.0, 0.0, 0.0};
-    FlickerBias3 flicker{0.0, 1.0, Rng(0)};
-    Rng white{0};
     Vec3 last_x = Vec3::Zero();
   };
   void save(State* st) const;
@@ -178,12 +183,9 @@ class FogTriad {
 class PigaTriad {
  public:
   PigaTriad(const Scenario& s, std::uint64_t seed, bool noise_thread = true);
-  struct State {
+  struct State : TriadState {
     std::uint32_t counter[3] = {0, 0, 0};
     std::int64_t pulses[3] = {0, 0, 0};
-    double remainder[3] = {0.0, 0.0, 0.0};
-    FlickerBias3 flicker{0.0, 1.0, Rng(0)};
-    Rng white{0};
     Vec3 last_u = Vec3::Zero();
   };
   void save(State* st) const;
