@@ -5,7 +5,6 @@
 #pragma once
 
 #include <cstdint>
-#include <deque>
 #include <set>
 #include <vector>
 
@@ -64,7 +63,7 @@ struct FpgaCounters {
 
 class FpgaModel final : public hal::FpgaEmif {
  public:
-  explicit FpgaModel(int fifo_depth = 64) : depth_(fifo_depth < 1 ? 1 : fifo_depth) {}
+  explicit FpgaModel(int fifo_depth = 64) : depth_(fifo_depth < 1 ? 1 : fifo_depth), fifo_(depth_) {}
   // Words [first_w, first_w + n) of the read window as n read16 calls in a row would return them
   // (no time passes between them: the caller has checked that no event falls inside).
   void read_window(int first_w, std::uint16_t* out, int n);
@@ -97,6 +96,33 @@ class FpgaModel final : public hal::FpgaEmif {
     std::uint8_t bytes[kFrameBytes];
     std::uint64_t index;
   };
+  // The latch FIFO: a ring of depth entries (a std::deque allocated and freed a block every few
+  // frames). push_back only below the depth (push() checks).
+  class Ring {
+   public:
+    explicit Ring(int depth) : e_(static_cast<std::size_t>(depth)) {}
+    std::size_t size() const { return n_; }
+    bool empty() const { return n_ == 0; }
+    Entry& operator[](std::size_t i) {
+      const std::size_t k = h_ + i;
+      return e_[k < e_.size() ? k : k - e_.size()];
+    }
+    Entry& front() { return e_[h_]; }
+    Entry& back() { return (*this)[n_ - 1]; }
+    void push_back(const Entry& x) {
+      ++n_;
+      back() = x;
+    }
+    void pop_front() {
+      if (++h_ == e_.size()) h_ = 0;
+      --n_;
+    }
+    void clear() { h_ = n_ = 0; }
+
+   private:
+    std::vector<Entry> e_;
+    std::size_t h_ = 0, n_ = 0;
+  };
   void push(const Entry& e);
   std::uint16_t window_word(int w);  // word w of the head frame (FIFO not empty), read faults applied
   // Applies the faults keyed to frame n; false when none touched it (bytes unchanged, not checked).
@@ -106,7 +132,7 @@ class FpgaModel final : public hal::FpgaEmif {
   FrameSource* src_ = nullptr;
   bool src_intact_ = false;
   FrameFaults faults_;
-  std::deque<Entry> fifo_;
+  Ring fifo_;
   bool running_ = true;
   bool overflow_ = false;
   bool flag_next_overflow_ = false;
