@@ -45,8 +45,8 @@ void encode_frame(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
   put32(out + 48, f.time_us);
   put16(out + 56, f.seq_tail);
   // The check word over the 30 words the EMIF window gives: crc32_words16 equals crc32() of these
-  // bytes (slicing-by-8 on the host, ~3x fewer instructions than the byte loop; only the emulator
-  // and the emulated FPGA encode frames).
+  // bytes (slicing-by-8 on the host: about the byte loop's instruction count, but a shorter
+  // dependency chain, ~40 % less time per frame; only the emulator and the emulated FPGA encode).
   std::uint16_t w[kFrameCheckedBytes / 2];
   for (std::size_t i = 0; i < kFrameCheckedBytes / 2; ++i) w[i] = get16(out + 2 * i);
   put32(out + 60, crc32_words16(w, kFrameCheckedBytes / 2));
