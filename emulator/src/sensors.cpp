@@ -2,6 +2,12 @@
 #include "emu/sensors.h"
 
 #include <cmath>
+#include <stdexcept>
+#include <string>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "common/units.h"
 
@@ -197,14 +203,14 @@ double DelayFir::group_delay_samples() const {
 }
 
 // ---------------------------------------------------------------------------------------------
-FogTriad::FogTriad(const Scenario& s, std::uint64_t seed)
+FogTriad::FogTriad(const Scenario& s, std::uint64_t seed, bool noise_thread)
     : M_(Mat3::Identity() + s.truth.S_g),
       ts_(s.sample_period_s()),
       arw_sd_(s.noise.gyro_arw_dpsh * units::kDpsh_radps * std::sqrt(s.sample_period_s())),
       fir_(s.board.fog_delay_s * s.board.frame_rate_hz, s.board.fog_cutoff_hz / s.board.frame_rate_hz),
       flicker_(s.noise.gyro_bias_instability_dph * units::kDph_radps, 1.0 / s.board.nav_rate_hz,
                Rng(seed, kStreamFogBias)),
-      white_(arw_sd_ > 0.0 ? std::make_unique<NormalStream>(Rng(seed, kStreamFogWhite)) : nullptr) {
+      white_(arw_sd_ > 0.0 ? std::make_unique<WhiteNoise>(Rng(seed, kStreamFogWhite), noise_thread) : nullptr) {
   // Only the lower triangle of S_g exists (b is defined by the gyro triad).
   M_(0, 1) = M_(0, 2) = M_(1, 2) = 0.0;
   b_dt_ = s.truth.b_g_radps * ts_;
@@ -243,10 +249,19 @@ void FogTriad::step(const Vec3& dth, std::int32_t counts[3]) {
     const double* win = buf + pos_ + 1;
     double y0 = 0.0, y1 = 0.0;
     std::size_t j = 0;
+#if defined(__SSE2__)
+    // The two sums as the lanes of one register: lane 0 the even taps (y0), lane 1 the odd ones
+    // (y1), each product and sum rounded as in the scalar loop below, in the same order.
+    __m128d acc = _mm_setzero_pd();
+    for (; j + 1 < N; j += 2) acc = _mm_add_pd(acc, _mm_mul_pd(_mm_loadu_pd(hr + j), _mm_loadu_pd(win + j)));
+    y0 = _mm_cvtsd_f64(acc);
+    y1 = _mm_cvtsd_f64(_mm_unpackhi_pd(acc, acc));
+#else
     for (; j + 1 < N; j += 2) {
       y0 += hr[j] * win[j];
       y1 += hr[j + 1] * win[j + 1];
     }
+#endif
     if (j < N) y0 += hr[j] * win[j];
     counts[a] = static_cast<std::int32_t>(q_[a].step(y0 + y1));
   }
@@ -254,8 +269,36 @@ void FogTriad::step(const Vec3& dth, std::int32_t counts[3]) {
 
 void FogTriad::step_bias() { flicker_.step(); }
 
+namespace {
+void save_triad(const char* who, const PulseQuantizer* q, const FlickerBias3& fl, const WhiteNoise* w, TriadState* st) {
+  if (w != nullptr && w->threaded()) throw std::logic_error(std::string(who) + ": white noise on a worker thread");
+  for (int a = 0; a < 3; ++a) st->remainder[a] = q[a].remainder;
+  st->flicker = fl;
+  if (w != nullptr) st->white = w->rng();
+}
+void restore_triad(const TriadState& st, PulseQuantizer* q, FlickerBias3* fl, WhiteNoise* w) {
+  for (int a = 0; a < 3; ++a) q[a].remainder = st.remainder[a];
+  *fl = st.flicker;
+  if (w != nullptr) w->set_rng(st.white);
+}
+}  // namespace
+
+void FogTriad::save(State* st) const {
+  save_triad("FogTriad::save", q_, flicker_, white_.get(), st);
+  for (int a = 0; a < 3; ++a) st->hist[a] = hist_[a];
+  st->pos = pos_;
+  st->last_x = last_x_;
+}
+
+void FogTriad::restore(const State& st) {
+  restore_triad(st, q_, &flicker_, white_.get());
+  for (int a = 0; a < 3; ++a) hist_[a] = st.hist[a];
+  pos_ = st.pos;
+  last_x_ = st.last_x;
+}
+
 // ---------------------------------------------------------------------------------------------
-PigaTriad::PigaTriad(const Scenario& s, std::uint64_t seed)
+PigaTriad::PigaTriad(const Scenario& s, std::uint64_t seed, bool noise_thread)
     : M_(Mat3::Identity() + s.truth.S_a),
       ts_(s.sample_period_s()),
       vrw_sd_(s.noise.accel_vrw_ugpsHz * units::kUgpsHz_mps2 * std::sqrt(s.sample_period_s())),
@@ -263,7 +306,7 @@ PigaTriad::PigaTriad(const Scenario& s, std::uint64_t seed)
                                             : static_cast<std::uint32_t>((1ull << s.board.piga_counter_bits) - 1u)),
       flicker_(s.noise.accel_bias_instability_ug * units::kUg_mps2, 1.0 / s.board.nav_rate_hz,
                Rng(seed, kStreamPigaBias)),
-      white_(vrw_sd_ > 0.0 ? std::make_unique<NormalStream>(Rng(seed, kStreamPigaWhite)) : nullptr) {
+      white_(vrw_sd_ > 0.0 ? std::make_unique<WhiteNoise>(Rng(seed, kStreamPigaWhite), noise_thread) : nullptr) {
   b_dt_ = s.truth.b_a_mps2 * ts_;
   k2_ = s.truth.K2_mps2 / (units::kG0_mps2 * units::kG0_mps2);
   kw_ = s.truth.Kw_mps2_per_radps;
@@ -289,6 +332,24 @@ void PigaTriad::step(const Vec3& dv, const Vec3& f2, const Vec3& dth, std::uint3
 }
 
 void PigaTriad::step_bias() { flicker_.step(); }
+
+void PigaTriad::save(State* st) const {
+  save_triad("PigaTriad::save", q_, flicker_, white_.get(), st);
+  for (int a = 0; a < 3; ++a) {
+    st->counter[a] = counter_[a];
+    st->pulses[a] = pulses_[a];
+  }
+  st->last_u = last_u_;
+}
+
+void PigaTriad::restore(const State& st) {
+  restore_triad(st, q_, &flicker_, white_.get());
+  for (int a = 0; a < 3; ++a) {
+    counter_[a] = st.counter[a];
+    pulses_[a] = st.pulses[a];
+  }
+  last_u_ = st.last_u;
+}
 
 // ---------------------------------------------------------------------------------------------
 std::uint32_t EncoderModel::quantize(double angle_rad) const {
