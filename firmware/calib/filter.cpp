@@ -58,6 +58,7 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
   pos_per_m_[1] = 1.0 / (RNh * cL);
   pos_per_m_[2] = 1.0;
   for (int s = 0; s < kNumStates; ++s) active_[s] = true;
+  n_ = cfg_.model == CalibModel::kPaperSize ? kNumStates : kSizeBase;
   if (cfg_.model == CalibModel::kTraditional)
     for (int s = kAkwx; s <= kAkwz; ++s) active_[s] = false;
   for (int k = 0; k < kNumSizeParams; ++k) {
@@ -211,8 +212,9 @@ double CalibrationFilter::param_sigma(int i) const {
   return v > 0.0 ? std::sqrt(v) : 0.0;
 }
 
-void CalibrationFilter::phi_column_kinds(const PhiRows& Phin, signed char* kind) {
-  for (int k = 0; k < kNumStates; ++k) {
+void CalibrationFilter::phi_column_kinds(const PhiRows& Phin, signed char* kind, int n_states) {
+  for (int k = n_states; k < kNumStates; ++k) kind[k] = kColZero;
+  for (int k = 0; k < n_states; ++k) {
     int nonzero = 0, unit_row = -1;
     for (int r = 0; r < kNumNavStates; ++r)
       if (Phin(r, k) != 0.0) {
@@ -225,38 +227,39 @@ void CalibrationFilter::phi_column_kinds(const PhiRows& Phin, signed char* kind)
 }
 
 void CalibrationFilter::phi_rows_times_cov(const PhiRows& Phin, const signed char* kind,
-                                           const CovMat& P, int c0, int c1, PhiRows* T) {
+                                           const CovMat& P, int c0, int c1, PhiRows* T,
+                                           int n_states) {
   constexpr int n = kNumNavStates;
   for (int c = c0; c < c1; ++c) {
     double t[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     const double* pc = P.data() + c * kNumStates;  // column c of P
-    for (int k = 0; k < kNumStates; ++k) {
+    for (int k = 0; k < n_states; ++k) {
       if (kind[k] != kColGeneral) continue;
       const double p = pc[k];
       const double* f = Phin.data() + k * n;  // column k of Phi_n
       for (int r = 0; r < n; ++r) t[r] += f[r] * p;
     }
     for (int r = 0; r < n; ++r) (*T)(r, c) = t[r];
-    for (int k = 0; k < kNumStates; ++k)  // unit columns e_kind[k]
+    for (int k = 0; k < n_states; ++k)  // unit columns e_kind[k]
       if (kind[k] != kColZero && kind[k] != kColGeneral) (*T)(kind[k], c) += pc[k];
   }
 }
 
 void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const signed char* kind,
-                                             const PhiRows& T, CovMat* Pp) {
+                                             const PhiRows& T, CovMat* Pp, int n_states) {
   constexpr int n = kNumNavStates;
   CovMat& P = *Pp;
   // P_nn = Phi_n P Phi_n^T = T Phi_n^T, symmetric: column q (the columns of T are contiguous; all
   // 9 rows, which vectorise, of which rows 0..q are kept and mirrored).
   for (int q = 0; q < n; ++q) {
     double v[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-    for (int k = 0; k < kNumStates; ++k) {
+    for (int k = 0; k < n_states; ++k) {
       if (kind[k] != kColGeneral) continue;
       const double f = Phin(q, k);
       const double* t = T.data() + k * n;  // column k of T
       for (int r = 0; r < n; ++r) v[r] += t[r] * f;
     }
-    for (int k = 0; k < kNumStates; ++k) {  // a unit column e_q adds column k of T
+    for (int k = 0; k < n_states; ++k) {  // a unit column e_q adds column k of T
       if (kind[k] != q) continue;
       const double* t = T.data() + k * n;
       for (int r = 0; r < n; ++r) v[r] += t[r];
@@ -267,7 +270,7 @@ void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const signed c
     }
   }
   // P_nc = (Phi P)_nc (the cal rows of Phi are the identity's), P_cn its transpose, P_cc unchanged.
-  for (int c = kCalBase; c < kNumStates; ++c)
+  for (int c = kCalBase; c < n_states; ++c)
     for (int r = 0; r < n; ++r) {
       P(r, c) = T(r, c);
       P(c, r) = T(r, c);
@@ -298,14 +301,15 @@ void CalibrationFilter::propagate_dense(const PhiA& A, const PhiB& B, CovMat* P)
 bool CalibrationFilter::joseph_scalar_update(CovMat* Pp, StateVec* x,
                                              const MatRC<1, kNumStates>& h, const int* cols,
                                              int ncols, double z, double r, double gate_sigma,
-                                             double* nis, double* nu_norm) {
+                                             double* nis, double* nu_norm, int n_states) {
   CovMat& P = *Pp;
   StateVec a = StateVec::Zero();  // P h^T
   double hx = 0.0;
   for (int j = 0; j < ncols; ++j) {
     const int c = cols[j];
-    a += P.col(c) * h(0, c);
-    hx += h(0, c) * (*x)(c);
+    const double hc = h(0, c);
+    for (int i = 0; i < n_states; ++i) a(i) += P(i, c) * hc;
+    hx += hc * (*x)(c);
   }
   double s = r;
   for (int j = 0; j < ncols; ++j) s += h(0, cols[j]) * a(cols[j]);
@@ -313,11 +317,14 @@ bool CalibrationFilter::joseph_scalar_update(CovMat* Pp, StateVec* x,
   const double nu = z - hx;
   if (nu_norm != nullptr) *nu_norm = nu / std::sqrt(s);
   if (nu * nu > gate_sigma * gate_sigma * s) return false;
-  const StateVec k = a / s;
-  const StateVec sk = s * k;
+  StateVec k = StateVec::Zero(), sk = StateVec::Zero();
+  for (int i = 0; i < n_states; ++i) {
+    k(i) = a(i) / s;
+    sk(i) = s * k(i);
+  }
   // Joseph form (I - k h) P (I - k h)^T + r k k^T, expanded with hP = a^T (P symmetric):
   //   P - k a^T - a k^T + s k k^T      (valid for any gain k; symmetric: upper half, mirrored)
-  for (int j = 0; j < kNumStates; ++j)
+  for (int j = 0; j < n_states; ++j)
     for (int i = 0; i <= j; ++i) {
       double v = P(i, j) - k(i) * a(j);
       v -= a(i) * k(j);
@@ -325,7 +332,7 @@ bool CalibrationFilter::joseph_scalar_update(CovMat* Pp, StateVec* x,
       P(i, j) = v;
       P(j, i) = v;
     }
-  *x += k * nu;
+  for (int i = 0; i < n_states; ++i) (*x)(i) += k(i) * nu;
   if (nis != nullptr) *nis += nu * nu / s;
   return true;
 }
@@ -363,16 +370,19 @@ void CalibrationFilter::add_process_noise(double Tf) {
 
 bool CalibrationFilter::covariance_ok() const {
   if (!x_.allFinite()) return false;
-  for (int s = 0; s < kNumStates; ++s) {
+  for (int s = 0; s < n_; ++s) {
     const double v = P_(s, s);
     if (!std::isfinite(v)) return false;
     if (active_[s] && !(v > 0.0)) return false;
   }
-  return P_.allFinite();
+  for (int j = 0; j < n_; ++j)  // the rows and columns of the states not in use stay zero
+    for (int i = 0; i < n_; ++i)
+      if (!std::isfinite(P_(i, j))) return false;
+  return true;
 }
 
 void CalibrationFilter::apply_floors_and_clamps() {
-  for (int s = 0; s < kNumStates; ++s) {
+  for (int s = 0; s < n_; ++s) {
     if (!active_[s]) continue;
     const double v = P_(s, s);
     if (v < floor_var_[s]) {
@@ -399,15 +409,15 @@ void CalibrationFilter::piece_propagate(int part) {
       propagate_dense(A, B, &P_);
       return;
     }
-    phi_column_kinds(Phin_lat_, kind_);
+    phi_column_kinds(Phin_lat_, kind_, n_);
   }
   if (cfg_.dense_propagation) return;
-  phi_rows_times_cov(Phin_lat_, kind_, P_, part * kNumStates / kPropPieces,
-                     (part + 1) * kNumStates / kPropPieces, &T_);
+  phi_rows_times_cov(Phin_lat_, kind_, P_, part * n_ / kPropPieces, (part + 1) * n_ / kPropPieces, &T_,
+                     n_);
 }
 
 void CalibrationFilter::piece_write_back() {
-  if (!cfg_.dense_propagation) propagate_write_back(Phin_lat_, kind_, T_, &P_);
+  if (!cfg_.dense_propagation) propagate_write_back(Phin_lat_, kind_, T_, &P_, n_);
   add_process_noise(T_lat_s_);
   // Symmetrise the nav block (the process noise is added symmetrically up to rounding).
   for (int j = 0; j < kNumNavStates; ++j)
@@ -427,11 +437,11 @@ void CalibrationFilter::piece_update_row(int i, bool last) {
   }
   int cols[kNumStates];
   int n = 0;
-  for (int c = 0; c < kNumStates; ++c)
+  for (int c = 0; c < n_; ++c)
     if (H_(i, c) != 0.0 && active_[c]) cols[n++] = c;
   const MatRC<1, kNumStates> h = H_.row(i);
   if (joseph_scalar_update(&P_, &x_, h, cols, n, z_(i), r * r, cfg_.innovation_gate_sigma, &upd_nis_,
-                           &diag_.last_nu_norm[i]))
+                           &diag_.last_nu_norm[i], n_))
     ++diag_.updates;
   else {
     ++diag_.gated;
@@ -471,7 +481,7 @@ void CalibrationFilter::piece_check() {
   }
   bad_in_row_ = 0;
   // Full symmetrisation (in place) and the lever-split projection.
-  for (int j = 0; j < kNumStates; ++j)
+  for (int j = 0; j < n_; ++j)
     for (int i = 0; i < j; ++i) {
       const double v = 0.5 * (P_(i, j) + P_(j, i));
       P_(i, j) = v;
@@ -483,7 +493,9 @@ void CalibrationFilter::piece_check() {
 void CalibrationFilter::piece_snapshot() {
   if (recovered_) return;
   apply_floors_and_clamps();
-  P_good_ = P_;
+  // The states in use (the rest of P_ stays zero, and so does P_good_'s since init()).
+  for (int j = 0; j < n_; ++j)
+    for (int i = 0; i < n_; ++i) P_good_(i, j) = P_(i, j);
   // Which calibration residuals are fed back now (the others stay in x_c; the nav error they made
   // since the epoch, B_acc x_c, stays in the nav and is predicted at the next epoch by B_lat x_c).
   for (int j = 0; j < kNumCalStates; ++j) {
@@ -585,10 +597,19 @@ bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementP
     F.block<kNumNavStates, kNumSizeParams>(0, kSizeBase) = Fs;
   }
   const PhiA Fnn = F.block<kNumNavStates, kNumNavStates>(0, 0);
-  const PhiB Fnc = F.block<kNumNavStates, kNumCalStates>(0, kCalBase);
-  const PhiB B_new = B_acc_ + T_s * (Fnn * B_acc_ + Fnc);
+  // B <- B + T (Fnn B + Fnc), over the calibration columns in use (the others stay zero), column by
+  // column (column j of the product needs column j of B only).
+  const int nc = n_ - kNumNavStates;
+  for (int j = 0; j < nc; ++j) {
+    double b[kNumNavStates];
+    for (int r = 0; r < kNumNavStates; ++r) b[r] = B_acc_(r, j);
+    for (int r = 0; r < kNumNavStates; ++r) {
+      double fb = Fnn(r, 0) * b[0];
+      for (int k = 1; k < kNumNavStates; ++k) fb += Fnn(r, k) * b[k];
+      B_acc_(r, j) = b[r] + T_s * (fb + F(r, kCalBase + j));
+    }
+  }
   A_acc_ = A_acc_ + T_s * (Fnn * A_acc_);
-  B_acc_ = B_new;
   T_acc_s_ += T_s;
   if (cfg_.second_order_corr_s > 0.0 && active_[kAkwx]) {
     // var(dw_i) from the gyro block of P: dw = Gg M_g(w) X_g.

@@ -206,22 +206,29 @@ class CalibrationFilter {
   // Kind of each column k of Phi_n: kColZero (B's lever-arm columns stay exactly zero), the row r
   // of a unit column e_r (A's longitude column: no error dynamics depend on longitude), kColGeneral.
   static constexpr signed char kColZero = -1, kColGeneral = kNumNavStates;
-  static void phi_column_kinds(const PhiRows& Phin, signed char* kind);
+  // The building blocks below take n, the states in use (kNumNavStates < n <= kNumStates): states
+  // k >= n are left out (their covariance rows and columns and their Phi columns must be zero);
+  // kind[k] = kColZero for k >= n.
+  static void phi_column_kinds(const PhiRows& Phin, signed char* kind, int n = kNumStates);
   // T(:, c) = Phi_n P(:, c) for c in [c0, c1), by column kinds (the general columns summed in
   // order, then the unit ones added).
   static void phi_rows_times_cov(const PhiRows& Phin, const signed char* kind, const CovMat& P,
-                                 int c0, int c1, PhiRows* T);
+                                 int c0, int c1, PhiRows* T, int n = kNumStates);
   // From T = Phi_n P (all columns): P_nn = T Phi_n^T (upper half, mirrored), P_nc = T_c, P_cn = T_c^T.
   static void propagate_write_back(const PhiRows& Phin, const signed char* kind, const PhiRows& T,
-                                   CovMat* P);
+                                   CovMat* P, int n = kNumStates);
   // Sequential scalar Joseph update with row h (only columns in cols[0..ncols) non-zero), P
   // symmetric: its upper half is updated and mirrored.
   // Returns false (and leaves P, x unchanged) when gated or the innovation variance is not positive.
   static bool joseph_scalar_update(CovMat* P, StateVec* x, const MatRC<1, kNumStates>& h,
                                    const int* cols, int ncols, double z, double r, double gate_sigma,
-                                   double* nis, double* nu_norm = nullptr);
+                                   double* nis, double* nu_norm = nullptr, int n = kNumStates);
   // Column blocks of T = Phi_n P, one background piece each.
   static constexpr int kPropPieces = 3;
+  // States in use: kNumStates for kPaperSize, kSizeBase (the paper's 43) for the other models,
+  // whose size-effect states are inactive with zero rows and columns in P and F: every loop over
+  // states stops here, so the other models cost what they did before the size-effect states.
+  int states_in_use() const { return n_; }
   // Background pieces per epoch and how many one background_slice() runs (ceil(pieces / N)).
   int pieces_per_epoch() const { return n_pieces_; }
   int pieces_per_pass() const { return per_pass_; }
@@ -277,6 +284,7 @@ class CalibrationFilter {
   int cycle_in_step_ = 0;
   int stage_ = 0;     // 0 idle, p + 1: piece p pending, n_pieces_ + 1: feedback due in the ISR
   int n_pieces_ = 0;  // kPropPieces + 1 + measurement rows + 2
+  int n_ = kNumStates;  // states_in_use(): kSizeBase or kNumStates
   int per_pass_ = 1;
   double upd_nis_ = 0.0;
   bool upd_any_gated_ = false;
