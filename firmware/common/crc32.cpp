@@ -72,6 +72,19 @@ std::uint32_t crc32_words16_slice4(const std::uint16_t* w, std::size_t n) {
   return tail_word(t0, c, w, i, n) ^ 0xFFFFFFFFu;
 }
 
+template <std::size_t N>
+std::uint32_t crc32_words16_update(std::uint32_t crc, const std::uint16_t* w) {
+  const std::uint32_t* t0 = kTables.t[0];
+  const std::uint32_t* t1 = kTables.t[1];
+  const std::uint32_t* t2 = kTables.t[2];
+  const std::uint32_t* t3 = kTables.t[3];
+  std::uint32_t c = crc ^ 0xFFFFFFFFu;
+#pragma GCC unroll 32
+  for (std::size_t i = 0; i + 2u <= N; i += 2u) c = step4(t0, t1, t2, t3, c ^ pair_le(w + i));
+  return tail_word(t0, c, w, N & ~static_cast<std::size_t>(1), N) ^ 0xFFFFFFFFu;
+}
+template std::uint32_t crc32_words16_update<29>(std::uint32_t crc, const std::uint16_t* words);
+
 std::uint32_t crc32_words16_slice8(const std::uint16_t* w, std::size_t n) {
   std::uint32_t c = 0xFFFFFFFFu;
   std::size_t i = 0;

@@ -17,6 +17,13 @@ inline std::uint32_t crc32(const void* data, std::size_t len) { return crc32_upd
 // slicing-by-8 (shorter dependency chain, faster where registers and addressing modes allow: x86-64).
 std::uint32_t crc32_words16_slice4(const std::uint16_t* words, std::size_t n);
 std::uint32_t crc32_words16_slice8(const std::uint16_t* words, std::size_t n);
+// crc32_words16 continued: the CRC of prefix||words from the CRC of the prefix (crc32_update's
+// convention), for a fixed number of words N (slicing-by-4, unrolled: no loop control; defined for
+// the N the firmware uses, instantiated in crc32.cpp: N = 29, an FPGA frame's checked words after
+// its sync word).
+template <std::size_t N>
+std::uint32_t crc32_words16_update(std::uint32_t crc, const std::uint16_t* words);
+extern template std::uint32_t crc32_words16_update<29>(std::uint32_t crc, const std::uint16_t* words);
 inline std::uint32_t crc32_words16(const std::uint16_t* words, std::size_t n) {
 #if defined(__thumb__)
   return crc32_words16_slice4(words, n);

@@ -71,7 +71,31 @@ FrameDecode decode_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f) {
   return FrameDecode::kOk;
 }
 
-FrameDecode decode_frame_words(const std::uint16_t w[kFrameWords], FpgaFrame* f) {
+namespace {
+// CRC-32 of the sync word's two bytes (0x5A, 0xA5), bit by bit at compile time: the check word's
+// CRC continues from it once the sync word has been compared.
+constexpr std::uint32_t crc_of_sync() {
+  std::uint32_t c = 0xFFFFFFFFu;
+  const std::uint8_t b[2] = {static_cast<std::uint8_t>(kFrameSync & 0xFFu), static_cast<std::uint8_t>(kFrameSync >> 8)};
+  for (int i = 0; i < 2; ++i) {
+    c ^= b[i];
+    for (int k = 0; k < 8; ++k) c = (c & 1u) ? (0xEDB88320u ^ (c >> 1)) : (c >> 1);
+  }
+  return c ^ 0xFFFFFFFFu;
+}
+constexpr std::uint32_t kCrcOfSync = crc_of_sync();
+constexpr std::size_t kCheckedWords = kFrameCheckedBytes / 2;
+static_assert(kCheckedWords == 30, "crc32_words16_update<29> covers words 1..29");
+}  // namespace
+
+FrameDecode check_frame_words(const std::uint16_t w[kFrameWords]) {
+  if (w[0] != kFrameSync) return FrameDecode::kBadSync;
+  if (w[1] != w[28]) return FrameDecode::kTorn;  // seq != seq_tail
+  if (w32(w + 30) != crc32_words16_update<kCheckedWords - 1>(kCrcOfSync, w + 1)) return FrameDecode::kBadCheck;
+  return FrameDecode::kOk;
+}
+
+void parse_frame_words(const std::uint16_t w[kFrameWords], FpgaFrame* f) {
   f->seq = w[1];
   for (int i = 0; i < 3; ++i) f->fog_counts[i] = to_i32(w32(w + 2 + 2 * i));
   for (int i = 0; i < 3; ++i) f->fog_status[i] = w[8 + i];
@@ -83,10 +107,11 @@ FrameDecode decode_frame_words(const std::uint16_t w[kFrameWords], FpgaFrame* f)
   f->enc_inner_age_us = w[23];
   f->time_us = w32(w + 24);
   f->seq_tail = w[28];
-  if (w[0] != kFrameSync) return FrameDecode::kBadSync;
-  if (f->seq != f->seq_tail) return FrameDecode::kTorn;
-  if (w32(w + 30) != crc32_words16(w, kFrameCheckedBytes / 2)) return FrameDecode::kBadCheck;
-  return FrameDecode::kOk;
+}
+
+FrameDecode decode_frame_words(const std::uint16_t w[kFrameWords], FpgaFrame* f) {
+  parse_frame_words(w, f);
+  return check_frame_words(w);
 }
 
 }  // namespace rins

@@ -64,6 +64,10 @@ FrameDecode decode_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f);
 // the same fields and result as decode_frame on the words' bytes.
 constexpr std::size_t kFrameWords = kFrameBytes / 2;
 FrameDecode decode_frame_words(const std::uint16_t in[kFrameWords], FpgaFrame* f);
+// decode_frame_words in its two parts: the validation (sync, torn, check word: the result, from the
+// words alone) and the fields (no validation).
+FrameDecode check_frame_words(const std::uint16_t in[kFrameWords]);
+void parse_frame_words(const std::uint16_t in[kFrameWords], FpgaFrame* f);
 // The fields only, no validation (decode_frame's first step; for frames known to be intact).
 void parse_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f);
 

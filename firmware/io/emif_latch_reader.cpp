@@ -55,14 +55,13 @@ bool EmifLatchReader::seen(std::uint16_t seq) const {
   return ((seen_[b / 32u] >> (b % 32u)) & 1u) != 0u;
 }
 
-EmifLatchReader::ReadResult EmifLatchReader::read_head(FpgaFrame* f) {
+EmifLatchReader::ReadResult EmifLatchReader::read_head(std::uint16_t words[kFrameWords]) {
   static_assert(fpga::kWindowWords == kFrameWords, "the window holds one frame");
   FrameDecode first = FrameDecode::kOk;
   FrameDecode r = FrameDecode::kOk;
   for (int attempt = 0; attempt <= max_rereads_; ++attempt) {
-    std::uint16_t words[fpga::kWindowWords];
     emif_.read_words16(fpga::kRegWindow, words, fpga::kWindowWords);
-    r = decode_frame_words(words, f);
+    r = check_frame_words(words);
     if (attempt == 0) first = r;
     if (r == FrameDecode::kOk) break;
   }
@@ -103,22 +102,21 @@ void EmifLatchReader::sync_to_newest(std::uint16_t newest_seq) {
   }
 }
 
-void EmifLatchReader::put(const FpgaFrame& f, int off) {
-  Slot& s = win_[(head_ + off) % kSlotWindow];
+Slot* EmifLatchReader::accept(std::uint16_t seq, int off) {
+  Slot& s = win_[static_cast<unsigned>(head_ + off) & (kSlotWindow - 1u)];
   if (s.present) {  // the seq memory says new, the slot says otherwise: keep the first copy
     ++c_.repeats;
     note(kFaultDuplicate);
-    return;
+    return nullptr;
   }
   s.present = true;
-  s.seq = f.seq;
-  s.frame = f;
+  s.seq = seq;
   ++c_.frames_accepted;
   if (off < highest_off_) ++c_.reordered;
   else highest_off_ = off;
-  if (have_last_ && static_cast<std::uint16_t>(f.seq - last_seq_) < 0x8000u) {
+  if (have_last_ && static_cast<std::uint16_t>(seq - last_seq_) < 0x8000u) {
     // Newer than the last accepted seq: forget what the seq memory held for the seqs in between.
-    const std::uint16_t d = static_cast<std::uint16_t>(f.seq - last_seq_);
+    const std::uint16_t d = static_cast<std::uint16_t>(seq - last_seq_);
     if (d >= kSeenSpan) {
       for (std::uint32_t& w : seen_) w = 0u;
     } else {
@@ -127,13 +125,19 @@ void EmifLatchReader::put(const FpgaFrame& f, int off) {
         seen_[bit / 32u] &= ~(1u << (bit % 32u));
       }
     }
-    last_seq_ = f.seq;
+    last_seq_ = seq;
   } else if (!have_last_) {
     for (std::uint32_t& w : seen_) w = 0u;
-    last_seq_ = f.seq;
+    last_seq_ = seq;
     have_last_ = true;
   }
-  mark_seen(f.seq);
+  mark_seen(seq);
+  return &s;
+}
+
+void EmifLatchReader::put(const FpgaFrame& f, int off) {
+  Slot* s = accept(f.seq, off);
+  if (s != nullptr) s->frame = f;
 }
 
 void EmifLatchReader::drop_candidates() {
@@ -172,40 +176,51 @@ void EmifLatchReader::candidate(const FpgaFrame& f, int kind) {
   cand_n_ = 0;
 }
 
-void EmifLatchReader::place(const FpgaFrame& f) {
-  if ((f.flags & kFlagFifoOverflow) != 0u) take_flags_ |= kTakeOverflow;
+void EmifLatchReader::place_words(const std::uint16_t w[kFrameWords]) {
+  const std::uint16_t seq = w[1];
+  if ((w[11] & kFlagFifoOverflow) != 0u) take_flags_ |= kTakeOverflow;  // the frame's flags word
+  // Accepted: decoded straight into its slot (no intermediate frame, no copy).
+  const auto put_words = [this, w, seq](int off) {
+    Slot* s = accept(seq, off);
+    if (s != nullptr) parse_frame_words(w, &s->frame);
+  };
+  const auto to_candidate = [this, w](int kind) {
+    FpgaFrame f;
+    parse_frame_words(w, &f);
+    candidate(f, kind);
+  };
   if (!have_last_) {  // first frame after boot/reset
-    next_seq_ = f.seq;
+    next_seq_ = seq;
     head_ = 0;
     highest_off_ = -1;
-    put(f, 0);
+    put_words(0);
     return;
   }
-  const std::uint16_t ahead = static_cast<std::uint16_t>(f.seq - last_seq_);
-  const std::uint16_t off = static_cast<std::uint16_t>(f.seq - next_seq_);
+  const std::uint16_t ahead = static_cast<std::uint16_t>(seq - last_seq_);
+  const std::uint16_t off = static_cast<std::uint16_t>(seq - next_seq_);
   if (ahead == 0u || ahead >= 0x8000u) {  // at or behind the last accepted frame
-    const std::uint16_t back = static_cast<std::uint16_t>(last_seq_ - f.seq);
+    const std::uint16_t back = static_cast<std::uint16_t>(last_seq_ - seq);
     if (back < kSeenSpan) {
-      if (seen(f.seq)) {
+      if (seen(seq)) {
         ++c_.repeats;
         note(kFaultDuplicate);
       } else if (off < kSlotWindow) {
-        put(f, off);  // reordered, in time
+        put_words(off);  // reordered, in time
       } else {
         ++c_.late;
         note(kFaultLate);
       }
       return;
     }
-    candidate(f, kFaultBackwardJump);
+    to_candidate(kFaultBackwardJump);
     return;
   }
   if (off < kSlotWindow) {
     drop_candidates();
-    put(f, off);
+    put_words(off);
     return;
   }
-  candidate(f, off < 0x8000u ? kFaultForwardJump : kFaultLag);
+  to_candidate(off < 0x8000u ? kFaultForwardJump : kFaultLag);
 }
 
 int EmifLatchReader::poll() {
@@ -222,10 +237,10 @@ int EmifLatchReader::poll() {
   if (level > kMaxFramesPerPoll) level = kMaxFramesPerPoll;
   int accepted = 0;
   for (int i = 0; i < level; ++i) {
-    FpgaFrame f;
-    if (read_head(&f) != ReadResult::kOk) continue;
+    alignas(4) std::uint16_t words[kFrameWords];
+    if (read_head(words) != ReadResult::kOk) continue;
     ++accepted;
-    place(f);
+    place_words(words);
   }
   if (have_last_ && (!synced_ || resync_pending_)) {
     sync_to_newest(last_seq_);
@@ -238,7 +253,7 @@ int EmifLatchReader::poll() {
 
 std::uint16_t EmifLatchReader::take_cycle(Slot out[kSamplesPerCycle]) {
   for (int i = 0; i < kSamplesPerCycle; ++i) {
-    Slot& s = win_[(head_ + i) % kSlotWindow];
+    Slot& s = win_[static_cast<unsigned>(head_ + i) & (kSlotWindow - 1u)];
     out[i] = s;
     out[i].seq = static_cast<std::uint16_t>(next_seq_ + i);
     if (!s.present) ++c_.missing;

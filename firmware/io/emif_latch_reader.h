@@ -121,8 +121,13 @@ class EmifLatchReader {
 
  private:
   enum class ReadResult : std::uint8_t { kOk, kDropped };
-  ReadResult read_head(FpgaFrame* f);
-  void place(const FpgaFrame& f);
+  // Reads the head frame into words[] (re-reads included) and validates it (check_frame_words).
+  ReadResult read_head(std::uint16_t words[kFrameWords]);
+  // Places a validated frame by its seq; an accepted frame is decoded straight into its slot.
+  void place_words(const std::uint16_t w[kFrameWords]);
+  // The bookkeeping of a frame accepted at window offset off (< kSlotWindow): its slot, or nullptr
+  // when the slot holds a copy already (counted a duplicate).
+  Slot* accept(std::uint16_t seq, int off);
   void put(const FpgaFrame& f, int off);  // into window offset off (< kSlotWindow), accepted
   void candidate(const FpgaFrame& f, int kind);
   void drop_candidates();
@@ -133,6 +138,7 @@ class EmifLatchReader {
 
   hal::FpgaEmif& emif_;
   int max_rereads_ = 2;
+  static_assert((kSlotWindow & (kSlotWindow - 1)) == 0, "ring index by mask");
   Slot win_[kSlotWindow];
   int head_ = 0;              // ring index of slot 0 (next_seq_)
   std::uint16_t next_seq_ = 0;

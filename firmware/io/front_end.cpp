@@ -78,29 +78,46 @@ std::int32_t FrontEnd::held_pulses(int axis) const {
 
 void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
   constexpr int kRing = kMaxFogDelay + 1;
-  LineEntry e = {};
+  // The new entry is built in place at the line's tail (a free entry: line_len_ <= fog_delay_samples
+  // < kRing before the push; the back-fill below touches only the entries before it).
+  const int tail = line_head_ + line_len_;  // < 2 kRing: a compare instead of a division
+  LineEntry& e = line_[tail < kRing ? tail : tail - kRing];
   std::uint16_t fog_flags = 0;
   std::int32_t fog[3] = {last_fog_[0], last_fog_[1], last_fog_[2]};
   e.seq = slot.seq;
   if (slot.present) {
     const FpgaFrame& f = slot.frame;
+    const std::uint16_t ff = f.flags;
     // Span of this counter difference in samples (gap + 1), from the sequence numbers.
     const int span = have_last_ ? static_cast<int>(static_cast<std::uint16_t>(f.seq - last_seq_)) : 1;
     std::int64_t d[3];
-    bool ambiguous = false, overrange = (f.flags & kFlagPigaOverrange) != 0u;
-    for (int i = 0; i < 3; ++i) {
-      bool upper = false;
-      d[i] = counter_[i].update(f.piga_count[i], &upper);
-      if (upper) ++c_.counter_upper_bits;
-      const std::int64_t bound = static_cast<std::int64_t>(cfg_.max_pulses_per_sample) * (span < 1 ? 1 : span);
-      if (bound > counter_[i].max_unambiguous()) ambiguous = true;
-      if (d[i] > bound || d[i] < -bound) overrange = true;
-    }
+    bool ambiguous = false, overrange = (ff & kFlagPigaOverrange) != 0u;
     const int gap = span - 1;  // frames lost since the last present one
+    if (span == 1 && missing_run_ == 0) {
+      // The next frame, none missing (the usual case; also the first frame): the general path below
+      // reduces to this. The bound is max_pulses_per_sample, which configure() keeps unambiguous;
+      // nothing in the line to fill, no credit, run_held_ is 0 while missing_run_ is.
+      const std::int32_t bound = cfg_.max_pulses_per_sample;
+      for (int i = 0; i < 3; ++i) {
+        bool upper = false;
+        const std::int32_t di = counter_[i].update32(f.piga_count[i], &upper);
+        if (upper) ++c_.counter_upper_bits;
+        if (di > bound || di < -bound) overrange = true;
+        d[i] = di;
+        e.pulses[i] = di;
+      }
+    } else {
+      const std::int64_t bound = static_cast<std::int64_t>(cfg_.max_pulses_per_sample) * (span < 1 ? 1 : span);
+      ambiguous = bound > counter_[0].max_unambiguous();  // the three counters have one width
+      for (int i = 0; i < 3; ++i) {
+        bool upper = false;
+        d[i] = counter_[i].update(f.piga_count[i], &upper);
+        if (upper) ++c_.counter_upper_bits;
+        if (d[i] > bound || d[i] < -bound) overrange = true;
+      }
+    }
     if (gap == 0 && missing_run_ == 0) {
-      // The next frame, none missing (the usual case): the else branch below reduces to this
-      // (nothing in the line to fill, no credit, run_held_ is 0 while missing_run_ is).
-      for (int i = 0; i < 3; ++i) e.pulses[i] = static_cast<std::int32_t>(d[i]);
+      // done above
     } else if (have_last_ && missing_run_ > gap) {
       // The stream stalled: no counter covers the missing time. Samples the stream ran ahead before
       // (credit) cover the first ones: their pulses replace the held ones (the difference on this
@@ -142,42 +159,53 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
         e.pulses[i] = static_cast<std::int32_t>(rest - share * fill);
       }
     }
-    for (int i = 0; i < 3; ++i) run_held_[i] = 0;
+    if (missing_run_ != 0)
+      for (int i = 0; i < 3; ++i) run_held_[i] = 0;  // (always 0 while missing_run_ is)
     if (!overrange && !ambiguous) note_rate(d, span);
     e.time_us = f.time_us;
-    e.flags = 0;
+    std::uint16_t ef = 0;
     // Encoder step since the last plausible reading, at most max_encoder_step per sample since it (so a
     // real move during a stale or implausible stretch is accepted once the gimbal could have made it).
     const std::uint64_t enc_span = static_cast<std::uint64_t>(span < 1 ? 1 : span) + enc_held_samples_;
-    const std::uint64_t step_bound = static_cast<std::uint64_t>(cfg_.max_encoder_step) * enc_span;
     const auto step = [](std::uint32_t a, std::uint32_t b) {
       const std::uint32_t diff = a - b;
-      return static_cast<std::uint64_t>(diff < 0x80000000u ? diff : 0u - diff);
+      return diff < 0x80000000u ? diff : 0u - diff;
     };
-    if (have_last_ && (step(f.enc_outer, last_enc_outer_) > step_bound || step(f.enc_inner, last_enc_inner_) > step_bound)) {
+    bool enc_jump = false;
+    if (have_last_) {
+      const std::uint32_t so = step(f.enc_outer, last_enc_outer_), si = step(f.enc_inner, last_enc_inner_);
+      if (enc_span == 1u) {  // the usual case: the bound in 32 bits
+        enc_jump = so > cfg_.max_encoder_step || si > cfg_.max_encoder_step;
+      } else {
+        const std::uint64_t step_bound = static_cast<std::uint64_t>(cfg_.max_encoder_step) * enc_span;
+        enc_jump = so > step_bound || si > step_bound;
+      }
+    }
+    if (enc_jump) {
       e.enc_outer = last_enc_outer_;
       e.enc_inner = last_enc_inner_;
-      e.flags |= kSampleEncoderStale | kSampleImplausible;
+      ef |= kSampleEncoderStale | kSampleImplausible;
       ++c_.encoder_implausible_samples;
       enc_held_samples_ = enc_span < kMaxEncHeldSamples ? static_cast<std::uint32_t>(enc_span) : kMaxEncHeldSamples;
     } else {
       e.enc_outer = f.enc_outer;
       e.enc_inner = f.enc_inner;
-      // A reading the FPGA flags stale (or too old) is not fresh: the hold keeps counting through it.
-      const bool fresh = (f.flags & kFlagEncoderStale) == 0u && f.enc_outer_age_us <= cfg_.encoder_max_age_us &&
-                         f.enc_inner_age_us <= cfg_.encoder_max_age_us;
-      enc_held_samples_ = fresh ? 0u : (enc_span < kMaxEncHeldSamples ? static_cast<std::uint32_t>(enc_span) : kMaxEncHeldSamples);
     }
-    if (overrange) e.flags |= kSamplePigaOverrange;
-    if (ambiguous && missing_run_ > 0) e.flags |= kSamplePulseAmbiguous;
-    if ((f.flags & kFlagEncoderStale) != 0u || f.enc_outer_age_us > cfg_.encoder_max_age_us ||
-        f.enc_inner_age_us > cfg_.encoder_max_age_us)
-      e.flags |= kSampleEncoderStale;
-    if ((f.flags & kFlagSerialError) != 0u) e.flags |= kSampleSerialError;
-    if ((f.flags & kFlagFifoOverflow) != 0u) e.flags |= kSampleFifoOverflow;
+    // A reading the FPGA flags stale (or too old) is not fresh: the hold keeps counting through it.
+    const bool stale = (ff & kFlagEncoderStale) != 0u || f.enc_outer_age_us > cfg_.encoder_max_age_us ||
+                       f.enc_inner_age_us > cfg_.encoder_max_age_us;
+    if (!enc_jump)
+      enc_held_samples_ = !stale ? 0u : (enc_span < kMaxEncHeldSamples ? static_cast<std::uint32_t>(enc_span) : kMaxEncHeldSamples);
+    if (overrange) ef |= kSamplePigaOverrange;
+    if (ambiguous && missing_run_ > 0) ef |= kSamplePulseAmbiguous;
+    if (stale) ef |= kSampleEncoderStale;
+    if ((ff & kFlagSerialError) != 0u) ef |= kSampleSerialError;
+    if ((ff & kFlagFifoOverflow) != 0u) ef |= kSampleFifoOverflow;
+    e.flags = ef;
     // FOG: valid status (bit0) on all three and no FPGA FOG-invalid flag, else hold the last good.
-    bool fog_ok = (f.flags & kFlagFogInvalid) == 0u;
-    for (int i = 0; i < 3; ++i) fog_ok = fog_ok && (f.fog_status[i] & 1u) != 0u;
+    const bool fog_ok0 = (ff & kFlagFogInvalid) == 0u &&
+                         (f.fog_status[0] & f.fog_status[1] & f.fog_status[2] & 1u) != 0u;
+    bool fog_ok = fog_ok0;
     bool implausible = false, stuck = false;
     for (int i = 0; i < 3; ++i) {
       const std::int32_t c = f.fog_counts[i];
@@ -225,14 +253,17 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
     fog_flags |= kSampleFogBridged;
     if (missing_run_ < (1 << 30)) ++missing_run_;  // saturates after ~3 days without a frame
   }
-  // Push into the delay line; pop the entry that is fog_delay_samples old.
-  const int tail = line_head_ + line_len_;  // < 2 kRing: a compare instead of a division
-  line_[tail < kRing ? tail : tail - kRing] = e;
+  // e is in the delay line; pop the entry that is fog_delay_samples old. The totals of what leaves
+  // the line (final: a later frame back-fills only entries still in the line).
   ++line_len_;
-  for (int i = 0; i < 3; ++i) out->fog_counts[i] = fog[i];
   if (line_len_ > cfg_.fog_delay_samples) {
     const LineEntry& o = line_[line_head_];
-    for (int i = 0; i < 3; ++i) out->piga_pulses[i] = o.pulses[i];
+    for (int i = 0; i < 3; ++i) {
+      out->fog_counts[i] = fog[i];
+      fog_total_[i] += fog[i];
+      out->piga_pulses[i] = o.pulses[i];
+      piga_out_[i] += o.pulses[i];
+    }
     out->enc_outer = o.enc_outer;
     out->enc_inner = o.enc_inner;
     out->time_us = o.time_us;
@@ -262,13 +293,10 @@ void FrontEnd::process(const Slot in[kSamplesPerCycle], std::uint16_t take_flags
   // Flags are final only now: a later frame of the cycle can back-fill earlier missing PIGA entries,
   // but those entries are still in the delay line (they leave it 16 samples later), so what left the
   // line in this cycle is final.
+  // (The totals of what left the line are kept by push_slot.)
   for (int k = 0; k < kSamplesPerCycle; ++k) {
-    AlignedSample& s = out->s[k];
-    const std::uint16_t f = s.flags;
-    for (int i = 0; i < 3; ++i) {
-      fog_total_[i] += s.fog_counts[i];
-      piga_out_[i] += s.piga_pulses[i];
-    }
+    const std::uint16_t f = out->s[k].flags;
+    if (f == 0u) continue;  // the usual sample
     if ((f & kSamplePriming) != 0u) cf |= kCyclePriming;
     if ((f & (kSampleFogBridged | kSamplePigaBridged)) != 0u) ++bridged;
     if ((f & kSampleFogInvalid) != 0u) {

@@ -44,6 +44,23 @@ class PulseCounter {
     total_ += d;
     return d;
   }
+  // update() in 32-bit arithmetic (the difference always fits an int32): the same value, the same
+  // reference and total.
+  std::int32_t update32(std::uint32_t snapshot, bool* upper_bits_set) {
+    *upper_bits_set = (snapshot & ~mask_) != 0u;
+    const std::uint32_t s = snapshot & mask_;
+    if (!have_ref_) {
+      have_ref_ = true;
+      ref_ = s;
+      return 0;
+    }
+    const std::uint32_t u = (s - ref_) & mask_;
+    ref_ = s;
+    // u >= 2^(width-1): u - 2^width = -(mask - u) - 1, with mask - u < 2^(width-1) <= 2^31.
+    const std::int32_t d = u > mask_ / 2u ? -static_cast<std::int32_t>(mask_ - u) - 1 : static_cast<std::int32_t>(u);
+    total_ += d;
+    return d;
+  }
   // (a - b) modulo 2^width as a signed value in [-2^(width-1), 2^(width-1)).
   std::int64_t wrap_diff(std::uint32_t a, std::uint32_t b) const {
     const std::uint32_t u = (a - b) & mask_;
