@@ -57,13 +57,12 @@ bool EmifLatchReader::seen(std::uint16_t seq) const {
 
 EmifLatchReader::ReadResult EmifLatchReader::read_head(std::uint16_t words[kFrameWords]) {
   static_assert(fpga::kWindowWords == kFrameWords, "the window holds one frame");
-  FrameDecode first = FrameDecode::kOk;
-  FrameDecode r = FrameDecode::kOk;
-  for (int attempt = 0; attempt <= max_rereads_; ++attempt) {
+  emif_.read_words16(fpga::kRegWindow, words, fpga::kWindowWords);
+  const FrameDecode first = check_frame_words(words);
+  FrameDecode r = first;
+  for (int attempt = 1; attempt <= max_rereads_ && r != FrameDecode::kOk; ++attempt) {
     emif_.read_words16(fpga::kRegWindow, words, fpga::kWindowWords);
     r = check_frame_words(words);
-    if (attempt == 0) first = r;
-    if (r == FrameDecode::kOk) break;
   }
   emif_.write16(fpga::kRegCtrl, fpga::kCtrlPop);
   if (r == FrameDecode::kOk) {
@@ -81,23 +80,32 @@ EmifLatchReader::ReadResult EmifLatchReader::read_head(std::uint16_t words[kFram
 void EmifLatchReader::sync_to_newest(std::uint16_t newest_seq) {
   // Cycle phase: the newest frame is the last sample of the next cycle.
   const std::uint16_t base = static_cast<std::uint16_t>(newest_seq - (kSamplesPerCycle - 1));
-  // Keep frames already in the window that fall in the new cycle, drop the rest.
-  Slot keep[kSlotWindow];
+  // Keep frames already in the window that fall in the new cycle (at most one per offset, so at most
+  // kSamplesPerCycle), drop the rest. (FpgaFrame has no initialisers: no clearing of the buffer.)
+  FpgaFrame keep[kSamplesPerCycle];
+  int keep_off[kSamplesPerCycle];
   int n_keep = 0;
   for (int i = 0; i < kSlotWindow; ++i) {
     Slot& s = win_[i];
     if (!s.present) continue;
     const std::uint16_t off = static_cast<std::uint16_t>(s.seq - base);
-    if (off < kSamplesPerCycle) keep[n_keep++] = s;
-    else ++c_.skipped_at_sync;
+    if (off < kSamplesPerCycle && n_keep < kSamplesPerCycle) {
+      keep[n_keep] = s.frame;
+      keep_off[n_keep++] = off;
+    } else {
+      ++c_.skipped_at_sync;
+    }
     s.present = false;
   }
   head_ = 0;
   next_seq_ = base;
   highest_off_ = -1;
   for (int i = 0; i < n_keep; ++i) {
-    const int off = static_cast<std::uint16_t>(keep[i].seq - base);
-    win_[off] = keep[i];
+    const int off = keep_off[i];
+    Slot& d = win_[off];
+    d.present = true;
+    d.seq = static_cast<std::uint16_t>(base + off);
+    d.frame = keep[i];
     if (off > highest_off_) highest_off_ = off;
   }
 }
@@ -117,7 +125,9 @@ Slot* EmifLatchReader::accept(std::uint16_t seq, int off) {
   if (have_last_ && static_cast<std::uint16_t>(seq - last_seq_) < 0x8000u) {
     // Newer than the last accepted seq: forget what the seq memory held for the seqs in between.
     const std::uint16_t d = static_cast<std::uint16_t>(seq - last_seq_);
-    if (d >= kSeenSpan) {
+    if (d == 1u) {
+      // The next seq (the usual frame): its bit is cleared and set again below.
+    } else if (d >= kSeenSpan) {
       for (std::uint32_t& w : seen_) w = 0u;
     } else {
       for (std::uint16_t k = 1; k <= d; ++k) {  // at most kSeenSpan - 1 seqs

@@ -76,7 +76,95 @@ std::int32_t FrontEnd::held_pulses(int axis) const {
   return static_cast<std::int32_t>(floor_div((k + 1) * p, rate_samples_) - floor_div(k * p, rate_samples_));
 }
 
+bool FrontEnd::push_next(const Slot& slot, AlignedSample* out) {
+  const FpgaFrame& f = slot.frame;
+  // The steady state (the usual sample): the next frame after a present one, none missing, no FPGA
+  // flag, all three FOG status words valid, no encoder hold, the delay line full. push_slot's path
+  // for it, with its 64-bit span products and the flag tests of the other cases left out; anything
+  // else is left to push_slot (nothing has been changed yet when this returns false).
+  if (!have_last_ || missing_run_ != 0 || enc_held_samples_ != 0u || f.flags != 0u ||
+      static_cast<std::uint16_t>(f.seq - last_seq_) != 1u || line_len_ != cfg_.fog_delay_samples ||
+      (f.fog_status[0] & f.fog_status[1] & f.fog_status[2] & 1u) == 0u)
+    return false;
+  constexpr int kRing = kMaxFogDelay + 1;
+  const int tail = line_head_ + line_len_;
+  LineEntry& e = line_[tail < kRing ? tail : tail - kRing];
+  const std::int32_t bound = cfg_.max_pulses_per_sample;  // span 1: unambiguous (configure())
+  bool overrange = false;
+  std::int64_t d[3];
+  for (int i = 0; i < 3; ++i) {
+    bool upper = false;
+    const std::int32_t di = counter_[i].update32(f.piga_count[i], &upper);
+    if (upper) ++c_.counter_upper_bits;
+    if (di > bound || di < -bound) overrange = true;
+    d[i] = di;
+    e.pulses[i] = di;
+  }
+  std::uint16_t ef = 0;
+  if (overrange) ef |= kSamplePigaOverrange;
+  else note_rate(d, 1);
+  const auto step = [](std::uint32_t a, std::uint32_t b) {
+    const std::uint32_t diff = a - b;
+    return diff < 0x80000000u ? diff : 0u - diff;
+  };
+  const bool stale = f.enc_outer_age_us > cfg_.encoder_max_age_us || f.enc_inner_age_us > cfg_.encoder_max_age_us;
+  if (step(f.enc_outer, last_enc_outer_) > cfg_.max_encoder_step ||
+      step(f.enc_inner, last_enc_inner_) > cfg_.max_encoder_step) {
+    e.enc_outer = last_enc_outer_;  // (and last_enc_* stay)
+    e.enc_inner = last_enc_inner_;
+    ef |= kSampleEncoderStale | kSampleImplausible;
+    ++c_.encoder_implausible_samples;
+    enc_held_samples_ = 1u;
+  } else {
+    e.enc_outer = last_enc_outer_ = f.enc_outer;
+    e.enc_inner = last_enc_inner_ = f.enc_inner;
+    enc_held_samples_ = stale ? 1u : 0u;
+  }
+  if (stale) ef |= kSampleEncoderStale;
+  e.time_us = last_time_us_ = f.time_us;
+  e.seq = slot.seq;  // (== f.seq: a frame is placed by its seq)
+  last_seq_ = f.seq;
+  e.flags = ef;
+  bool implausible = false, stuck = false;
+  const std::int32_t max_fog = cfg_.max_fog_counts_per_sample, stuck_n = cfg_.fog_stuck_samples;
+  for (int i = 0; i < 3; ++i) {
+    const std::int32_t c = f.fog_counts[i];
+    if (c > max_fog || c < -max_fog) implausible = true;
+    if (c == last_raw_fog_[i]) {
+      if (raw_fog_run_[i] < 0x7FFFFFFF) ++raw_fog_run_[i];
+    } else {
+      raw_fog_run_[i] = 1;
+      last_raw_fog_[i] = c;
+    }
+    if (stuck_n > 0 && raw_fog_run_[i] >= stuck_n) stuck = true;
+  }
+  std::uint16_t fog_flags = 0;
+  if (implausible || stuck) {
+    if (implausible) ++c_.fog_implausible_samples;
+    if (stuck) ++c_.fog_stuck_samples;
+    fog_flags = kSampleImplausible | kSampleFogBridged;
+  } else {
+    for (int i = 0; i < 3; ++i) last_fog_[i] = f.fog_counts[i];
+  }
+  // Push (e is the tail) and pop the oldest entry (the line held fog_delay_samples entries).
+  const LineEntry& o = line_[line_head_];
+  for (int i = 0; i < 3; ++i) {
+    out->fog_counts[i] = last_fog_[i];
+    fog_total_[i] += last_fog_[i];
+    out->piga_pulses[i] = o.pulses[i];
+    piga_out_[i] += o.pulses[i];
+  }
+  out->enc_outer = o.enc_outer;
+  out->enc_inner = o.enc_inner;
+  out->time_us = o.time_us;
+  out->seq = o.seq;
+  out->flags = static_cast<std::uint16_t>(o.flags | fog_flags);
+  line_head_ = line_head_ + 1 < kRing ? line_head_ + 1 : 0;
+  return true;
+}
+
 void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
+  if (slot.present && push_next(slot, out)) return;
   constexpr int kRing = kMaxFogDelay + 1;
   // The new entry is built in place at the line's tail (a free entry: line_len_ <= fog_delay_samples
   // < kRing before the push; the back-fill below touches only the entries before it).

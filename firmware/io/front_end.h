@@ -157,6 +157,7 @@ class FrontEnd {
     std::uint16_t seq, flags;
   };
   void push_slot(const Slot& s, AlignedSample* out);
+  bool push_next(const Slot& s, AlignedSample* out);  // push_slot's usual case, or false
   void note_rate(const std::int64_t d[3], int span);
   std::int32_t held_pulses(int axis) const;
 
