@@ -79,11 +79,11 @@ std::int32_t FrontEnd::held_pulses(int axis) const {
 bool FrontEnd::push_next(const Slot& slot, AlignedSample* out) {
   const FpgaFrame& f = slot.frame;
   // The steady state (the usual sample): the next frame after a present one, none missing, no FPGA
-  // flag, all three FOG status words valid, no encoder hold, the delay line full. push_slot's path
+  // flag, all three FOG status words valid, no encoder hold (the delay line full or priming). push_slot's path
   // for it, with its 64-bit span products and the flag tests of the other cases left out; anything
   // else is left to push_slot (nothing has been changed yet when this returns false).
   if (!have_last_ || missing_run_ != 0 || enc_held_samples_ != 0u || f.flags != 0u ||
-      static_cast<std::uint16_t>(f.seq - last_seq_) != 1u || line_len_ != cfg_.fog_delay_samples ||
+      static_cast<std::uint16_t>(f.seq - last_seq_) != 1u ||
       (f.fog_status[0] & f.fog_status[1] & f.fog_status[2] & 1u) == 0u)
     return false;
   constexpr int kRing = kMaxFogDelay + 1;
@@ -94,7 +94,7 @@ bool FrontEnd::push_next(const Slot& slot, AlignedSample* out) {
   std::int64_t d[3];
   for (int i = 0; i < 3; ++i) {
     bool upper = false;
-    const std::int32_t di = counter_[i].update32(f.piga_count[i], &upper);
+    const std::int32_t di = counter_[i].update32_next(f.piga_count[i], &upper);  // (have_last_: a reference)
     if (upper) ++c_.counter_upper_bits;
     if (di > bound || di < -bound) overrange = true;
     d[i] = di;
@@ -146,21 +146,38 @@ bool FrontEnd::push_next(const Slot& slot, AlignedSample* out) {
   } else {
     for (int i = 0; i < 3; ++i) last_fog_[i] = f.fog_counts[i];
   }
-  // Push (e is the tail) and pop the oldest entry (the line held fog_delay_samples entries).
-  const LineEntry& o = line_[line_head_];
-  for (int i = 0; i < 3; ++i) {
-    out->fog_counts[i] = last_fog_[i];
-    fog_total_[i] += last_fog_[i];
-    out->piga_pulses[i] = o.pulses[i];
-    piga_out_[i] += o.pulses[i];
-  }
-  out->enc_outer = o.enc_outer;
-  out->enc_inner = o.enc_inner;
-  out->time_us = o.time_us;
-  out->seq = o.seq;
-  out->flags = static_cast<std::uint16_t>(o.flags | fog_flags);
-  line_head_ = line_head_ + 1 < kRing ? line_head_ + 1 : 0;
+  push_and_pop(e, last_fog_, fog_flags, out);
   return true;
+}
+
+void FrontEnd::push_and_pop(const LineEntry& e, const std::int32_t fog[3], std::uint16_t fog_flags,
+                            AlignedSample* out) {
+  constexpr int kRing = kMaxFogDelay + 1;
+  ++line_len_;
+  if (line_len_ > cfg_.fog_delay_samples) {
+    const LineEntry& o = line_[line_head_];
+    for (int i = 0; i < 3; ++i) {
+      out->fog_counts[i] = fog[i];
+      out->piga_pulses[i] = o.pulses[i];
+    }
+    out->enc_outer = o.enc_outer;
+    out->enc_inner = o.enc_inner;
+    out->time_us = o.time_us;
+    out->seq = o.seq;
+    out->flags = static_cast<std::uint16_t>(o.flags | fog_flags);
+    line_head_ = line_head_ + 1 < kRing ? line_head_ + 1 : 0;
+    --line_len_;
+  } else {  // priming: nothing leaves the line yet
+    for (int i = 0; i < 3; ++i) {
+      out->piga_pulses[i] = 0;
+      out->fog_counts[i] = 0;
+    }
+    out->enc_outer = e.enc_outer;
+    out->enc_inner = e.enc_inner;
+    out->time_us = e.time_us;
+    out->seq = e.seq;
+    out->flags = kSamplePriming;
+  }
 }
 
 void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
@@ -341,35 +358,7 @@ void FrontEnd::push_slot(const Slot& slot, AlignedSample* out) {
     fog_flags |= kSampleFogBridged;
     if (missing_run_ < (1 << 30)) ++missing_run_;  // saturates after ~3 days without a frame
   }
-  // e is in the delay line; pop the entry that is fog_delay_samples old. The totals of what leaves
-  // the line (final: a later frame back-fills only entries still in the line).
-  ++line_len_;
-  if (line_len_ > cfg_.fog_delay_samples) {
-    const LineEntry& o = line_[line_head_];
-    for (int i = 0; i < 3; ++i) {
-      out->fog_counts[i] = fog[i];
-      fog_total_[i] += fog[i];
-      out->piga_pulses[i] = o.pulses[i];
-      piga_out_[i] += o.pulses[i];
-    }
-    out->enc_outer = o.enc_outer;
-    out->enc_inner = o.enc_inner;
-    out->time_us = o.time_us;
-    out->seq = o.seq;
-    out->flags = static_cast<std::uint16_t>(o.flags | fog_flags);
-    line_head_ = line_head_ + 1 < kRing ? line_head_ + 1 : 0;
-    --line_len_;
-  } else {
-    for (int i = 0; i < 3; ++i) {
-      out->piga_pulses[i] = 0;
-      out->fog_counts[i] = 0;
-    }
-    out->enc_outer = e.enc_outer;
-    out->enc_inner = e.enc_inner;
-    out->time_us = e.time_us;
-    out->seq = e.seq;
-    out->flags = kSamplePriming;
-  }
+  push_and_pop(e, fog, fog_flags, out);  // e is in the delay line
 }
 
 void FrontEnd::process(const Slot in[kSamplesPerCycle], std::uint16_t take_flags, AlignedCycle* out) {
@@ -381,7 +370,16 @@ void FrontEnd::process(const Slot in[kSamplesPerCycle], std::uint16_t take_flags
   // Flags are final only now: a later frame of the cycle can back-fill earlier missing PIGA entries,
   // but those entries are still in the delay line (they leave it 16 samples later), so what left the
   // line in this cycle is final.
-  // (The totals of what left the line are kept by push_slot.)
+  // Totals of what left the line, per axis over the cycle (two 64-bit sums kept in registers).
+  for (int i = 0; i < 3; ++i) {
+    std::int64_t fog = 0, piga = 0;
+    for (int k = 0; k < kSamplesPerCycle; ++k) {
+      fog += out->s[k].fog_counts[i];
+      piga += out->s[k].piga_pulses[i];
+    }
+    fog_total_[i] += fog;
+    piga_out_[i] += piga;
+  }
   for (int k = 0; k < kSamplesPerCycle; ++k) {
     const std::uint16_t f = out->s[k].flags;
     if (f == 0u) continue;  // the usual sample

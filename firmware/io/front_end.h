@@ -158,6 +158,9 @@ class FrontEnd {
   };
   void push_slot(const Slot& s, AlignedSample* out);
   bool push_next(const Slot& s, AlignedSample* out);  // push_slot's usual case, or false
+  // e (the line's tail entry, filled) joins the line; the entry fog_delay_samples older leaves it
+  // into *out with the FOG increment fog (priming: nothing leaves).
+  void push_and_pop(const LineEntry& e, const std::int32_t fog[3], std::uint16_t fog_flags, AlignedSample* out);
   void note_rate(const std::int64_t d[3], int span);
   std::int32_t held_pulses(int axis) const;
 

@@ -61,6 +61,16 @@ class PulseCounter {
     total_ += d;
     return d;
   }
+  // update32 once the reference is set (has_reference(): the caller knows, no test).
+  std::int32_t update32_next(std::uint32_t snapshot, bool* upper_bits_set) {
+    *upper_bits_set = (snapshot & ~mask_) != 0u;
+    const std::uint32_t s = snapshot & mask_;
+    const std::uint32_t u = (s - ref_) & mask_;
+    ref_ = s;
+    const std::int32_t d = u > mask_ / 2u ? -static_cast<std::int32_t>(mask_ - u) - 1 : static_cast<std::int32_t>(u);
+    total_ += d;
+    return d;
+  }
   // (a - b) modulo 2^width as a signed value in [-2^(width-1), 2^(width-1)).
   std::int64_t wrap_diff(std::uint32_t a, std::uint32_t b) const {
     const std::uint32_t u = (a - b) & mask_;

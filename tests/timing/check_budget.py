@@ -43,9 +43,10 @@ FIRMWARE_RAM_LIMIT = 128 * 1024  # static RAM of the firmware beside the frame b
 # Static objects of the replay image that hold frames, not firmware state (targets/replay/replay.cpp).
 REPLAY_BUFFER_SYMBOLS = ("g_board_mem", "g_rec_work")
 # Ingest (the input stage: EMIF latch reader + front end) per 4 kHz frame, worst cycle / 20, every
-# mode: the current worst (1,331, the synchronising cycle) with ~5 % margin. Issue 17's target is
-# 300; the CRC-32 of each frame alone is ~256 on the M7 (docs/timing.md).
-INPUT_BUDGET_PER_FRAME = 1400
+# mode: the current worst (975, the synchronising first cycle; ~900 in steady state) with ~5 %
+# margin. Issue 17's target is 300; the floor of the contract's per-frame work is above it (the
+# CRC-32 of each frame alone is ~209 on the M7, 32 EMIF reads; docs/timing.md "Ingest floor").
+INPUT_BUDGET_PER_FRAME = 1030
 FRAMES_PER_CYCLE = 20
 GROWTH_LIMIT = 1.10
 SCENARIO_S = "92"

@@ -42,8 +42,14 @@ class RamFifoEmif final : public hal::FpgaEmif {
       for (std::uint16_t i = 0; i < n; ++i) out[i] = read16(static_cast<std::uint16_t>(first + i));
       return;
     }
-    if (n == f::kWindowWords) {  // the whole window: a constant-size copy the compiler inlines
-      std::memcpy(out, fifo_[head_], sizeof fifo_[0]);
+    if (n == f::kWindowWords) {  // the whole window: 16 word-pair loads and stores, unrolled
+      const std::uint16_t* src = fifo_[head_];
+#pragma GCC unroll 16
+      for (std::size_t i = 0; i < kFrameWords; i += 2) {
+        std::uint32_t v;
+        std::memcpy(&v, src + i, sizeof v);
+        std::memcpy(out + i, &v, sizeof v);
+      }
       return;
     }
     std::memcpy(out, fifo_[head_] + (first - f::kRegWindow), n * sizeof(std::uint16_t));
