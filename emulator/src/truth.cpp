@@ -354,6 +354,7 @@ void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f, Vec3* f_acc) c
     if (!p.moving && !moving_base_) {
       *w = wie_b;
       *f = g_b;
+      if (f_acc != nullptr) *f_acc = g_b;
       return;
     }
     const Vec3 ao_m = rzT_axis(outer_axis_, ci, si);
@@ -364,12 +365,13 @@ void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f, Vec3* f_acc) c
     const Vec3 wtb = wtm + e * rb;
     const Vec3 wdot = wdm - (e * rb).cross(wtm) + e * ab;
     if (moving_base_) {
-      eval_moving_base(t, Mat3(cbn_from(outer_axis_, co, so, ci, si) * Cbm), wtb, wdot, w, f);
+      eval_moving_base(t, Mat3(cbn_from(outer_axis_, co, so, ci, si) * Cbm), wtb, wdot, w, f, f_acc);
       return;
     }
     const Vec3 vrel = wtb.cross(r_b_);
     *w = wie_b + wtb;
     *f = g_b + wdot.cross(r_b_) + wtb.cross(vrel) + 2.0 * wie_b.cross(vrel);
+    accel_point_forces(wtb, wdot, wie_b, *f, f_acc);
     return;
   }
   const Mat3 Cbn = base_level_ ? cbn_from(outer_axis_, co, so, ci, si) : Mat3(C_t_n_ * cbn_from(outer_axis_, co, so, ci, si));
@@ -386,25 +388,32 @@ void TruthModel::eval(const Piece& p, double t, Vec3* w, Vec3* f, Vec3* f_acc) c
   const Vec3 wtb = u + Vec3(0.0, 0.0, ri);
   const Vec3 wdot = ao_b * p.ao - ri * Vec3(-u.y(), u.x(), 0.0) + Vec3(0.0, 0.0, p.ai);
   if (moving_base_) {
-    eval_moving_base(t, cbn_from(outer_axis_, co, so, ci, si), wtb, wdot, w, f);
+    eval_moving_base(t, cbn_from(outer_axis_, co, so, ci, si), wtb, wdot, w, f, f_acc);
     return;
   }
   const Vec3 vrel = wtb.cross(r_b_);
   *w = wie_b + wtb;
   *f = g_b + wdot.cross(r_b_) + wtb.cross(vrel) + 2.0 * wie_b.cross(vrel);
-  if (f_acc != nullptr) {
-    *f_acc = *f;
-    for (int i = 0; i < 3; ++i) {  // the same terms for d_i, component i
-      const Vec3 vd = wtb.cross(d_b_[i]);
-      (*f_acc)[i] += (wdot.cross(d_b_[i]) + wtb.cross(vd) + 2.0 * wie_b.cross(vd))[i];
-    }
+  accel_point_forces(wtb, wdot, wie_b, *f, f_acc);
+}
+
+// Component i of the specific force at accelerometer i's point r + d_i: the force at r plus the same
+// rate terms for d_i (linear in the point). w_rel, wdot_rel: the body rate relative to the navigation
+// frame and its derivative; wie_b: the earth rate in body.
+void TruthModel::accel_point_forces(const Vec3& w_rel, const Vec3& wdot_rel, const Vec3& wie_b, const Vec3& f,
+                                    Vec3* f_acc) const {
+  if (f_acc == nullptr) return;
+  *f_acc = f;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3 vd = w_rel.cross(d_b_[i]);
+    (*f_acc)[i] += (wdot_rel.cross(d_b_[i]) + w_rel.cross(vd) + 2.0 * wie_b.cross(vd))[i];
   }
 }
 
 // Rate and specific force with the base motion; Cbt body -> (swaying) base, wtb / wdot the body's
 // rate and its derivative relative to the base (body frame).
 void TruthModel::eval_moving_base(double t, const Mat3& Cbt, const Vec3& wtb, const Vec3& wdot, Vec3* w,
-                                  Vec3* f) const {
+                                  Vec3* f, Vec3* f_acc) const {
   BaseState bs;
   base_state(t, &bs);
   const Mat3 Cbn_m = C_t_n_ * bs.S * Cbt;
@@ -416,6 +425,7 @@ void TruthModel::eval_moving_base(double t, const Mat3& Cbt, const Vec3& wtb, co
   const Vec3 vrel = wnb.cross(r_b_);
   *w = wie_bm + wnb;
   *f = Cbn_m.transpose() * fn + wdot_nb.cross(r_b_) + wnb.cross(vrel) + 2.0 * wie_bm.cross(vrel);
+  accel_point_forces(wnb, wdot_nb, wie_bm, *f, f_acc);
 }
 
 void TruthModel::eval_state(const Piece& p, double t, TruthState* st) const {

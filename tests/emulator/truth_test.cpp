@@ -444,3 +444,50 @@ TEST(Truth, EachAccelerometerSensesTheForceAtItsOwnOffset) {
     EXPECT_TRUE(p.dv_mps == q.dv_mps && p.f2_m2ps3 == q.f2_m2ps3) << a;
   }
 }
+
+// The same equivalence on a three-axis turntable (body-axis stages) and on a swaying base: the
+// per-accelerometer forces there were once left unset (the size-effect branch covered only the
+// still-base gimbal), so an exported turntable log with [imu] offsets carried garbage forces.
+TEST(Truth, AccelerometerOffsetsOnTheTurntableAndOnASwayingBase) {
+  for (int variant = 0; variant < 2; ++variant) {
+    Scenario base = lever_scenario();
+    base.timeline.coarse_alignment_s = 1.0;
+    base.timeline.fine_alignment_s = 1.0;
+    base.path.initial_static_s = 2.0;
+    base.path.stage_period_s = 8.0;
+    if (variant == 0) {
+      base.path.stages = {{GimbalAxis::kBodyX, 90.0 * kDeg_rad}, {GimbalAxis::kBodyY, -90.0 * kDeg_rad},
+                          {GimbalAxis::kBodyZ, 90.0 * kDeg_rad}};
+    } else {
+      base.path.stages = {{GimbalAxis::kOuter, 90.0 * kDeg_rad}, {GimbalAxis::kInner, 90.0 * kDeg_rad},
+                          {GimbalAxis::kBodyY, 90.0 * kDeg_rad}};
+      base.base_motion.sway_amplitude_deg[0] = 0.5;
+      base.base_motion.sway_period_s[0] = 7.0;
+      base.base_motion.sway_amplitude_deg[1] = 0.3;
+      base.base_motion.sway_period_s[1] = 9.0;
+    }
+    Scenario s = base;
+    s.imu.accel_offset_m[0] = Vec3(0.020, 0.030, -0.010);
+    s.imu.accel_offset_m[1] = Vec3(-0.040, 0.015, 0.050);
+    s.imu.accel_offset_m[2] = Vec3(0.060, -0.025, 0.035);
+    const TruthModel t(s), centre(base);
+    std::unique_ptr<TruthModel> at[3];
+    for (int i = 0; i < 3; ++i) {
+      Scenario si = base;
+      si.truth.lever_inner_m += s.imu.accel_offset_m[i];
+      at[i] = std::make_unique<TruthModel>(si);
+    }
+    const double Ts = s.sample_period_s();
+    double largest = 0.0;
+    for (double a : {3.0, 4.3, 5.1, 7.9, 12.4, 13.0, 20.2, 21.5, 29.0}) {
+      const Increment inc = t.interval_len(a, Ts), c = centre.interval_len(a, Ts);
+      EXPECT_TRUE(inc.dtheta_rad == c.dtheta_rad) << variant << " " << a;
+      for (int i = 0; i < 3; ++i) {
+        const Increment ii = at[i]->interval_len(a, Ts);
+        EXPECT_NEAR(inc.dv_mps[i], ii.dv_mps[i], 1e-15) << variant << " " << a << " accel " << i;
+        largest = std::max(largest, std::fabs(inc.dv_mps[i] - c.dv_mps[i]) / Ts);
+      }
+    }
+    EXPECT_GT(largest, 1e-3) << variant;  // m/s^2: the offsets matter at these instants
+  }
+}

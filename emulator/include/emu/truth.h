@@ -146,7 +146,10 @@ class TruthModel {
     Vec3 p_n = Vec3::Zero(), v_n = Vec3::Zero(), a_n = Vec3::Zero();
   };
   void base_state(double t, BaseState* b) const;
-  void eval_moving_base(double t, const Mat3& Cbt, const Vec3& wtb, const Vec3& wdot, Vec3* w, Vec3* f) const;
+  // f_acc (optional): component i at accelerometer i's point (the [imu] offsets), as eval().
+  void eval_moving_base(double t, const Mat3& Cbt, const Vec3& wtb, const Vec3& wdot, Vec3* w, Vec3* f,
+                        Vec3* f_acc = nullptr) const;
+  void accel_point_forces(const Vec3& w_rel, const Vec3& wdot_rel, const Vec3& wie_b, const Vec3& f, Vec3* f_acc) const;
 
   Scenario scn_;
   MotionSource source_;
