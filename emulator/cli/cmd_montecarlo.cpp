@@ -58,6 +58,11 @@ struct McRun {
   std::uint64_t seed = 0;
   int passes = 0;
   std::vector<double> error, sigma;
+  // The residual check (calibration.json residual_check): rejected, assumption, max mean NIS, max
+  // at-rest base rate (deg/s).
+  bool residual_rejected = false;
+  std::string residual_assumption;
+  double nis_max = 0.0, rate_rms_max_dps = 0.0;
 };
 
 // What every shard of one Monte Carlo shares; merge refuses shards that differ in any of it.
@@ -87,6 +92,10 @@ McRun to_run(int index, std::uint64_t seed, const RunResult& r) {
   m.index = index;
   m.seed = seed;
   m.passes = r.passes;
+  m.residual_rejected = r.residual.rejected;
+  m.residual_assumption = residual_check_json(r.residual).at("assumption").get<std::string>();
+  m.nis_max = r.residual.nis_max;
+  m.rate_rms_max_dps = r.residual.rate_rms_max_radps / units::kDeg_rad;
   for (int p = 0; p < kNumImuParams; ++p) {
     // The run's truth (truth.json): for the biases the scenario constant plus the mean emulated
     // bias instability of the run's last 100 s, the bias the sensors had when the calibration ended.
@@ -145,6 +154,16 @@ void report(const McSetup& su, const std::vector<McRun>& runs, const std::string
         {"rms_error", rms_e},     {"mean_sigma", mean_s},
         {"rms_normalized_error", rms_n}, {"mean_normalized_error", mean_n}};
   }
+  // The residual check per run and how many runs it rejected (docs/calibration-model.md section 12).
+  int rejected = 0;
+  nlohmann::json per = nlohmann::json::array();
+  for (const auto& r : runs) {
+    rejected += r.residual_rejected ? 1 : 0;
+    per.push_back({{"seed", r.seed}, {"rejected", r.residual_rejected}, {"assumption", r.residual_assumption},
+                   {"nis_max", r.nis_max}, {"base_rate_rms_max_dps", r.rate_rms_max_dps}});
+  }
+  j["residual_check"] = {{"rejected_runs", rejected}, {"runs", per}};
+  std::printf("residual check: %d of %zu runs rejected\n", rejected, runs.size());
   write_text(json_path, j.dump(2) + "\n");
   std::printf("wrote %s\n", json_path.c_str());
 }
@@ -220,6 +239,12 @@ void run_merge(const McArgs& a) {
         m.passes = r.at("passes");
         m.error = r.at("error").get<std::vector<double>>();
         m.sigma = r.at("sigma").get<std::vector<double>>();
+        if (r.contains("residual_rejected")) {
+          m.residual_rejected = r.at("residual_rejected");
+          m.residual_assumption = r.at("residual_assumption");
+          m.nis_max = r.at("nis_max");
+          m.rate_rms_max_dps = r.at("base_rate_rms_max_dps");
+        }
         if (m.index < 0 || m.index >= su.runs || m.index % n != k - 1 || m.error.size() != static_cast<std::size_t>(kRows) ||
             m.sigma.size() != static_cast<std::size_t>(kRows) || m.seed != su.first_seed + static_cast<std::uint64_t>(m.index))
           throw cli::InputError(f + ": run " + std::to_string(m.index) + " does not belong to shard " +
@@ -338,7 +363,9 @@ void run(const McArgs& a) {
   j["setup"] = su.json();
   j["results"] = nlohmann::json::array();
   for (const auto& r : res)
-    j["results"].push_back({{"index", r.index}, {"seed", r.seed}, {"passes", r.passes}, {"error", r.error}, {"sigma", r.sigma}});
+    j["results"].push_back({{"index", r.index}, {"seed", r.seed}, {"passes", r.passes}, {"error", r.error}, {"sigma", r.sigma},
+                              {"residual_rejected", r.residual_rejected}, {"residual_assumption", r.residual_assumption},
+                              {"nis_max", r.nis_max}, {"base_rate_rms_max_dps", r.rate_rms_max_dps}});
   const std::string out = a.json.empty() ? "montecarlo-shard-" + std::to_string(shard_k) + "-of-" +
                                                std::to_string(shard_n) + ".json"
                                          : a.json;

@@ -390,6 +390,7 @@ void run(const RunArgs& a) {
     if (r.passes == 1 && !r.calibrated_start) std::fprintf(stderr, "rins-emu run: warning: %s\n", kNominalStartWarning);
     if (!r.poorly_observable.empty())
       std::fprintf(stderr, "rins-emu run: warning: %s\n", poorly_observable_warning(r.poorly_observable).c_str());
+    if (r.residual.rejected) std::fprintf(stderr, "rins-emu run: warning: %s\n", residual_warning(r.residual).c_str());
   }
   if (!damage.empty()) throw cli::DamagedInput(a.out + ": the run completed on damaged input: " + damage);
 }

@@ -10,6 +10,8 @@ namespace rins {
 namespace app {
 
 namespace {
+// The gimbal counts as at rest below this encoder rate (the encoder LSB over a cycle is far above).
+constexpr double kAtRestRate_radps = 1e-6;
 bool finite3(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
 }  // namespace
 
@@ -115,6 +117,20 @@ bool SelfCalibration::begin(const nav::NavState& state, double t_s, const ImuPar
   use_reference_ = cfg_.encoders && (calibrated_start_ || cfg_.force_reference_attitude) &&
                    cfg_.filter.reference_attitude_tau_s > 0.0;
   filter_.init(cfg_.filter, current, site_);
+  // Residual-check bounds: the at-rest base rate against 10 x what the gyro-bias prior and the ARW
+  // over one window allow (docs/calibration-model.md section 12).
+  {
+    calib::ResidualCheckConfig rc;
+    double bias_var = 0.0;  // rad^2/s^2, largest axis
+    for (int i = 0; i < 3; ++i) {
+      const double sb = cfg_.filter.prior_sigma.b_g_radps[i];
+      if (sb * sb > bias_var) bias_var = sb * sb;
+    }
+    const double arw = cfg_.filter.gyro_arw_rad_per_sqrt_s;
+    rc.rate_bound_radps = 10.0 * std::sqrt(bias_var + arw * arw / calib::ResidualCheck::kRateWindow_s);
+    resid_.configure(rc);
+    resid_.reset();
+  }
   reference_.reset();
   gimbal_.reset();
   gimbal_.set_gyro_only(!cfg_.encoders);
@@ -149,7 +165,13 @@ void SelfCalibration::on_cycle(const CalCycle& cyc) {
   const Vec3 wie_b = cd.C_b_n_mid.transpose() * wie_n;
 
   const bool enc_ok = (cyc.flags & io::kCycleEncoderStale) == 0u;
+  const std::uint32_t fallbacks_before = gimbal_.fallbacks();
   gimbal_.update(cyc.enc_outer_rad, cyc.enc_inner_rad, enc_ok, cd.dtheta_sum_rad - wie_b * T, T);
+  // Residual check, base rotation at rest: what the gyros turned beyond the earth rate while the
+  // encoders stood still (9 multiply-adds; a still base leaves gyro bias and noise).
+  const bool at_rest = cfg_.encoders && enc_ok && gimbal_.fallbacks() == fallbacks_before &&
+                       gimbal_.rate_radps().squaredNorm() < kAtRestRate_radps * kAtRestRate_radps;
+  resid_.add_cycle(at_rest, cd.C_b_n_mid * (cd.dtheta_sum_rad - wie_b * T - gimbal_.rotation_rad()), T);
   CycleKinematics k;
   k.w_tb_radps = gimbal_.rate_radps();
   k.wdot_tb_radps2 = gimbal_.accel_radps2();
@@ -173,6 +195,11 @@ void SelfCalibration::on_cycle(const CalCycle& cyc) {
   ++c_.cycles;
   t_last_s_ = cyc.t_s;
   if (filter_.on_cycle_isr(pt, mp, T)) {
+    // The epoch's update is complete: its normalised innovations into the residual check.
+    bool used[6];
+    const int first_row = filter_.config().use_velocity_measurement ? 0 : 3;
+    for (int i = 0; i < 6; ++i) used[i] = i >= first_row;
+    resid_.add_innovations(filter_.diagnostics().last_nu_norm, used);
     const calib::NavFeedback& fb = filter_.feedback();
     // Accumulate onto a correction not yet taken (the first one: the lever-arm offset of begin()).
     corr_.phi_n_rad += fb.phi_rad;

@@ -25,6 +25,7 @@
 #include "app/calibration_plugin.h"
 #include "calib/filter.h"
 #include "calib/reference_attitude.h"
+#include "calib/residual_check.h"
 #include "common/imu_params.h"
 #include "common/types.h"
 
@@ -132,6 +133,8 @@ class SelfCalibration final : public CalibrationPlugin {
   const calib::CalibrationFilter& filter() const { return filter_; }
   const GimbalTracker& gimbal() const { return gimbal_; }
   const SelfCalCounters& counters() const { return c_; }
+  // The residual check of the path so far (docs/calibration-model.md section 12).
+  calib::ResidualSummary residual_check() const { return resid_.summary(); }
   // lever.outer + lever.inner of the total estimates and its sigma from the covariance, m.
   void lever_sum(Vec3* value_m, Vec3* sigma_m) const;
 
@@ -140,6 +143,7 @@ class SelfCalibration final : public CalibrationPlugin {
   calib::BaseSite site_;
   calib::CalibrationFilter filter_;
   calib::ReferenceAttitude reference_;
+  calib::ResidualCheck resid_;
   GimbalTracker gimbal_;
   bool configured_ = false, active_ = false, finished_ = false;
   bool calibrated_start_ = false, use_reference_ = false;

@@ -29,6 +29,7 @@ RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcess
   r.duration_s = sc.last_time_s();
   r.path_s = sc.last_time_s() - sc.start_time_s();
   r.diag = f.diagnostics();
+  r.residual = sc.residual_check();
   r.invalid_cycles = proc.counters().invalid_cycles;
   r.priming_cycles = proc.counters().priming_cycles;
   r.nav_rejected = proc.counters().nav_rejected;
@@ -97,7 +98,61 @@ nlohmann::json noise_json(const NoiseLevel& n, const char* unit, const char* q_u
   return j;
 }
 
+const char* kAxisEnu[3] = {"E", "N", "U"};
+const char* kRowNames[6] = {"v_E", "v_N", "v_U", "p_N", "p_E", "p_U"};
+
 }  // namespace
+
+std::string residual_warning(const calib::ResidualSummary& s) {
+  char b[320];
+  if (s.verdict == calib::ResidualVerdict::kBaseMotion) {
+    const int k = s.dominant_axis;
+    std::snprintf(b, sizeof b,
+                  "residual check rejects the stationary base: at rest the gyros measure base rotation "
+                  "(RMS %.3g deg/s about %s, bound %.2g), period ~%.1f s; max mean NIS %.3g (bound %.3g): "
+                  "the calibration is not valid on this base",
+                  s.rate_rms_radps[k] / units::kDeg_rad, kAxisEnu[k], s.rate_bound_radps / units::kDeg_rad,
+                  s.rate_period_s[k], s.nis_max, s.nis_max_bound);
+    return b;
+  }
+  if (s.verdict == calib::ResidualVerdict::kInnovations) {
+    std::snprintf(b, sizeof b,
+                  "residual check rejects the filter's model or noise assumption: max mean NIS %.3g "
+                  "(bound %.3g, %s) with no base rotation at rest: the sigmas are not trustworthy",
+                  s.nis_max, s.nis_max_bound, kRowNames[s.nis_max_row]);
+    return b;
+  }
+  return "";
+}
+
+nlohmann::json residual_check_json(const calib::ResidualSummary& s) {
+  nlohmann::json rows = nlohmann::json::object();
+  for (int i = 0; i < 6; ++i)
+    if (s.nis_n[i] > 0u)
+      rows[kRowNames[i]] = {{"epochs", s.nis_n[i]},
+                             {"nis_mean", s.nis_mean[i]},
+                             {"lag1_autocorrelation", s.lag1_corr[i]},
+                             {"effective_dof", s.nis_dof[i]},
+                             {"nis_bound", s.nis_bound_row[i]}};
+  nlohmann::json rate = {{"available", s.rate_available},
+                         {"windows", s.rate_windows},
+                         {"window_s", calib::ResidualCheck::kRateWindow_s},
+                         {"unit", "deg/s"},
+                         {"bound", s.rate_bound_radps / units::kDeg_rad},
+                         {"rejected", s.rate_rejected}};
+  for (int k = 0; k < 3; ++k) {
+    rate["rms"][kAxisEnu[k]] = s.rate_rms_radps[k] / units::kDeg_rad;
+    rate["period_s"][kAxisEnu[k]] = s.rate_period_s[k];
+  }
+  const char* assumption = s.verdict == calib::ResidualVerdict::kBaseMotion    ? "stationary base"
+                           : s.verdict == calib::ResidualVerdict::kInnovations ? "measurement and noise model"
+                                                                                : "";
+  return {{"rejected", s.rejected},
+          {"assumption", assumption},
+          {"message", residual_warning(s)},
+          {"innovations", {{"rows", rows}, {"nis_max", s.nis_max}, {"nis_max_row", kRowNames[s.nis_max_row]}, {"nis_max_bound", s.nis_max_bound}, {"rejected", s.nis_rejected}}},
+          {"base_rate_at_rest", rate}};
+}
 
 nlohmann::json calibration_json(const RunResult& r) {
   nlohmann::json j;
@@ -121,7 +176,9 @@ nlohmann::json calibration_json(const RunResult& r) {
   j["warnings"] = nlohmann::json::array();
   if (r.passes == 1 && !r.calibrated_start) j["warnings"].push_back(kNominalStartWarning);
   if (!r.poorly_observable.empty()) j["warnings"].push_back(poorly_observable_warning(r.poorly_observable));
+  if (r.residual.rejected) j["warnings"].push_back(residual_warning(r.residual));
   j["poorly_observable"] = r.poorly_observable;
+  j["residual_check"] = residual_check_json(r.residual);
   const FilterOptions& o = r.filter;
   j["filter"] = {{"epochs", r.diag.epochs},
                  {"scalar_updates", r.diag.updates},

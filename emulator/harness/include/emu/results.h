@@ -13,6 +13,7 @@
 #include "app/link_service.h"
 #include "app/self_calibration.h"
 #include "calib/filter.h"
+#include "calib/residual_check.h"
 #include "common/imu_params.h"
 #include "common/types.h"
 #include "emu/scenario.h"
@@ -67,6 +68,8 @@ struct RunResult {
   // pass (boot, 1-based), t_path_s (s since that boot's path start).
   std::vector<std::vector<double>> convergence;
   calib::CalibDiagnostics diag;
+  // The residual check of the last boot's path (docs/calibration-model.md section 12).
+  calib::ResidualSummary residual;
   std::uint32_t invalid_cycles = 0, priming_cycles = 0, nav_rejected = 0, encoder_fallbacks = 0;
   int passes = 1;                 // boots of the board (each one self-calibration)
   int passes_requested = 0;       // HarnessOptions::passes (0 = auto)
@@ -89,6 +92,10 @@ void fill_truth(const Scenario& s, const TruthModel& truth, double t_align_s, co
                 const Vec3& flicker_a_mean_mps2, RunResult* r);
 
 nlohmann::json calibration_json(const RunResult& r);
+// calibration.json "residual_check" (docs/interfaces.md); the one-line warning when the residuals
+// reject an assumption ("" when they do not).
+nlohmann::json residual_check_json(const calib::ResidualSummary& s);
+std::string residual_warning(const calib::ResidualSummary& s);
 nlohmann::json truth_json(const RunResult& r);
 std::string convergence_csv(const RunResult& r);
 // Writes text to path through a temporary file renamed into place (no partial file is left);
