@@ -1,5 +1,5 @@
 rins_add_gtest(calib_test SOURCES model_fd_test.cpp filter_linear_test.cpp robustness_test.cpp reference_attitude_test.cpp
-               convergence_history_test.cpp size_effect_test.cpp
+               convergence_history_test.cpp size_effect_test.cpp residual_check_test.cpp
                LIBS rins_harness rins_calib rins_nav rins_emulator rins_io)
 # rins-emu path-check: predicted sigmas = the filter's own (Table 2), an inner-axis-only path, the
 # 15-minute path (~15 s CPU).
@@ -33,6 +33,26 @@ if(TARGET rins-emu)
   add_test(NAME calib_far_prior_converges
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/far_prior_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_far_prior_converges PROPERTIES LABELS slow TIMEOUT 300)
+  # The residual check (docs/calibration-model.md section 12) end to end on a shortened Table 2 path,
+  # one boot: the swaying base rejected in every one of 3 seeds (assumption, period, stderr line); the
+  # still base in none of 10 (~15 s CPU each).
+  foreach(mode sway still)
+    if(mode STREQUAL "sway")
+      set(_seeds 3)
+    else()
+      set(_seeds 10)
+    endif()
+    add_test(NAME calib_residual_check_${mode}
+             COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/residual_check_runs.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios $d ${mode} --seeds ${_seeds}; rc=$?; rm -rf $d; exit $rc")
+    set_tests_properties(calib_residual_check_${mode} PROPERTIES LABELS slow TIMEOUT 300)
+  endforeach()
+  # A noisy 19-position three-axis-turntable log with accelerometers at their own points (1-6 cm),
+  # model paper-size, 30 seeds, 2 boots (docs/calibration-results.md section 10): RMS(e/s) in
+  # [0.6, 1.6] for the sensor parameters; conservative (at most 1.6, errors below 0.5 mm) for the
+  # lever sums, the six size-effect parameters and Kw x/y (0.46-0.48 measured). ~4 min on 2 cores.
+  add_test(NAME calib_turntable_size_consistency
+           COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/turntable_size_mc.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/turntable-19pos-size.toml ${PROJECT_SOURCE_DIR}/scenarios/turntable-19pos-log.toml $d --seeds 30 --jobs 2 --upper-only lever.total,size.,accel.kw.x,accel.kw.y; rc=$?; rm -rf $d; exit $rc")
+  set_tests_properties(calib_turntable_size_consistency PROPERTIES LABELS "slow;long" TIMEOUT 2400)
   # Each accelerometer at its own point (Table 2 + 1-6 cm offsets), model paper-size, 30 seeds,
   # 2 boots: consistent (docs/calibration-results.md section 7). ~2 min on 2 quiet cores.
   add_test(NAME calib_size_effect_consistency
