@@ -140,18 +140,7 @@ ImuParams CalibrationFilter::with_unfed_residuals(double fraction) const {
   return e;
 }
 
-ImuParams CalibrationFilter::estimate_total() const {
-  ImuParams e = with_unfed_residuals(1.0);
-  for (int i = 0; i < 3; ++i) {
-    int a = 0, b = 0;
-    double w = 0.0, v_split = 0.0;
-    if (!lever_split_weights(kLox + i, &a, &b, &w, &v_split)) continue;
-    const double ds = e.lever_outer_m[i] + e.lever_inner_m[i] - prior_.lever_outer_m[i] - prior_.lever_inner_m[i];
-    e.lever_outer_m[i] = prior_.lever_outer_m[i] + w * ds;
-    e.lever_inner_m[i] = prior_.lever_inner_m[i] + (1.0 - w) * ds;
-  }
-  return e;
-}
+ImuParams CalibrationFilter::estimate_total() const { return with_unfed_residuals(1.0); }
 
 SizeVec CalibrationFilter::size_estimate_total() const {
   SizeVec s = size_est_;
@@ -184,33 +173,41 @@ bool CalibrationFilter::feedback_due(int s) {
   return due;
 }
 
-// The lever arms' reported split (docs/calibration-model.md section 4): per axis the sum s = l + r
-// as estimated, split in proportion to the prior variances (the split's conditional mean under the
-// prior); the split's own variance va vb / (va + vb) on top of the sum's share.
-bool CalibrationFilter::lever_split_weights(int s, int* a, int* b, double* w, double* v_split) const {
-  if (!cfg_.lever_split_unobservable || s < kLox || s > kRiz) return false;
-  const int i = (s - kLox) % 3;
-  *a = kLox + i;
-  *b = kRix + i;
-  if (!active_[*a] || !active_[*b]) return false;
-  const double va = sigma0_[*a] * sigma0_[*a], vb = sigma0_[*b] * sigma0_[*b], vs = va + vb;
-  if (!(vs > 0.0)) return false;
-  *w = (s == *a ? va : vb) / vs;
-  *v_split = va * vb / vs;
-  return true;
+void CalibrationFilter::project_lever_split() {
+  // Per axis: y = M x with s = l + r, e = var_r l - var_l r (prior-uncorrelated); zero e's row and
+  // column, set its prior variance, zero its residual, transform back (x = M^-1 y).
+  for (int i = 0; i < 3; ++i) {
+    const int a = kLox + i, b = kRix + i;
+    if (!active_[a] || !active_[b]) continue;
+    const double va = sigma0_[a] * sigma0_[a], vb = sigma0_[b] * sigma0_[b], vs = va + vb;
+    if (!(vs > 0.0)) continue;
+    // rows then columns of M P M^T (M mixes rows a, b only)
+    const MatRC<1, kNumStates> ra = P_.row(a), rb = P_.row(b);
+    P_.row(a) = ra + rb;
+    P_.row(b) = vb * ra - va * rb;
+    const VecN<kNumStates> ca = P_.col(a), cb = P_.col(b);
+    P_.col(a) = ca + cb;
+    P_.col(b) = vb * ca - va * cb;
+    P_.row(b).setZero();
+    P_.col(b).setZero();
+    P_(b, b) = va * vb * vs;
+    const double xs = x_(a) + x_(b);
+    // M^-1 = [[va, 1], [vb, -1]] / vs
+    const MatRC<1, kNumStates> ya = P_.row(a), yb = P_.row(b);
+    P_.row(a) = (va * ya + yb) / vs;
+    P_.row(b) = (vb * ya - yb) / vs;
+    const VecN<kNumStates> da = P_.col(a), db = P_.col(b);
+    P_.col(a) = (va * da + db) / vs;
+    P_.col(b) = (vb * da - db) / vs;
+    x_(a) = va * xs / vs;
+    x_(b) = vb * xs / vs;
+  }
 }
 
 double CalibrationFilter::param_sigma(int i) const {
   const int s = state_of_imu_param(i);
   if (s < 0) return 0.0;
   if (!active_[s]) return sigma0_[s];
-  int a = 0, b = 0;
-  double w = 0.0, v_split = 0.0;
-  if (lever_split_weights(s, &a, &b, &w, &v_split)) {
-    const double v_sum = P_(a, a) + P_(b, b) + 2.0 * P_(a, b);
-    const double v = w * w * (v_sum > 0.0 ? v_sum : 0.0) + v_split;
-    return std::sqrt(v);
-  }
   const double v = P_(s, s);
   return v > 0.0 ? std::sqrt(v) : 0.0;
 }
@@ -483,13 +480,14 @@ void CalibrationFilter::piece_check() {
     return;
   }
   bad_in_row_ = 0;
-  // Full symmetrisation (in place).
+  // Full symmetrisation (in place) and the lever-split projection.
   for (int j = 0; j < n_; ++j)
     for (int i = 0; i < j; ++i) {
       const double v = 0.5 * (P_(i, j) + P_(j, i));
       P_(i, j) = v;
       P_(j, i) = v;
     }
+  if (cfg_.lever_split_unobservable) project_lever_split();
 }
 
 void CalibrationFilter::piece_snapshot() {

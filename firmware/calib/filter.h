@@ -12,7 +12,7 @@
 //      P_nn <- T Phi_n^T (upper half, mirrored), P_nc <- T_c, + Q, symmetrise the nav block;
 //      one sequential scalar Joseph update per measurement row (3 position rows; 6 with
 //          use_velocity_measurement), upper half of P, mirrored;
-//      guards (finite, positive variances), full symmetrisation;
+//      guards (finite, positive variances), full symmetrisation, lever-split projection;
 //      floors/clamps, snapshot of the good covariance, which residuals are fed back;
 //    each background_slice() runs pieces_per_pass() = ceil(pieces / N) of them (1 when
 //    N >= pieces), so the last one is done before the next epoch; the feedback comes in the ISR
@@ -85,9 +85,9 @@ struct CalibConfig {
   // Nav states are always fed back. >= 1e3: feed back everything every epoch (the old behaviour).
   double feedback_sigma_ratio = 0.2;
   // The two lever arms enter the data only through their sum (docs/calibration-model.md section 4):
-  // the filter carries both, and estimate_total() / param_sigma() report the estimated sum split in
-  // proportion to the prior variances with the split's conditional sigma added (the honest
-  // individual values); false reports the filter's own split (diagnostics only: it wanders).
+  // after each epoch the unobservable combination (sigma_i^2 l - sigma_o^2 r per axis, uncorrelated
+  // with the sum under the prior) is reset to its prior variance, uncorrelated with everything, and
+  // its residual to zero. Individual sigmas then stay at the honest conditional value.
   bool lever_split_unobservable = true;
   // Gating policy: this many consecutive epochs with a gated scalar are divergence, not outliers:
   // the nav block of P is re-opened to max(current, initial) variances and its correlations with
@@ -247,9 +247,7 @@ class CalibrationFilter {
   void add_process_noise(double Tf_s);
   bool covariance_ok() const;
   void apply_floors_and_clamps();
-  // For lever-arm state s with lever_split_unobservable: the pair (a, b) of its axis, s's share w of
-  // the sum and the split's conditional variance (m^2); false otherwise.
-  bool lever_split_weights(int s, int* a, int* b, double* w, double* v_split) const;
+  void project_lever_split();
   bool feedback_due(int s);
   void update_linearisation_point();
   // est_ plus `fraction` of the residuals not yet fed back (S_g kept lower triangular).

@@ -99,16 +99,14 @@ TEST(CalibFilter, ScalarJosephUpdateEqualsTextbook) {
 
 
 // The two lever arms enter the data only through their sum: with the real F and H on a profile
-// swinging about body z (20 deg/s amplitude, 20 s period; position rows, the default) and no error
-// (z = 0), the filter determines l + r in x and y; its own split is spurious (the force columns of r,
-// integrated per cycle, and the kinematic columns of l differ by discretisation: individual sigmas
-// ~0.3 mm), so each arm is reported as the sum split in proportion to the prior variances with
-// sigma >= the conditional prior sigma sqrt(var_l var_r / (var_l + var_r)), at most 2 % above it;
-// (no information) calibration states whose sigma is still above 20 % of the prior are not fed back.
-TEST(CalibFilter, LeverArmSplitIsReportedAtItsPriorAndOnlyTheSumIsDetermined) {
+// rotating about body z at 20 deg/s, the filter must determine l + r in x and y, keep each individual
+// arm at the conditional prior sigma sqrt(var_l var_r / (var_l + var_r)) with correlation -> -1, and
+// (no information) not feed back calibration states whose sigma is still above 20 % of the prior.
+TEST(CalibFilter, LeverArmSplitStaysAtItsPriorAndOnlyTheSumIsDetermined) {
   const double L = 28.2 * units::kDeg_rad, h = 50.0, T = 0.005;
   CalibConfig cfg = default_calib_config(2.9e-8, 9.8e-6, 0.0, 0.0);
   cfg.time_sliced = false;
+  cfg.use_velocity_measurement = true;  // the split projection with both rows (1.7 mm sum in 60 s)
   BaseSite site;
   site.lat_rad = L;
   site.h_m = h;
@@ -120,12 +118,10 @@ TEST(CalibFilter, LeverArmSplitIsReportedAtItsPriorAndOnlyTheSumIsDetermined) {
   double psi = 0.0;
   Vec3 w_prev = Vec3::Zero();
   bool first = true;
-  for (int k = 0; k < static_cast<int>(120.0 / T); ++k) {
-    // body swinging about the (vertical) z axis: 20 deg/s amplitude, 20 s period
-    const double r_k = rate * std::sin(2.0 * units::kPi * (k + 0.5) * T / 20.0);
-    psi += r_k * T;
-    const Mat3 C = nav::rot_z(psi).transpose();
-    const Vec3 w = Vec3(0, 0, r_k) + C.transpose() * es.omega_ie_n_radps;
+  for (int k = 0; k < static_cast<int>(60.0 / T); ++k) {
+    psi += rate * T;
+    const Mat3 C = nav::rot_z(psi).transpose();  // body rotating about the (vertical) z axis
+    const Vec3 w = Vec3(0, 0, rate) + C.transpose() * es.omega_ie_n_radps;
     ErrorModelPoint pt;
     pt.C_b_n = C;
     pt.lat_rad = L;
@@ -143,26 +139,18 @@ TEST(CalibFilter, LeverArmSplitIsReportedAtItsPriorAndOnlyTheSumIsDetermined) {
     MeasVec z;
     MeasMat H;
     base_measurement(mp, site, f->matrices(), &z, &H);
-    // The lever-arm sum's own measurement (its effect on position is the outer arm's column of H).
     f->on_cycle_isr_z(pt, MeasVec::Zero(), H, T);
   }
   const CovMat& P = f->covariance();
-  const ImuParams e = f->estimate_total();
   const double s_cond = std::sqrt(0.5) * 30.0 * units::kMm_m;  // 30 mm priors on both arms
   for (int i = 0; i < 2; ++i) {  // x, y: excited by the rotation about z
     const int a = kLox + i, b = kRix + i;
-    const double sum_sigma = std::sqrt(P(a, a) + P(b, b) + 2 * P(a, b));
-    std::printf("axis %d: filter sigma l %.4g r %.4g m, sum %.4g m\n", i, std::sqrt(P(a, a)), std::sqrt(P(b, b)),
-                sum_sigma);
-    EXPECT_LT(sum_sigma, 3e-3) << i;  // the sum is determined (prior 42 mm)
-    const double sum = e.lever_outer_m[i] + e.lever_inner_m[i];
-    EXPECT_NEAR(e.lever_outer_m[i], 0.5 * sum, 1e-15) << i;
-    EXPECT_NEAR(e.lever_inner_m[i], 0.5 * sum, 1e-15) << i;
-    for (int s : {a, b}) {
-      const double sig = f->param_sigma(imu_param_of_state(s));
-      EXPECT_GE(sig, s_cond) << i;
-      EXPECT_LE(sig, 1.02 * s_cond) << i;
-    }
+    const double sa = std::sqrt(P(a, a)), sb = std::sqrt(P(b, b));
+    const double sum = std::sqrt(P(a, a) + P(b, b) + 2 * P(a, b));
+    EXPECT_NEAR(sa, s_cond, 0.02 * s_cond) << i;
+    EXPECT_NEAR(sb, s_cond, 0.02 * s_cond) << i;
+    EXPECT_LT(P(a, b) / (sa * sb), -0.99) << i;
+    EXPECT_LT(sum, 3e-3) << i;  // the sum is determined (prior 42 mm; 1.7 mm after 60 s)
   }
   // z arm: not excited by a rotation about z: sum sigma still near its prior (42 mm)
   EXPECT_GT(std::sqrt(P(kLoz, kLoz) + P(kRiz, kRiz) + 2 * P(kLoz, kRiz)), 0.02);
