@@ -53,13 +53,14 @@ if(TARGET rins-emu)
                        ENVIRONMENT "ASAN_OPTIONS=abort_on_error=1")
 endif()
 # Alignment on a swaying base through rins-emu align (align_montecarlo.py; docs/nav.md 4.4).
-# Fast: 3 seeds, deterministic sway + vibration; RMS(err/sigma) of 3 samples lies in [0.15, 1.95] with
-# 99 % probability (chi-square, 3 dof), the heading bounds are the figure's. Slow: the 30-seed figure.
+# Short: 3 seeds, deterministic sway + vibration; RMS(err/sigma) of 3 samples lies in [0.15, 1.95]
+# with 99 % probability (chi-square, 3 dof), the heading bounds are the figure's. Label slow: the
+# Release suite only (9 s there, 156 s under ASan). Long: the 30-seed figure.
 if(TARGET rins-emu)
   add_test(NAME emulator_align_sway_fast
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/align_montecarlo.py --rins-emu $<TARGET_FILE:rins-emu>
                    --seeds 3 --no-random --nees-lo 0.15 --nees-hi 1.95)
-  set_tests_properties(emulator_align_sway_fast PROPERTIES TIMEOUT 300)
+  set_tests_properties(emulator_align_sway_fast PROPERTIES LABELS slow TIMEOUT 300)
   add_test(NAME emulator_align_sway_montecarlo
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/align_montecarlo.py --rins-emu $<TARGET_FILE:rins-emu>
                    --seeds 30)
