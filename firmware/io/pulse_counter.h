@@ -47,19 +47,13 @@ class PulseCounter {
   // update() in 32-bit arithmetic (the difference always fits an int32): the same value, the same
   // reference and total.
   std::int32_t update32(std::uint32_t snapshot, bool* upper_bits_set) {
-    *upper_bits_set = (snapshot & ~mask_) != 0u;
-    const std::uint32_t s = snapshot & mask_;
     if (!have_ref_) {
+      *upper_bits_set = (snapshot & ~mask_) != 0u;
       have_ref_ = true;
-      ref_ = s;
+      ref_ = snapshot & mask_;
       return 0;
     }
-    const std::uint32_t u = (s - ref_) & mask_;
-    ref_ = s;
-    // u >= 2^(width-1): u - 2^width = -(mask - u) - 1, with mask - u < 2^(width-1) <= 2^31.
-    const std::int32_t d = u > mask_ / 2u ? -static_cast<std::int32_t>(mask_ - u) - 1 : static_cast<std::int32_t>(u);
-    total_ += d;
-    return d;
+    return update32_next(snapshot, upper_bits_set);
   }
   // update32 once the reference is set (has_reference(): the caller knows, no test).
   std::int32_t update32_next(std::uint32_t snapshot, bool* upper_bits_set) {
@@ -67,6 +61,7 @@ class PulseCounter {
     const std::uint32_t s = snapshot & mask_;
     const std::uint32_t u = (s - ref_) & mask_;
     ref_ = s;
+    // u >= 2^(width-1): u - 2^width = -(mask - u) - 1, with mask - u < 2^(width-1) <= 2^31.
     const std::int32_t d = u > mask_ / 2u ? -static_cast<std::int32_t>(mask_ - u) - 1 : static_cast<std::int32_t>(u);
     total_ += d;
     return d;
