@@ -12,6 +12,7 @@
 #include <iterator>
 #include <map>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -121,6 +122,69 @@ TEST(ImuLog, GivenPathIsCheckedAgainstTheDataAndBadRatesAreRefused) {
   EXPECT_EQ(b.status, 2);
   EXPECT_NE(b.out.find("export them as an increment log"), std::string::npos) << b.out;
   for (const std::string& p : {csv, slow, tiny}) std::remove(p.c_str());
+}
+
+// The row parser (std::from_chars): spaces around the numbers, a '+' sign, exponents and CRLF line
+// ends read as the same numbers as the plain form (identical calibration); a bad number, a '+'
+// before a '-', too few or too many columns and a number beyond a double's range are refused with
+// the file, the line and what is wrong.
+TEST(ImuLog, RowParserAcceptsCsvVariantsAndRefusesBadNumbers) {
+  const std::string scn = kTmp + "_pstill.toml", csv = kTmp + "_plain.csv", out = kTmp + "_pout";
+  write(scn, kStill);
+  ASSERT_EQ(run("export --increments --scenario " + scn + " --rate-hz 100 --to-s 70 --out " + csv).status, 0);
+  std::vector<std::string> lines;
+  {
+    std::ifstream f(csv);
+    std::string l;
+    while (std::getline(f, l)) lines.push_back(l);
+  }
+  ASSERT_GT(lines.size(), 6500u);
+  // Variant: " +x , y" spacing with '+' on every non-negative number, CRLF.
+  const auto variant = [](const std::string& l) {
+    std::string o, cell;
+    std::stringstream ss(l);
+    bool first = true;
+    while (std::getline(ss, cell, ',')) {
+      o += first ? "" : " , ";
+      first = false;
+      o += (cell[0] != '-' ? " +" : " ") + cell;
+    }
+    return o + "\r";
+  };
+  const std::string var = kTmp + "_variant.csv";
+  {
+    std::ofstream f(var);
+    f << lines[0] << "\n";
+    for (std::size_t i = 1; i < lines.size(); ++i) f << variant(lines[i]) << "\n";
+  }
+  const std::string out2 = kTmp + "_pout2";
+  ASSERT_EQ(run("calibrate --scenario " + scn + " --imu-csv " + csv + " --passes 1 --quiet --out " + out).status, 0);
+  const CmdResult v = run("calibrate --scenario " + scn + " --imu-csv " + var + " --passes 1 --quiet --out " + out2);
+  ASSERT_EQ(v.status, 0) << v.out;
+  const nlohmann::json a = read_json(out + "/calibration.json"), b = read_json(out2 + "/calibration.json");
+  ASSERT_FALSE(a["parameters"].empty());
+  EXPECT_EQ(a["parameters"], b["parameters"]);
+  EXPECT_EQ(a["alignment"], b["alignment"]);
+  // Refused rows: line 3 of the file (the header is line 1).
+  const struct {
+    const char* row;
+    const char* message;
+  } bad[] = {
+      {"0.02,0,0,0,0,0,0.0981x", "expected 7 numeric columns"},
+      {"0.02,0,0,0,0,0", "expected 7 numeric columns"},
+      {"0.02,0,0,0,0,0,0.0981,0", "expected 7 numeric columns"},
+      {"0.02,0,+-1e-6,0,0,0,0.0981", "expected 7 numeric columns"},
+      {"0.02,0,0,0,0,0,1e999", "number out of the range of a double"},
+      {"0.02,0,0,0,nan,0,0.0981", "non-finite value"},
+  };
+  const std::string badf = kTmp + "_bad.csv";
+  for (const auto& c : bad) {
+    write(badf, lines[0] + "\n0.01,0,0,0,0,0,0.0981\n" + c.row + "\n0.03,0,0,0,0,0,0.0981\n");
+    const CmdResult r = run("calibrate --scenario " + scn + " --imu-csv " + badf + " --quiet --out " + out);
+    EXPECT_EQ(r.status, 2) << c.row;
+    EXPECT_NE(r.out.find(badf + ":3: " + c.message), std::string::npos) << c.row << ": " << r.out;
+  }
+  for (const std::string& p : {csv, var, badf}) std::remove(p.c_str());
 }
 
 // The noise-free 19-position file: every scale, misalignment and bias of the model within 0.1 ppm /

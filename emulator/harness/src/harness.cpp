@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -198,13 +199,17 @@ struct Harness::LogBoot {
       double v[7];
       int nf = 0;
       const char* p = line.c_str();
+      const char* const line_end = p + line.size();
       while (nf < 8) {
-        char* end = nullptr;
-        const double x = std::strtod(p, &end);
-        if (end == p) break;
+        while (*p == ' ' || *p == '\t') ++p;
+        if (*p == '+' && p + 1 < line_end && p[1] != '-') ++p;  // from_chars takes no '+'
+        double x = 0.0;
+        const std::from_chars_result r = std::from_chars(p, line_end, x);
+        if (r.ec == std::errc::result_out_of_range) bad("number out of the range of a double");
+        if (r.ec != std::errc() || r.ptr == p) break;  // not a number
         if (nf < 7) v[nf] = x;
         ++nf;
-        p = end;
+        p = r.ptr;
         while (*p == ' ' || *p == '\t') ++p;
         if (*p == ',') ++p;
         else break;
