@@ -609,7 +609,8 @@ bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementP
       B_acc_(r, j) = b[r] + T_s * (fb + F(r, kCalBase + j));
     }
   }
-  A_acc_ = A_acc_ + T_s * (Fnn * A_acc_);
+  const PhiA FA = Fnn.lazyProduct(A_acc_);  // coefficient-wise: a 9x9 product is too small for GEMM
+  A_acc_ += T_s * FA;
   T_acc_s_ += T_s;
   if (cfg_.second_order_corr_s > 0.0 && active_[kAkwx]) {
     // var(dw_i) from the gyro block of P: dw = Gg M_g(w) X_g.
