@@ -597,20 +597,32 @@ bool CalibrationFilter::isr_common(const ErrorModelPoint& pt, const MeasurementP
     F.block<kNumNavStates, kNumSizeParams>(0, kSizeBase) = Fs;
   }
   const PhiA Fnn = F.block<kNumNavStates, kNumNavStates>(0, 0);
-  // B <- B + T (Fnn B + Fnc), over the calibration columns in use (the others stay zero), column by
-  // column (column j of the product needs column j of B only).
+  // B <- B + T (Fnn B + Fnc), over the calibration columns in use (the others stay zero), and
+  // A <- A + T Fnn A, column by column (column j of a product needs column j of B or A only).
+  // Fnn's longitude column is zero (no error dynamics depend on longitude; nav_error_rows leaves
+  // it zero): skipped.
+  const auto fnn_times = [&Fnn](const double* c, double* out) {
+    for (int r = 0; r < kNumNavStates; ++r) {
+      double s = Fnn(r, 0) * c[0];
+      for (int k = 1; k < kNumNavStates; ++k)
+        if (k != kDLon) s += Fnn(r, k) * c[k];
+      out[r] = s;
+    }
+  };
   const int nc = n_ - kNumNavStates;
   for (int j = 0; j < nc; ++j) {
-    double b[kNumNavStates];
-    for (int r = 0; r < kNumNavStates; ++r) b[r] = B_acc_(r, j);
-    for (int r = 0; r < kNumNavStates; ++r) {
-      double fb = Fnn(r, 0) * b[0];
-      for (int k = 1; k < kNumNavStates; ++k) fb += Fnn(r, k) * b[k];
-      B_acc_(r, j) = b[r] + T_s * (fb + F(r, kCalBase + j));
-    }
+    double* b = B_acc_.data() + j * kNumNavStates;
+    const double* fc = F.data() + (kCalBase + j) * kNumNavStates;
+    double fb[kNumNavStates];
+    fnn_times(b, fb);
+    for (int r = 0; r < kNumNavStates; ++r) b[r] += T_s * (fb[r] + fc[r]);
   }
-  const PhiA FA = Fnn.lazyProduct(A_acc_);  // coefficient-wise: a 9x9 product is too small for GEMM
-  A_acc_ += T_s * FA;
+  for (int j = 0; j < kNumNavStates; ++j) {
+    double* a = A_acc_.data() + j * kNumNavStates;
+    double fa[kNumNavStates];
+    fnn_times(a, fa);
+    for (int r = 0; r < kNumNavStates; ++r) a[r] += T_s * fa[r];
+  }
   T_acc_s_ += T_s;
   if (cfg_.second_order_corr_s > 0.0 && active_[kAkwx]) {
     // var(dw_i) from the gyro block of P: dw = Gg M_g(w) X_g.

@@ -243,6 +243,10 @@ NavRows check_system_fd(const Nominal& n, bool commanded, int min_nonzero_blocks
   int nonzero = 0;
   compare_blocks<kNumNavStates>(F, Fd, rows, 3, &nonzero);
   EXPECT_GE(nonzero, min_nonzero_blocks);
+  // No error dynamics depend on longitude: the column is exactly zero (the filter's Phi
+  // accumulation skips it), and so is its finite difference.
+  EXPECT_EQ(F.col(kDLon).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_LT(Fd.col(kDLon).cwiseAbs().maxCoeff(), 1e-12);
   return F;
 }
 
