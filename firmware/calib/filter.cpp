@@ -324,14 +324,19 @@ bool CalibrationFilter::joseph_scalar_update(CovMat* Pp, StateVec* x,
   }
   // Joseph form (I - k h) P (I - k h)^T + r k k^T, expanded with hP = a^T (P symmetric):
   //   P - k a^T - a k^T + s k k^T      (valid for any gain k; symmetric: upper half, mirrored)
-  for (int j = 0; j < n_states; ++j)
+  // Upper half column by column (contiguous), then mirrored.
+  for (int j = 0; j < n_states; ++j) {
+    double* pj = P.data() + j * kNumStates;
+    const double aj = a(j), kj = k(j);
     for (int i = 0; i <= j; ++i) {
-      double v = P(i, j) - k(i) * a(j);
-      v -= a(i) * k(j);
-      v += sk(i) * k(j);
-      P(i, j) = v;
-      P(j, i) = v;
+      double v = pj[i] - k(i) * aj;
+      v -= a(i) * kj;
+      v += sk(i) * kj;
+      pj[i] = v;
     }
+  }
+  for (int j = 0; j < n_states; ++j)
+    for (int i = 0; i < j; ++i) P(j, i) = P(i, j);
   for (int i = 0; i < n_states; ++i) (*x)(i) += k(i) * nu;
   if (nis != nullptr) *nis += nu * nu / s;
   return true;
@@ -375,10 +380,8 @@ bool CalibrationFilter::covariance_ok() const {
     if (!std::isfinite(v)) return false;
     if (active_[s] && !(v > 0.0)) return false;
   }
-  for (int j = 0; j < n_; ++j)  // the rows and columns of the states not in use stay zero
-    for (int i = 0; i < n_; ++i)
-      if (!std::isfinite(P_(i, j))) return false;
-  return true;
+  // The rows and columns of the states not in use stay zero.
+  return P_.topLeftCorner(n_, n_).allFinite();
 }
 
 void CalibrationFilter::apply_floors_and_clamps() {
