@@ -212,15 +212,86 @@ double CalibrationFilter::param_sigma(int i) const {
   return v > 0.0 ? std::sqrt(v) : 0.0;
 }
 
+namespace {
+
+using Vec2 = VecN<2>;
+using Vec2Map = Eigen::Map<const Vec2>;  // two consecutive doubles, unaligned
+
+// The general columns of Phi_n (kind kColGeneral; kind has kNumStates entries) in ascending order;
+// returns their number.
+int general_columns(const signed char* kind, int* gen) {
+  int ng = 0;
+  for (int k = 0; k < kNumStates; ++k) {
+    gen[ng] = k;
+    ng += kind[k] == CalibrationFilter::kColGeneral ? 1 : 0;
+  }
+  return ng;
+}
+
+// Two columns of a 9-row product, rows 0 .. R-1: out0[r] = sum over the general columns k (in
+// order) of v[9 k + r] s0[k m], out1 the same with s1 (v: 9-row columns; s0, s1: the scalars of
+// column k at stride m). Rows in pairs, an odd last row alone.
+template <int R>
+void nav_cols_pair(const double* v, const double* s0, const double* s1, int m, const int* gen,
+                   int ng, double* out0, double* out1) {
+  constexpr int n = kNumNavStates, H = R / 2;
+  Vec2 x[H], y[H];
+  for (int h = 0; h < H; ++h) {
+    x[h].setZero();
+    y[h].setZero();
+  }
+  double xl = 0.0, yl = 0.0;
+  for (int j = 0; j < ng; ++j) {
+    const int k = gen[j];
+    const double* vk = v + k * n;
+    const double a = s0[k * m], b = s1[k * m];
+    for (int h = 0; h < H; ++h) {
+      const Vec2 g = Vec2Map(vk + 2 * h);
+      x[h] += g * a;
+      y[h] += g * b;
+    }
+    if (R % 2 != 0) {
+      const double g = vk[R - 1];
+      xl += g * a;
+      yl += g * b;
+    }
+  }
+  for (int h = 0; h < H; ++h) {
+    out0[2 * h] = x[h](0);
+    out0[2 * h + 1] = x[h](1);
+    out1[2 * h] = y[h](0);
+    out1[2 * h + 1] = y[h](1);
+  }
+  if (R % 2 != 0) {
+    out0[R - 1] = xl;
+    out1[R - 1] = yl;
+  }
+}
+
+// One column of the same product (all 9 rows).
+void nav_col(const double* v, const double* s, int m, const int* gen, int ng, double* out) {
+  constexpr int n = kNumNavStates;
+  double t[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  for (int j = 0; j < ng; ++j) {
+    const int k = gen[j];
+    const double* vk = v + k * n;
+    const double a = s[k * m];
+    for (int r = 0; r < n; ++r) t[r] += vk[r] * a;
+  }
+  for (int r = 0; r < n; ++r) out[r] = t[r];
+}
+
+}  // namespace
+
 void CalibrationFilter::phi_column_kinds(const PhiRows& Phin, signed char* kind, int n_states) {
   for (int k = n_states; k < kNumStates; ++k) kind[k] = kColZero;
   for (int k = 0; k < n_states; ++k) {
     int nonzero = 0, unit_row = -1;
-    for (int r = 0; r < kNumNavStates; ++r)
-      if (Phin(r, k) != 0.0) {
-        ++nonzero;
-        if (Phin(r, k) == 1.0) unit_row = r;
-      }
+    for (int r = 0; r < kNumNavStates; ++r) {
+      const double v = Phin(r, k);
+      nonzero += v != 0.0 ? 1 : 0;
+      unit_row = v == 1.0 ? r : unit_row;
+    }
     kind[k] = static_cast<signed char>(
         nonzero == 0 ? kColZero : (nonzero == 1 && unit_row >= 0 ? unit_row : kColGeneral));
   }
@@ -230,18 +301,22 @@ void CalibrationFilter::phi_rows_times_cov(const PhiRows& Phin, const signed cha
                                            const CovMat& P, int c0, int c1, PhiRows* T,
                                            int n_states) {
   constexpr int n = kNumNavStates;
-  for (int c = c0; c < c1; ++c) {
-    double t[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-    const double* pc = P.data() + c * kNumStates;  // column c of P
-    for (int k = 0; k < n_states; ++k) {
-      if (kind[k] != kColGeneral) continue;
-      const double p = pc[k];
-      const double* f = Phin.data() + k * n;  // column k of Phi_n
-      for (int r = 0; r < n; ++r) t[r] += f[r] * p;
-    }
-    for (int r = 0; r < n; ++r) (*T)(r, c) = t[r];
-    for (int k = 0; k < n_states; ++k)  // unit columns e_kind[k]
-      if (kind[k] != kColZero && kind[k] != kColGeneral) (*T)(kind[k], c) += pc[k];
+  int gen[kNumStates];
+  const int ng = general_columns(kind, gen);
+  const double* const phi = Phin.data();
+  // T(:, c) = sum over k of Phi_n(:, k) P(k, c): two columns of P at a time, so that each column
+  // of Phi_n is loaded once for both.
+  int c = c0;
+  for (; c + 1 < c1; c += 2) {
+    const double* pc = P.data() + c * kNumStates;
+    nav_cols_pair<n>(phi, pc, pc + kNumStates, 1, gen, ng, T->data() + c * n,
+                     T->data() + (c + 1) * n);
+  }
+  if (c < c1) nav_col(phi, P.data() + c * kNumStates, 1, gen, ng, T->data() + c * n);
+  for (int k = 0; k < n_states; ++k) {  // unit columns e_kind[k], after the general ones
+    if (kind[k] == kColZero || kind[k] == kColGeneral) continue;
+    const double* pk = P.data() + k;  // row k of P
+    for (int cc = c0; cc < c1; ++cc) (*T)(kind[k], cc) += pk[cc * kNumStates];
   }
 }
 
@@ -249,26 +324,29 @@ void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const signed c
                                              const PhiRows& T, CovMat* Pp, int n_states) {
   constexpr int n = kNumNavStates;
   CovMat& P = *Pp;
-  // P_nn = Phi_n P Phi_n^T = T Phi_n^T, symmetric: column q (the columns of T are contiguous; all
-  // 9 rows, which vectorise, of which rows 0..q are kept and mirrored).
-  for (int q = 0; q < n; ++q) {
-    double v[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-    for (int k = 0; k < n_states; ++k) {
-      if (kind[k] != kColGeneral) continue;
-      const double f = Phin(q, k);
-      const double* t = T.data() + k * n;  // column k of T
-      for (int r = 0; r < n; ++r) v[r] += t[r] * f;
-    }
-    for (int k = 0; k < n_states; ++k) {  // a unit column e_q adds column k of T
-      if (kind[k] != q) continue;
-      const double* t = T.data() + k * n;
-      for (int r = 0; r < n; ++r) v[r] += t[r];
-    }
-    for (int r = 0; r <= q; ++r) {
-      P(r, q) = v[r];
-      P(q, r) = v[r];
-    }
+  int gen[kNumStates];
+  const int ng = general_columns(kind, gen);
+  // P_nn = Phi_n P Phi_n^T = T Phi_n^T, symmetric: column q = sum over k of T(:, k) Phi_n(q, k),
+  // rows 0..q (rounded up to even), by column pairs, then the unit columns (e_q adds column k of
+  // T); rows 0..q written and mirrored.
+  double v[n * n];  // column-major
+  const double* const t = T.data();
+  const double* const phi = Phin.data();
+  nav_cols_pair<2>(t, phi, phi + 1, n, gen, ng, v, v + n);
+  nav_cols_pair<4>(t, phi + 2, phi + 3, n, gen, ng, v + 2 * n, v + 3 * n);
+  nav_cols_pair<6>(t, phi + 4, phi + 5, n, gen, ng, v + 4 * n, v + 5 * n);
+  nav_cols_pair<8>(t, phi + 6, phi + 7, n, gen, ng, v + 6 * n, v + 7 * n);
+  nav_col(t, phi + 8, n, gen, ng, v + 8 * n);
+  for (int k = 0; k < n_states; ++k) {
+    const int q = kind[k];
+    if (q == kColZero || q == kColGeneral) continue;
+    for (int r = 0; r <= q; ++r) v[q * n + r] += T(r, k);
   }
+  for (int q = 0; q < n; ++q)
+    for (int r = 0; r <= q; ++r) {
+      P(r, q) = v[q * n + r];
+      P(q, r) = v[q * n + r];
+    }
   // P_nc = (Phi P)_nc (the cal rows of Phi are the identity's), P_cn its transpose, P_cc unchanged.
   for (int c = kCalBase; c < n_states; ++c)
     for (int r = 0; r < n; ++r) {
