@@ -217,17 +217,6 @@ namespace {
 using Vec2 = VecN<2>;
 using Vec2Map = Eigen::Map<const Vec2>;  // two consecutive doubles, unaligned
 
-// The general columns of Phi_n (kind kColGeneral; kind has kNumStates entries) in ascending order;
-// returns their number.
-int general_columns(const signed char* kind, int* gen) {
-  int ng = 0;
-  for (int k = 0; k < kNumStates; ++k) {
-    gen[ng] = k;
-    ng += kind[k] == CalibrationFilter::kColGeneral ? 1 : 0;
-  }
-  return ng;
-}
-
 // Two columns of a 9-row product, rows 0 .. R-1: out0[r] = sum over the general columns k (in
 // order) of v[9 k + r] s0[k m], out1 the same with s1 (v: 9-row columns; s0, s1: the scalars of
 // column k at stride m). Rows in pairs, an odd last row alone.
@@ -283,26 +272,32 @@ void nav_col(const double* v, const double* s, int m, const int* gen, int ng, do
 
 }  // namespace
 
-void CalibrationFilter::phi_column_kinds(const PhiRows& Phin, signed char* kind, int n_states) {
-  for (int k = n_states; k < kNumStates; ++k) kind[k] = kColZero;
+void CalibrationFilter::phi_column_kinds(const PhiRows& Phin, PhiColumns* cols, int n_states) {
+  cols->n = n_states;
+  cols->n_general = 0;
+  cols->n_unit = 0;
+  for (int k = n_states; k < kNumStates; ++k) cols->kind[k] = kColZero;
   for (int k = 0; k < n_states; ++k) {
     int nonzero = 0, unit_row = -1;
-    for (int r = 0; r < kNumNavStates; ++r) {
+    for (int r = 0; r < kNumNavStates && nonzero < 2; ++r) {  // up to the second non-zero
       const double v = Phin(r, k);
-      nonzero += v != 0.0 ? 1 : 0;
-      unit_row = v == 1.0 ? r : unit_row;
+      if (v != 0.0) {
+        ++nonzero;
+        unit_row = v == 1.0 ? r : -1;
+      }
     }
-    kind[k] = static_cast<signed char>(
-        nonzero == 0 ? kColZero : (nonzero == 1 && unit_row >= 0 ? unit_row : kColGeneral));
+    const int kind = nonzero == 0 ? kColZero : (nonzero == 1 && unit_row >= 0 ? unit_row : kColGeneral);
+    cols->kind[k] = static_cast<signed char>(kind);
+    if (kind == kColGeneral) cols->general[cols->n_general++] = k;
+    if (kind >= 0 && kind < kColGeneral) cols->unit[cols->n_unit++] = k;
   }
 }
 
-void CalibrationFilter::phi_rows_times_cov(const PhiRows& Phin, const signed char* kind,
-                                           const CovMat& P, int c0, int c1, PhiRows* T,
-                                           int n_states) {
+void CalibrationFilter::phi_rows_times_cov(const PhiRows& Phin, const PhiColumns& cols,
+                                           const CovMat& P, int c0, int c1, PhiRows* T) {
   constexpr int n = kNumNavStates;
-  int gen[kNumStates];
-  const int ng = general_columns(kind, gen);
+  const int* const gen = cols.general;
+  const int ng = cols.n_general;
   const double* const phi = Phin.data();
   // T(:, c) = sum over k of Phi_n(:, k) P(k, c): two columns of P at a time, so that each column
   // of Phi_n is loaded once for both.
@@ -313,19 +308,19 @@ void CalibrationFilter::phi_rows_times_cov(const PhiRows& Phin, const signed cha
                      T->data() + (c + 1) * n);
   }
   if (c < c1) nav_col(phi, P.data() + c * kNumStates, 1, gen, ng, T->data() + c * n);
-  for (int k = 0; k < n_states; ++k) {  // unit columns e_kind[k], after the general ones
-    if (kind[k] == kColZero || kind[k] == kColGeneral) continue;
+  for (int j = 0; j < cols.n_unit; ++j) {  // unit columns e_kind[k], after the general ones
+    const int k = cols.unit[j], r = cols.kind[k];
     const double* pk = P.data() + k;  // row k of P
-    for (int cc = c0; cc < c1; ++cc) (*T)(kind[k], cc) += pk[cc * kNumStates];
+    for (int cc = c0; cc < c1; ++cc) (*T)(r, cc) += pk[cc * kNumStates];
   }
 }
 
-void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const signed char* kind,
-                                             const PhiRows& T, CovMat* Pp, int n_states) {
+void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const PhiColumns& cols,
+                                             const PhiRows& T, CovMat* Pp) {
   constexpr int n = kNumNavStates;
   CovMat& P = *Pp;
-  int gen[kNumStates];
-  const int ng = general_columns(kind, gen);
+  const int* const gen = cols.general;
+  const int ng = cols.n_general;
   // P_nn = Phi_n P Phi_n^T = T Phi_n^T, symmetric: column q = sum over k of T(:, k) Phi_n(q, k),
   // rows 0..q (rounded up to even), by column pairs, then the unit columns (e_q adds column k of
   // T); rows 0..q written and mirrored.
@@ -337,9 +332,8 @@ void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const signed c
   nav_cols_pair<6>(t, phi + 4, phi + 5, n, gen, ng, v + 4 * n, v + 5 * n);
   nav_cols_pair<8>(t, phi + 6, phi + 7, n, gen, ng, v + 6 * n, v + 7 * n);
   nav_col(t, phi + 8, n, gen, ng, v + 8 * n);
-  for (int k = 0; k < n_states; ++k) {
-    const int q = kind[k];
-    if (q == kColZero || q == kColGeneral) continue;
+  for (int j = 0; j < cols.n_unit; ++j) {
+    const int k = cols.unit[j], q = cols.kind[k];
     for (int r = 0; r <= q; ++r) v[q * n + r] += T(r, k);
   }
   for (int q = 0; q < n; ++q)
@@ -348,7 +342,7 @@ void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const signed c
       P(q, r) = v[q * n + r];
     }
   // P_nc = (Phi P)_nc (the cal rows of Phi are the identity's), P_cn its transpose, P_cc unchanged.
-  for (int c = kCalBase; c < n_states; ++c)
+  for (int c = kCalBase; c < cols.n; ++c)
     for (int r = 0; r < n; ++r) {
       P(r, c) = T(r, c);
       P(c, r) = T(r, c);
@@ -359,13 +353,13 @@ void CalibrationFilter::propagate_structured(const PhiA& A, const PhiB& B, CovMa
   PhiRows Phin;
   Phin.leftCols<kNumNavStates>() = A;
   Phin.rightCols<kNumCalStates>() = B;
-  signed char kind[kNumStates];
-  phi_column_kinds(Phin, kind);
+  PhiColumns cols;
+  phi_column_kinds(Phin, &cols);
   PhiRows T;
   for (int part = 0; part < kPropPieces; ++part)
-    phi_rows_times_cov(Phin, kind, *P, part * kNumStates / kPropPieces,
+    phi_rows_times_cov(Phin, cols, *P, part * kNumStates / kPropPieces,
                        (part + 1) * kNumStates / kPropPieces, &T);
-  propagate_write_back(Phin, kind, T, P);
+  propagate_write_back(Phin, cols, T, P);
 }
 
 void CalibrationFilter::propagate_dense(const PhiA& A, const PhiB& B, CovMat* P) {
@@ -487,15 +481,14 @@ void CalibrationFilter::piece_propagate(int part) {
       propagate_dense(A, B, &P_);
       return;
     }
-    phi_column_kinds(Phin_lat_, kind_, n_);
+    phi_column_kinds(Phin_lat_, &cols_, n_);
   }
   if (cfg_.dense_propagation) return;
-  phi_rows_times_cov(Phin_lat_, kind_, P_, part * n_ / kPropPieces, (part + 1) * n_ / kPropPieces, &T_,
-                     n_);
+  phi_rows_times_cov(Phin_lat_, cols_, P_, part * n_ / kPropPieces, (part + 1) * n_ / kPropPieces, &T_);
 }
 
 void CalibrationFilter::piece_write_back() {
-  if (!cfg_.dense_propagation) propagate_write_back(Phin_lat_, kind_, T_, &P_, n_);
+  if (!cfg_.dense_propagation) propagate_write_back(Phin_lat_, cols_, T_, &P_);
   add_process_noise(T_lat_s_);
   // Symmetrise the nav block (the process noise is added symmetrically up to rounding).
   for (int j = 0; j < kNumNavStates; ++j)

@@ -206,17 +206,25 @@ class CalibrationFilter {
   // Kind of each column k of Phi_n: kColZero (B's lever-arm columns stay exactly zero), the row r
   // of a unit column e_r (A's longitude column: no error dynamics depend on longitude), kColGeneral.
   static constexpr signed char kColZero = -1, kColGeneral = kNumNavStates;
-  // The building blocks below take n, the states in use (kNumNavStates < n <= kNumStates): states
-  // k >= n are left out (their covariance rows and columns and their Phi columns must be zero);
-  // kind[k] = kColZero for k >= n.
-  static void phi_column_kinds(const PhiRows& Phin, signed char* kind, int n = kNumStates);
+  // The columns of Phi_n by kind (phi_column_kinds): n, the states in use (kNumNavStates < n <=
+  // kNumStates; states k >= n are left out: their covariance rows and columns and their Phi columns
+  // must be zero), kind[k] (kColZero for k >= n), the general and the unit columns in order.
+  struct PhiColumns {
+    int n;
+    signed char kind[kNumStates];
+    int general[kNumStates];
+    int n_general;
+    int unit[kNumStates];
+    int n_unit;
+  };
+  static void phi_column_kinds(const PhiRows& Phin, PhiColumns* cols, int n = kNumStates);
   // T(:, c) = Phi_n P(:, c) for c in [c0, c1), by column kinds (the general columns summed in
   // order, then the unit ones added).
-  static void phi_rows_times_cov(const PhiRows& Phin, const signed char* kind, const CovMat& P,
-                                 int c0, int c1, PhiRows* T, int n = kNumStates);
+  static void phi_rows_times_cov(const PhiRows& Phin, const PhiColumns& cols, const CovMat& P,
+                                 int c0, int c1, PhiRows* T);
   // From T = Phi_n P (all columns): P_nn = T Phi_n^T (upper half, mirrored), P_nc = T_c, P_cn = T_c^T.
-  static void propagate_write_back(const PhiRows& Phin, const signed char* kind, const PhiRows& T,
-                                   CovMat* P, int n = kNumStates);
+  static void propagate_write_back(const PhiRows& Phin, const PhiColumns& cols, const PhiRows& T,
+                                   CovMat* P);
   // Sequential scalar Joseph update with row h (only columns in cols[0..ncols) non-zero), P
   // symmetric: its upper half is updated and mirrored.
   // Returns false (and leaves P, x unchanged) when gated or the innovation variance is not positive.
@@ -276,7 +284,7 @@ class CalibrationFilter {
   PhiB B_acc_;
   PhiRows Phin_lat_;  // [A B] of the epoch being processed
   PhiRows T_;         // Phi_n P of the epoch being processed
-  signed char kind_[kNumStates];  // phi_column_kinds of Phin_lat_
+  PhiColumns cols_;   // phi_column_kinds of Phin_lat_
   double T_acc_s_ = 0.0, T_lat_s_ = 0.0;
   Mat3 Q2_acc_ = Mat3::Zero(), Q2_lat_ = Mat3::Zero();  // second-order velocity noise (n frame)
   MeasVec z_;

@@ -64,14 +64,16 @@ TEST(CalibFilter, StructuredPropagationEqualsDense) {
     // The same pieces with other column blocks give the same bits (the sums run over k in order).
     PhiRows Phin;
     Phin << A, B;
-    signed char kind[kNumStates];
-    CalibrationFilter::phi_column_kinds(Phin, kind);
-    EXPECT_EQ(kind[kLox], zero_cols == 0 ? CalibrationFilter::kColGeneral : CalibrationFilter::kColZero);
-    EXPECT_EQ(kind[kDLon], zero_cols == 0 ? CalibrationFilter::kColGeneral : static_cast<signed char>(kDLon));
+    CalibrationFilter::PhiColumns cols;
+    CalibrationFilter::phi_column_kinds(Phin, &cols);
+    EXPECT_EQ(cols.kind[kLox], zero_cols == 0 ? CalibrationFilter::kColGeneral : CalibrationFilter::kColZero);
+    EXPECT_EQ(cols.kind[kDLon], zero_cols == 0 ? CalibrationFilter::kColGeneral : static_cast<signed char>(kDLon));
+    EXPECT_EQ(cols.n_general, zero_cols == 0 ? kNumStates : kNumStates - 6);
+    EXPECT_EQ(cols.n_unit, zero_cols == 0 ? 0 : 1);
     PhiRows T;
-    for (int c = 0; c < kNumStates; ++c) CalibrationFilter::phi_rows_times_cov(Phin, kind, P0, c, c + 1, &T);
+    for (int c = 0; c < kNumStates; ++c) CalibrationFilter::phi_rows_times_cov(Phin, cols, P0, c, c + 1, &T);
     CovMat Pc = P0;
-    CalibrationFilter::propagate_write_back(Phin, kind, T, &Pc);
+    CalibrationFilter::propagate_write_back(Phin, cols, T, &Pc);
     EXPECT_TRUE(Pc == Ps) << zero_cols;
   }
 }
