@@ -221,8 +221,8 @@ using Vec2Map = Eigen::Map<const Vec2>;  // two consecutive doubles, unaligned
 // order) of v[9 k + r] s0[k m], out1 the same with s1 (v: 9-row columns; s0, s1: the scalars of
 // column k at stride m). Rows in pairs, an odd last row alone.
 template <int R>
-void nav_cols_pair(const double* v, const double* s0, const double* s1, int m, const int* gen,
-                   int ng, double* out0, double* out1) {
+void nav_cols_pair(const double* v, const double* s0, const double* s1, int m,
+                   const unsigned char* gen, int ng, double* out0, double* out1) {
   constexpr int n = kNumNavStates, H = R / 2;
   Vec2 x[H], y[H];
   for (int h = 0; h < H; ++h) {
@@ -258,7 +258,8 @@ void nav_cols_pair(const double* v, const double* s0, const double* s1, int m, c
 }
 
 // One column of the same product (all 9 rows).
-void nav_col(const double* v, const double* s, int m, const int* gen, int ng, double* out) {
+void nav_col(const double* v, const double* s, int m, const unsigned char* gen, int ng,
+             double* out) {
   constexpr int n = kNumNavStates;
   double t[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
   for (int j = 0; j < ng; ++j) {
@@ -286,17 +287,19 @@ void CalibrationFilter::phi_column_kinds(const PhiRows& Phin, PhiColumns* cols, 
         unit_row = v == 1.0 ? r : -1;
       }
     }
-    const int kind = nonzero == 0 ? kColZero : (nonzero == 1 && unit_row >= 0 ? unit_row : kColGeneral);
+    const int kind =
+        nonzero == 0 ? kColZero : (nonzero == 1 && unit_row >= 0 ? unit_row : kColGeneral);
     cols->kind[k] = static_cast<signed char>(kind);
-    if (kind == kColGeneral) cols->general[cols->n_general++] = k;
-    if (kind >= 0 && kind < kColGeneral) cols->unit[cols->n_unit++] = k;
+    const unsigned char col = static_cast<unsigned char>(k);
+    if (kind == kColGeneral) cols->general[cols->n_general++] = col;
+    if (kind >= 0 && kind < kColGeneral) cols->unit[cols->n_unit++] = col;
   }
 }
 
 void CalibrationFilter::phi_rows_times_cov(const PhiRows& Phin, const PhiColumns& cols,
                                            const CovMat& P, int c0, int c1, PhiRows* T) {
   constexpr int n = kNumNavStates;
-  const int* const gen = cols.general;
+  const unsigned char* const gen = cols.general;
   const int ng = cols.n_general;
   const double* const phi = Phin.data();
   // T(:, c) = sum over k of Phi_n(:, k) P(k, c): two columns of P at a time, so that each column
@@ -319,11 +322,11 @@ void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const PhiColum
                                              const PhiRows& T, CovMat* Pp) {
   constexpr int n = kNumNavStates;
   CovMat& P = *Pp;
-  const int* const gen = cols.general;
+  const unsigned char* const gen = cols.general;
   const int ng = cols.n_general;
   // P_nn = Phi_n P Phi_n^T = T Phi_n^T, symmetric: column q = sum over k of T(:, k) Phi_n(q, k),
-  // rows 0..q (rounded up to even), by column pairs, then the unit columns (e_q adds column k of
-  // T); rows 0..q written and mirrored.
+  // rows 0..q (0..q+1 for the first column of a pair), in column pairs (0, 1) .. (6, 7) and 8;
+  // then the unit columns (e_q adds column k of T); rows 0..q written and mirrored.
   double v[n * n];  // column-major
   const double* const t = T.data();
   const double* const phi = Phin.data();

@@ -212,9 +212,9 @@ class CalibrationFilter {
   struct PhiColumns {
     int n;
     signed char kind[kNumStates];
-    int general[kNumStates];
+    unsigned char general[kNumStates];
     int n_general;
-    int unit[kNumStates];
+    unsigned char unit[kNumStates];
     int n_unit;
   };
   static void phi_column_kinds(const PhiRows& Phin, PhiColumns* cols, int n = kNumStates);
