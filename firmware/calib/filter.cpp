@@ -212,65 +212,140 @@ double CalibrationFilter::param_sigma(int i) const {
   return v > 0.0 ? std::sqrt(v) : 0.0;
 }
 
-void CalibrationFilter::phi_column_kinds(const PhiRows& Phin, signed char* kind, int n_states) {
-  for (int k = n_states; k < kNumStates; ++k) kind[k] = kColZero;
+namespace {
+
+using Vec2 = VecN<2>;
+using Vec2Map = Eigen::Map<const Vec2>;  // two consecutive doubles, unaligned
+
+// Two columns of a 9-row product, rows 0 .. R-1: out0[r] = sum over the general columns k (in
+// order) of v[9 k + r] s0[k m], out1 the same with s1 (v: 9-row columns; s0, s1: the scalars of
+// column k at stride m). Rows in pairs, an odd last row alone.
+template <int R>
+void nav_cols_pair(const double* v, const double* s0, const double* s1, int m,
+                   const unsigned char* gen, int ng, double* out0, double* out1) {
+  constexpr int n = kNumNavStates, H = R / 2;
+  Vec2 x[H], y[H];
+  for (int h = 0; h < H; ++h) {
+    x[h].setZero();
+    y[h].setZero();
+  }
+  double xl = 0.0, yl = 0.0;
+  for (int j = 0; j < ng; ++j) {
+    const int k = gen[j];
+    const double* vk = v + k * n;
+    const double a = s0[k * m], b = s1[k * m];
+    for (int h = 0; h < H; ++h) {
+      const Vec2 g = Vec2Map(vk + 2 * h);
+      x[h] += g * a;
+      y[h] += g * b;
+    }
+    if (R % 2 != 0) {
+      const double g = vk[R - 1];
+      xl += g * a;
+      yl += g * b;
+    }
+  }
+  for (int h = 0; h < H; ++h) {
+    out0[2 * h] = x[h](0);
+    out0[2 * h + 1] = x[h](1);
+    out1[2 * h] = y[h](0);
+    out1[2 * h + 1] = y[h](1);
+  }
+  if (R % 2 != 0) {
+    out0[R - 1] = xl;
+    out1[R - 1] = yl;
+  }
+}
+
+// One column of the same product (all 9 rows).
+void nav_col(const double* v, const double* s, int m, const unsigned char* gen, int ng,
+             double* out) {
+  constexpr int n = kNumNavStates;
+  double t[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  for (int j = 0; j < ng; ++j) {
+    const int k = gen[j];
+    const double* vk = v + k * n;
+    const double a = s[k * m];
+    for (int r = 0; r < n; ++r) t[r] += vk[r] * a;
+  }
+  for (int r = 0; r < n; ++r) out[r] = t[r];
+}
+
+}  // namespace
+
+void CalibrationFilter::phi_column_kinds(const PhiRows& Phin, PhiColumns* cols, int n_states) {
+  cols->n = n_states;
+  cols->n_general = 0;
+  cols->n_unit = 0;
+  for (int k = n_states; k < kNumStates; ++k) cols->kind[k] = kColZero;
   for (int k = 0; k < n_states; ++k) {
     int nonzero = 0, unit_row = -1;
-    for (int r = 0; r < kNumNavStates; ++r)
-      if (Phin(r, k) != 0.0) {
+    for (int r = 0; r < kNumNavStates && nonzero < 2; ++r) {  // up to the second non-zero
+      const double v = Phin(r, k);
+      if (v != 0.0) {
         ++nonzero;
-        if (Phin(r, k) == 1.0) unit_row = r;
+        unit_row = v == 1.0 ? r : -1;
       }
-    kind[k] = static_cast<signed char>(
-        nonzero == 0 ? kColZero : (nonzero == 1 && unit_row >= 0 ? unit_row : kColGeneral));
-  }
-}
-
-void CalibrationFilter::phi_rows_times_cov(const PhiRows& Phin, const signed char* kind,
-                                           const CovMat& P, int c0, int c1, PhiRows* T,
-                                           int n_states) {
-  constexpr int n = kNumNavStates;
-  for (int c = c0; c < c1; ++c) {
-    double t[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-    const double* pc = P.data() + c * kNumStates;  // column c of P
-    for (int k = 0; k < n_states; ++k) {
-      if (kind[k] != kColGeneral) continue;
-      const double p = pc[k];
-      const double* f = Phin.data() + k * n;  // column k of Phi_n
-      for (int r = 0; r < n; ++r) t[r] += f[r] * p;
     }
-    for (int r = 0; r < n; ++r) (*T)(r, c) = t[r];
-    for (int k = 0; k < n_states; ++k)  // unit columns e_kind[k]
-      if (kind[k] != kColZero && kind[k] != kColGeneral) (*T)(kind[k], c) += pc[k];
+    const int kind =
+        nonzero == 0 ? kColZero : (nonzero == 1 && unit_row >= 0 ? unit_row : kColGeneral);
+    cols->kind[k] = static_cast<signed char>(kind);
+    const unsigned char col = static_cast<unsigned char>(k);
+    if (kind == kColGeneral) cols->general[cols->n_general++] = col;
+    if (kind >= 0 && kind < kColGeneral) cols->unit[cols->n_unit++] = col;
   }
 }
 
-void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const signed char* kind,
-                                             const PhiRows& T, CovMat* Pp, int n_states) {
+void CalibrationFilter::phi_rows_times_cov(const PhiRows& Phin, const PhiColumns& cols,
+                                           const CovMat& P, int c0, int c1, PhiRows* T) {
+  constexpr int n = kNumNavStates;
+  const unsigned char* const gen = cols.general;
+  const int ng = cols.n_general;
+  const double* const phi = Phin.data();
+  // T(:, c) = sum over k of Phi_n(:, k) P(k, c): two columns of P at a time, so that each column
+  // of Phi_n is loaded once for both.
+  int c = c0;
+  for (; c + 1 < c1; c += 2) {
+    const double* pc = P.data() + c * kNumStates;
+    nav_cols_pair<n>(phi, pc, pc + kNumStates, 1, gen, ng, T->data() + c * n,
+                     T->data() + (c + 1) * n);
+  }
+  if (c < c1) nav_col(phi, P.data() + c * kNumStates, 1, gen, ng, T->data() + c * n);
+  for (int j = 0; j < cols.n_unit; ++j) {  // unit columns e_kind[k], after the general ones
+    const int k = cols.unit[j], r = cols.kind[k];
+    const double* pk = P.data() + k;  // row k of P
+    for (int cc = c0; cc < c1; ++cc) (*T)(r, cc) += pk[cc * kNumStates];
+  }
+}
+
+void CalibrationFilter::propagate_write_back(const PhiRows& Phin, const PhiColumns& cols,
+                                             const PhiRows& T, CovMat* Pp) {
   constexpr int n = kNumNavStates;
   CovMat& P = *Pp;
-  // P_nn = Phi_n P Phi_n^T = T Phi_n^T, symmetric: column q (the columns of T are contiguous; all
-  // 9 rows, which vectorise, of which rows 0..q are kept and mirrored).
-  for (int q = 0; q < n; ++q) {
-    double v[n] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-    for (int k = 0; k < n_states; ++k) {
-      if (kind[k] != kColGeneral) continue;
-      const double f = Phin(q, k);
-      const double* t = T.data() + k * n;  // column k of T
-      for (int r = 0; r < n; ++r) v[r] += t[r] * f;
-    }
-    for (int k = 0; k < n_states; ++k) {  // a unit column e_q adds column k of T
-      if (kind[k] != q) continue;
-      const double* t = T.data() + k * n;
-      for (int r = 0; r < n; ++r) v[r] += t[r];
-    }
-    for (int r = 0; r <= q; ++r) {
-      P(r, q) = v[r];
-      P(q, r) = v[r];
-    }
+  const unsigned char* const gen = cols.general;
+  const int ng = cols.n_general;
+  // P_nn = Phi_n P Phi_n^T = T Phi_n^T, symmetric: column q = sum over k of T(:, k) Phi_n(q, k),
+  // rows 0..q (0..q+1 for the first column of a pair), in column pairs (0, 1) .. (6, 7) and 8;
+  // then the unit columns (e_q adds column k of T); rows 0..q written and mirrored.
+  double v[n * n];  // column-major
+  const double* const t = T.data();
+  const double* const phi = Phin.data();
+  nav_cols_pair<2>(t, phi, phi + 1, n, gen, ng, v, v + n);
+  nav_cols_pair<4>(t, phi + 2, phi + 3, n, gen, ng, v + 2 * n, v + 3 * n);
+  nav_cols_pair<6>(t, phi + 4, phi + 5, n, gen, ng, v + 4 * n, v + 5 * n);
+  nav_cols_pair<8>(t, phi + 6, phi + 7, n, gen, ng, v + 6 * n, v + 7 * n);
+  nav_col(t, phi + 8, n, gen, ng, v + 8 * n);
+  for (int j = 0; j < cols.n_unit; ++j) {
+    const int k = cols.unit[j], q = cols.kind[k];
+    for (int r = 0; r <= q; ++r) v[q * n + r] += T(r, k);
   }
+  for (int q = 0; q < n; ++q)
+    for (int r = 0; r <= q; ++r) {
+      P(r, q) = v[q * n + r];
+      P(q, r) = v[q * n + r];
+    }
   // P_nc = (Phi P)_nc (the cal rows of Phi are the identity's), P_cn its transpose, P_cc unchanged.
-  for (int c = kCalBase; c < n_states; ++c)
+  for (int c = kCalBase; c < cols.n; ++c)
     for (int r = 0; r < n; ++r) {
       P(r, c) = T(r, c);
       P(c, r) = T(r, c);
@@ -281,13 +356,13 @@ void CalibrationFilter::propagate_structured(const PhiA& A, const PhiB& B, CovMa
   PhiRows Phin;
   Phin.leftCols<kNumNavStates>() = A;
   Phin.rightCols<kNumCalStates>() = B;
-  signed char kind[kNumStates];
-  phi_column_kinds(Phin, kind);
+  PhiColumns cols;
+  phi_column_kinds(Phin, &cols);
   PhiRows T;
   for (int part = 0; part < kPropPieces; ++part)
-    phi_rows_times_cov(Phin, kind, *P, part * kNumStates / kPropPieces,
+    phi_rows_times_cov(Phin, cols, *P, part * kNumStates / kPropPieces,
                        (part + 1) * kNumStates / kPropPieces, &T);
-  propagate_write_back(Phin, kind, T, P);
+  propagate_write_back(Phin, cols, T, P);
 }
 
 void CalibrationFilter::propagate_dense(const PhiA& A, const PhiB& B, CovMat* P) {
@@ -412,15 +487,14 @@ void CalibrationFilter::piece_propagate(int part) {
       propagate_dense(A, B, &P_);
       return;
     }
-    phi_column_kinds(Phin_lat_, kind_, n_);
+    phi_column_kinds(Phin_lat_, &cols_, n_);
   }
   if (cfg_.dense_propagation) return;
-  phi_rows_times_cov(Phin_lat_, kind_, P_, part * n_ / kPropPieces, (part + 1) * n_ / kPropPieces, &T_,
-                     n_);
+  phi_rows_times_cov(Phin_lat_, cols_, P_, part * n_ / kPropPieces, (part + 1) * n_ / kPropPieces, &T_);
 }
 
 void CalibrationFilter::piece_write_back() {
-  if (!cfg_.dense_propagation) propagate_write_back(Phin_lat_, kind_, T_, &P_, n_);
+  if (!cfg_.dense_propagation) propagate_write_back(Phin_lat_, cols_, T_, &P_);
   add_process_noise(T_lat_s_);
   // Symmetrise the nav block (the process noise is added symmetrically up to rounding).
   for (int j = 0; j < kNumNavStates; ++j)
