@@ -2,6 +2,10 @@
 
 #include "common/crc32.h"
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#endif
+
 namespace rins {
 namespace {
 
@@ -28,10 +32,54 @@ std::uint32_t from_i32(std::int32_t v) { return static_cast<std::uint32_t>(v); }
 
 std::uint32_t w32(const std::uint16_t* w) { return w[0] | (static_cast<std::uint32_t>(w[1]) << 16); }
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+// CRC-32 of bytes 0..59 by carry-less multiplication (Intel, "Fast CRC Computation for Generic
+// Polynomials Using PCLMULQDQ", bit-reflected constants of 0xEDB88320): the 60 bytes behind 4 zero
+// bytes make four 16-byte blocks, folded into one and Barrett-reduced. The zero bytes leave a zero
+// register zero, and the initial 0xFFFFFFFF is XORed into the data's first 4 bytes instead.
+__attribute__((target("pclmul,sse4.1"))) std::uint32_t crc60_clmul(const std::uint8_t* p) {
+  const __m128i k3k4 = _mm_set_epi64x(0x00ccaa009e, 0x01751997d0);
+  const __m128i k5k0 = _mm_set_epi64x(0, 0x0163cd6124);
+  const __m128i poly = _mm_set_epi64x(0x01f7011641, 0x01db710641);
+  const __m128i lo32 = _mm_setr_epi32(~0, 0, ~0, 0);
+  __m128i x1 = _mm_slli_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), 4);  // 0000 b0..b11
+  x1 = _mm_xor_si128(x1, _mm_setr_epi32(0, ~0, 0, 0));
+  for (int k = 0; k < 3; ++k) {  // fold in b12..27, b28..43, b44..59
+    const __m128i next = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 12 + 16 * k));
+    const __m128i lo = _mm_clmulepi64_si128(x1, k3k4, 0x00);
+    x1 = _mm_xor_si128(_mm_xor_si128(_mm_clmulepi64_si128(x1, k3k4, 0x11), next), lo);
+  }
+  // 128 -> 64 bits, then -> 32 bits by Barrett reduction.
+  __m128i x2 = _mm_clmulepi64_si128(x1, k3k4, 0x10);
+  x1 = _mm_xor_si128(_mm_srli_si128(x1, 8), x2);
+  x2 = _mm_srli_si128(x1, 4);
+  x1 = _mm_xor_si128(_mm_clmulepi64_si128(_mm_and_si128(x1, lo32), k5k0, 0x00), x2);
+  x2 = _mm_and_si128(_mm_clmulepi64_si128(_mm_and_si128(x1, lo32), poly, 0x10), lo32);
+  x1 = _mm_xor_si128(x1, _mm_clmulepi64_si128(x2, poly, 0x00));
+  return ~static_cast<std::uint32_t>(_mm_extract_epi32(x1, 1));
+}
+const bool kHaveClmul = [] {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("pclmul") && __builtin_cpu_supports("sse4.1");
+}();
+#endif
+
+// The check word of an encoded frame's bytes 0..59: crc32() of them, by PCLMULQDQ where the host
+// has it (x86-64: ~4x faster than slicing-by-8 for these 60 bytes), else crc32_words16 over the 30
+// words the EMIF window gives (slicing-by-8 on other hosts; only the emulator and the emulated
+// FPGA encode).
+std::uint32_t frame_check_word(const std::uint8_t* b) {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (kHaveClmul) return crc60_clmul(b);
+#endif
+  std::uint16_t w[kFrameCheckedBytes / 2];
+  for (std::size_t i = 0; i < kFrameCheckedBytes / 2; ++i) w[i] = get16(b + 2 * i);
+  return crc32_words16(w, kFrameCheckedBytes / 2);
+}
+
 }  // namespace
 
 void encode_frame(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
-  for (std::size_t i = 0; i < kFrameBytes; ++i) out[i] = 0;
   put16(out + 0, kFrameSync);
   put16(out + 2, f.seq);
   for (int i = 0; i < 3; ++i) put32(out + 4 + 4 * i, from_i32(f.fog_counts[i]));
@@ -43,13 +91,10 @@ void encode_frame(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
   put16(out + 44, f.enc_outer_age_us);
   put16(out + 46, f.enc_inner_age_us);
   put32(out + 48, f.time_us);
+  put32(out + 52, 0u);
   put16(out + 56, f.seq_tail);
-  // The check word over the 30 words the EMIF window gives: crc32_words16 equals crc32() of these
-  // bytes (slicing-by-8 on the host: about the byte loop's instruction count, but a shorter
-  // dependency chain, ~40 % less time per frame; only the emulator and the emulated FPGA encode).
-  std::uint16_t w[kFrameCheckedBytes / 2];
-  for (std::size_t i = 0; i < kFrameCheckedBytes / 2; ++i) w[i] = get16(out + 2 * i);
-  put32(out + 60, crc32_words16(w, kFrameCheckedBytes / 2));
+  put16(out + 58, 0u);
+  put32(out + 60, frame_check_word(out));
 }
 
 void parse_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f) {

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+
+#include "common/crc32.h"
+
 namespace {
 
 rins::FpgaFrame sample_frame() {
@@ -54,6 +58,37 @@ TEST(FpgaFrame, RoundTripAndLayout) {
   rins::FpgaFrame g{};
   ASSERT_EQ(rins::decode_frame(b, &g), rins::FrameDecode::kOk);
   expect_same_fields(g, f);
+}
+
+// The check word (PCLMULQDQ on x86-64 hosts) is crc32() of bytes 0..59, the reserved bytes are zero,
+// whatever was in the buffer before.
+TEST(FpgaFrame, CheckWordIsCrc32OfTheFirst60BytesOnRandomFrames) {
+  std::mt19937_64 r(17);
+  for (int n = 0; n < 20000; ++n) {
+    rins::FpgaFrame f{};
+    f.seq = static_cast<std::uint16_t>(r());
+    for (int i = 0; i < 3; ++i) {
+      f.fog_counts[i] = static_cast<std::int32_t>(static_cast<std::uint32_t>(r()));
+      f.fog_status[i] = static_cast<std::uint16_t>(r());
+      f.piga_count[i] = static_cast<std::uint32_t>(r());
+    }
+    f.flags = static_cast<std::uint16_t>(r());
+    f.enc_outer = static_cast<std::uint32_t>(r());
+    f.enc_inner = static_cast<std::uint32_t>(r());
+    f.enc_outer_age_us = static_cast<std::uint16_t>(r());
+    f.enc_inner_age_us = static_cast<std::uint16_t>(r());
+    f.time_us = static_cast<std::uint32_t>(r());
+    f.seq_tail = (n % 2) ? f.seq : static_cast<std::uint16_t>(r());
+    std::uint8_t b[rins::kFrameBytes];
+    for (auto& x : b) x = static_cast<std::uint8_t>(r());
+    rins::encode_frame(f, b);
+    const std::uint32_t check = b[60] | (b[61] << 8) | (b[62] << 16) | (static_cast<std::uint32_t>(b[63]) << 24);
+    ASSERT_EQ(check, rins::crc32(b, rins::kFrameCheckedBytes)) << "frame " << n;
+    for (int i : {52, 53, 54, 55, 58, 59}) ASSERT_EQ(b[i], 0) << "byte " << i;
+    rins::FpgaFrame g{};
+    ASSERT_EQ(rins::decode_frame(b, &g), f.seq == f.seq_tail ? rins::FrameDecode::kOk : rins::FrameDecode::kTorn);
+    expect_same_fields(g, f);
+  }
 }
 
 TEST(FpgaFrame, EverySingleBitFlipIsDetected) {
