@@ -240,30 +240,44 @@ void FogTriad::step(const Vec3& dth, std::int32_t counts[3]) {
   const std::size_t N = fir_.taps().size();
   // hist_[a] has 2N entries, buf[i] == buf[i + N]; the window buf[pos+1 .. pos+N] holds the last N
   // inputs, oldest first, so the loop reads contiguous memory against the reversed taps.
-  pos_ = (pos_ + 1) % N;
+  if (++pos_ == N) pos_ = 0;
   const double* hr = taps_rev_.data();
+  const double* win[3];
   for (int a = 0; a < 3; ++a) {
     double* buf = hist_[a].data();
     buf[pos_] = last_x_[a];
     buf[pos_ + N] = last_x_[a];
-    const double* win = buf + pos_ + 1;
-    double y0 = 0.0, y1 = 0.0;
-    std::size_t j = 0;
+    win[a] = buf + pos_ + 1;
+  }
+  // Per axis two sums: y0 over the even taps, y1 over the odd ones, each product and sum rounded
+  // in tap order; the three axes' sums in one loop (independent chains of additions side by side).
+  double y0[3] = {0.0, 0.0, 0.0}, y1[3] = {0.0, 0.0, 0.0};
+  std::size_t j = 0;
 #if defined(__SSE2__)
-    // The two sums as the lanes of one register: lane 0 the even taps (y0), lane 1 the odd ones
-    // (y1), each product and sum rounded as in the scalar loop below, in the same order.
-    __m128d acc = _mm_setzero_pd();
-    for (; j + 1 < N; j += 2) acc = _mm_add_pd(acc, _mm_mul_pd(_mm_loadu_pd(hr + j), _mm_loadu_pd(win + j)));
-    y0 = _mm_cvtsd_f64(acc);
-    y1 = _mm_cvtsd_f64(_mm_unpackhi_pd(acc, acc));
+  // The two sums of an axis as the lanes of one register (lane 0 y0, lane 1 y1).
+  __m128d acc0 = _mm_setzero_pd(), acc1 = _mm_setzero_pd(), acc2 = _mm_setzero_pd();
+  for (; j + 1 < N; j += 2) {
+    const __m128d h = _mm_loadu_pd(hr + j);
+    acc0 = _mm_add_pd(acc0, _mm_mul_pd(h, _mm_loadu_pd(win[0] + j)));
+    acc1 = _mm_add_pd(acc1, _mm_mul_pd(h, _mm_loadu_pd(win[1] + j)));
+    acc2 = _mm_add_pd(acc2, _mm_mul_pd(h, _mm_loadu_pd(win[2] + j)));
+  }
+  const __m128d acc[3] = {acc0, acc1, acc2};
+  for (int a = 0; a < 3; ++a) {
+    y0[a] = _mm_cvtsd_f64(acc[a]);
+    y1[a] = _mm_cvtsd_f64(_mm_unpackhi_pd(acc[a], acc[a]));
+  }
 #else
-    for (; j + 1 < N; j += 2) {
-      y0 += hr[j] * win[j];
-      y1 += hr[j + 1] * win[j + 1];
+  for (; j + 1 < N; j += 2) {
+    for (int a = 0; a < 3; ++a) {
+      y0[a] += hr[j] * win[a][j];
+      y1[a] += hr[j + 1] * win[a][j + 1];
     }
+  }
 #endif
-    if (j < N) y0 += hr[j] * win[j];
-    counts[a] = static_cast<std::int32_t>(q_[a].step(y0 + y1));
+  for (int a = 0; a < 3; ++a) {
+    if (j < N) y0[a] += hr[j] * win[a][j];
+    counts[a] = static_cast<std::int32_t>(q_[a].step(y0[a] + y1[a]));
   }
 }
 
