@@ -33,30 +33,55 @@ std::uint32_t from_i32(std::int32_t v) { return static_cast<std::uint32_t>(v); }
 std::uint32_t w32(const std::uint16_t* w) { return w[0] | (static_cast<std::uint32_t>(w[1]) << 16); }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-// CRC-32 of bytes 0..59 by carry-less multiplication (Intel, "Fast CRC Computation for Generic
-// Polynomials Using PCLMULQDQ", bit-reflected constants of 0xEDB88320): the 60 bytes behind 4 zero
-// bytes make four 16-byte blocks, folded into one and Barrett-reduced. The zero bytes leave a zero
-// register zero, and the initial 0xFFFFFFFF is XORed into the data's first 4 bytes instead.
-__attribute__((target("pclmul,sse4.1"))) std::uint32_t crc60_clmul(const std::uint8_t* p) {
-  const __m128i k3k4 = _mm_set_epi64x(0x00ccaa009e, 0x01751997d0);
+#define RINS_FRAME_CLMUL 1
+// encode_frame with the frame built in four SSE registers and its check word by carry-less
+// multiplication (Intel, "Fast CRC Computation for Generic Polynomials Using PCLMULQDQ", the
+// bit-reflected constants of 0xEDB88320). The registers hold 4 zero bytes and bytes 0..59: the zero
+// bytes leave a zero CRC register zero, the initial 0xFFFFFFFF is XORed into bytes 0..3 instead.
+// The blocks are folded onto the last one each by its own distance (independent multiplications),
+// then the 128 bits are reduced to 64 and by Barrett reduction to 32. x86-64 is little-endian: a
+// 32-bit lane holds its bytes in frame order.
+#define RINS_CLMUL_TARGET __attribute__((target("pclmul,sse4.1")))
+RINS_CLMUL_TARGET inline __m128i fold(__m128i x, __m128i k) {
+  return _mm_xor_si128(_mm_clmulepi64_si128(x, k, 0x00), _mm_clmulepi64_si128(x, k, 0x11));
+}
+// Bytes 4..15 of a and 0..3 of b.
+RINS_CLMUL_TARGET inline __m128i join(__m128i a, __m128i b) {
+  return _mm_or_si128(_mm_srli_si128(a, 4), _mm_slli_si128(b, 12));
+}
+RINS_CLMUL_TARGET void encode_frame_clmul(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
+  const auto lane = [](std::uint16_t lo, std::uint16_t hi) {
+    return static_cast<int>(lo | (static_cast<std::uint32_t>(hi) << 16));
+  };
+  const auto i32 = [](std::uint32_t v) { return static_cast<int>(v); };
+  const __m128i x1 = _mm_setr_epi32(0, lane(kFrameSync, f.seq) ^ ~0, f.fog_counts[0], f.fog_counts[1]);
+  const __m128i x2 = _mm_setr_epi32(f.fog_counts[2], lane(f.fog_status[0], f.fog_status[1]),
+                                    lane(f.fog_status[2], f.flags), i32(f.piga_count[0]));
+  const __m128i x3 = _mm_setr_epi32(i32(f.piga_count[1]), i32(f.piga_count[2]), i32(f.enc_outer), i32(f.enc_inner));
+  const __m128i x4 = _mm_setr_epi32(lane(f.enc_outer_age_us, f.enc_inner_age_us), i32(f.time_us), 0, f.seq_tail);
+  // x^(D+32), x^(D-32) mod P (reflected, shifted) for the fold distances D = 384, 256, 128 bits.
+  const __m128i k384 = _mm_set_epi64x(0x174359406, 0x3db1ecdc);
+  const __m128i k256 = _mm_set_epi64x(0x15a546366, 0xf1da05aa);
+  const __m128i k128 = _mm_set_epi64x(0x0ccaa009e, 0x1751997d0);
   const __m128i k5k0 = _mm_set_epi64x(0, 0x0163cd6124);
   const __m128i poly = _mm_set_epi64x(0x01f7011641, 0x01db710641);
   const __m128i lo32 = _mm_setr_epi32(~0, 0, ~0, 0);
-  __m128i x1 = _mm_slli_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), 4);  // 0000 b0..b11
-  x1 = _mm_xor_si128(x1, _mm_setr_epi32(0, ~0, 0, 0));
-  for (int k = 0; k < 3; ++k) {  // fold in b12..27, b28..43, b44..59
-    const __m128i next = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 12 + 16 * k));
-    const __m128i lo = _mm_clmulepi64_si128(x1, k3k4, 0x00);
-    x1 = _mm_xor_si128(_mm_xor_si128(_mm_clmulepi64_si128(x1, k3k4, 0x11), next), lo);
-  }
-  // 128 -> 64 bits, then -> 32 bits by Barrett reduction.
-  __m128i x2 = _mm_clmulepi64_si128(x1, k3k4, 0x10);
-  x1 = _mm_xor_si128(_mm_srli_si128(x1, 8), x2);
-  x2 = _mm_srli_si128(x1, 4);
-  x1 = _mm_xor_si128(_mm_clmulepi64_si128(_mm_and_si128(x1, lo32), k5k0, 0x00), x2);
-  x2 = _mm_and_si128(_mm_clmulepi64_si128(_mm_and_si128(x1, lo32), poly, 0x10), lo32);
-  x1 = _mm_xor_si128(x1, _mm_clmulepi64_si128(x2, poly, 0x00));
-  return ~static_cast<std::uint32_t>(_mm_extract_epi32(x1, 1));
+  __m128i c = _mm_xor_si128(_mm_xor_si128(fold(x1, k384), fold(x2, k256)), _mm_xor_si128(fold(x3, k128), x4));
+  __m128i t = _mm_clmulepi64_si128(c, k128, 0x10);
+  c = _mm_xor_si128(_mm_srli_si128(c, 8), t);
+  t = _mm_srli_si128(c, 4);
+  c = _mm_xor_si128(_mm_clmulepi64_si128(_mm_and_si128(c, lo32), k5k0, 0x00), t);
+  t = _mm_and_si128(_mm_clmulepi64_si128(_mm_and_si128(c, lo32), poly, 0x10), lo32);
+  c = _mm_xor_si128(c, _mm_clmulepi64_si128(t, poly, 0x00));
+  const int check = ~_mm_extract_epi32(c, 1);
+  // The bytes: each 16 of the output from two neighbouring registers, 4 bytes apart (x1 without the
+  // XORed initial value).
+  const __m128i y1 = _mm_xor_si128(x1, _mm_setr_epi32(0, ~0, 0, 0));
+  __m128i* o = reinterpret_cast<__m128i*>(out);
+  _mm_storeu_si128(o + 0, join(y1, x2));
+  _mm_storeu_si128(o + 1, join(x2, x3));
+  _mm_storeu_si128(o + 2, join(x3, x4));
+  _mm_storeu_si128(o + 3, _mm_insert_epi32(_mm_srli_si128(x4, 4), check, 3));
 }
 const bool kHaveClmul = [] {
   __builtin_cpu_init();
@@ -64,22 +89,12 @@ const bool kHaveClmul = [] {
 }();
 #endif
 
-// The check word of an encoded frame's bytes 0..59: crc32() of them, by PCLMULQDQ where the host
-// has it (x86-64: ~4x faster than slicing-by-8 for these 60 bytes), else crc32_words16 over the 30
-// words the EMIF window gives (slicing-by-8 on other hosts; only the emulator and the emulated
-// FPGA encode).
-std::uint32_t frame_check_word(const std::uint8_t* b) {
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  if (kHaveClmul) return crc60_clmul(b);
-#endif
-  std::uint16_t w[kFrameCheckedBytes / 2];
-  for (std::size_t i = 0; i < kFrameCheckedBytes / 2; ++i) w[i] = get16(b + 2 * i);
-  return crc32_words16(w, kFrameCheckedBytes / 2);
-}
-
 }  // namespace
 
 void encode_frame(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
+#if defined(RINS_FRAME_CLMUL)
+  if (kHaveClmul) return encode_frame_clmul(f, out);
+#endif
   put16(out + 0, kFrameSync);
   put16(out + 2, f.seq);
   for (int i = 0; i < 3; ++i) put32(out + 4 + 4 * i, from_i32(f.fog_counts[i]));
@@ -94,7 +109,11 @@ void encode_frame(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
   put32(out + 52, 0u);
   put16(out + 56, f.seq_tail);
   put16(out + 58, 0u);
-  put32(out + 60, frame_check_word(out));
+  // The check word over the 30 words the EMIF window gives: crc32_words16 equals crc32() of these
+  // bytes (slicing-by-8 on the host; only the emulator and the emulated FPGA encode).
+  std::uint16_t w[kFrameCheckedBytes / 2];
+  for (std::size_t i = 0; i < kFrameCheckedBytes / 2; ++i) w[i] = get16(out + 2 * i);
+  put32(out + 60, crc32_words16(w, kFrameCheckedBytes / 2));
 }
 
 void parse_frame(const std::uint8_t in[kFrameBytes], FpgaFrame* f) {
