@@ -50,10 +50,12 @@ BENCHMARK(BM_GenerateInMemory)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // One frame of synthesis (truth interval, FOG and PIGA models, encoders, encode_frame): time per
 // iteration = ns per frame, from one generator over the paper scenario (static alignment first).
-static void BM_SynthesisFrame(benchmark::State& st) {
+// noise_threads false: the white noise drawn in place, as on SynthesisPipeline's thread.
+static void synthesis_frames(benchmark::State& st, bool noise_threads) {
   const Scenario s = paper();
   GeneratorOptions o;
   o.fill_truth_state = false;
+  o.noise_threads = noise_threads;
   FrameGenerator g(s, 1, o);
   std::uint8_t b[kFrameBytes];
   for (auto _ : st) {
@@ -62,7 +64,11 @@ static void BM_SynthesisFrame(benchmark::State& st) {
   }
   st.SetItemsProcessed(st.iterations());
 }
+static void BM_SynthesisFrame(benchmark::State& st) { synthesis_frames(st, true); }
 BENCHMARK(BM_SynthesisFrame);
+// The whole cost of a frame on one thread (white noise included).
+static void BM_SynthesisFrameInPlace(benchmark::State& st) { synthesis_frames(st, false); }
+BENCHMARK(BM_SynthesisFrameInPlace);
 
 // Frames per second through the recording writer to a file.
 static void BM_GenerateToFile(benchmark::State& st) {
