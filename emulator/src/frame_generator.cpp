@@ -26,6 +26,7 @@ FrameGenerator::FrameGenerator(const Scenario& s, std::uint64_t seed, GeneratorO
   enc_.latency_s = s.board.encoder_latency_s;
   total_ = frame_total(opt.duration_s > 0.0 ? opt.duration_s : s.total_duration_s(), ts_);
   frames_per_nav_ = static_cast<int>(std::lround(s.board.frame_rate_hz / s.board.nav_rate_hz));
+  next_bias_frame_ = bias_frame_after(0);
   // The FOG filter has run since before t = 0: feed it the samples before frame 0 (static truth).
   const long taps = static_cast<long>(fog_.fir().taps().size());
   std::int32_t dummy[3];
@@ -48,9 +49,15 @@ void FrameGenerator::restore_state(const State& st) {
   fog_.restore(st.fog);
   piga_.restore(st.piga);
   n_ = st.n;
+  next_bias_frame_ = bias_frame_after(n_);
   truth_->rewind_commit(st.commit_s);
   frame_ = st.frame;
   truth_sample_ = st.truth_sample;
+}
+
+std::uint64_t FrameGenerator::bias_frame_after(std::uint64_t n) const {
+  const auto k = static_cast<std::uint64_t>(frames_per_nav_);
+  return (n / k + 1) * k;
 }
 
 double FrameGenerator::time_s() const { return static_cast<double>(n_) * ts_; }
@@ -69,9 +76,10 @@ bool FrameGenerator::next(std::uint8_t out[kFrameBytes]) {
     const Increment a = truth_->interval_len(ta - lag_s_, ts_);
     piga_.step(a.dv_mps, a.f2_m2ps3, a.dtheta_rad, piga);
   }
-  if ((n_ + 1) % static_cast<std::uint64_t>(frames_per_nav_) == 0) {
+  if (n_ + 1 == next_bias_frame_) {  // (n + 1) % frames_per_nav == 0
     fog_.step_bias();
     piga_.step_bias();
+    next_bias_frame_ += static_cast<std::uint64_t>(frames_per_nav_);
   }
   // Encoders: the latest reading that has crossed the serial link.
   const double tj = enc_.visible_sample_time(t);

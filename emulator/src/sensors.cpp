@@ -369,7 +369,8 @@ void PigaTriad::restore(const State& st) {
 std::uint32_t EncoderModel::quantize(double angle_rad) const {
   const double rev = angle_rad / kTwoPi;
   double frac = rev - std::floor(rev);  // [0, 1)
-  const double full = std::ldexp(1.0, bits);
+  // 2^bits exactly (bits in [1, 32], scenario.cpp), without a libm call.
+  const double full = bits >= 0 && bits < 64 ? static_cast<double>(1ull << bits) : std::ldexp(1.0, bits);
   double c = std::floor(frac * full);
   if (c >= full) c = 0.0;
   if (c < 0.0) c = 0.0;

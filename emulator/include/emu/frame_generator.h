@@ -78,6 +78,8 @@ class FrameGenerator {
   double ts_, lag_s_;
   std::uint64_t n_ = 0, total_ = 0;
   int frames_per_nav_;
+  std::uint64_t next_bias_frame_ = 0;  // the next n + 1 that is a multiple of frames_per_nav_
+  std::uint64_t bias_frame_after(std::uint64_t n) const;  // the least multiple > n
   FpgaFrame frame_{};
   TruthSample truth_sample_;
 };
