@@ -72,6 +72,69 @@ double Rng::normal() {
   return u * f;
 }
 
+void Rng::normal_fill(double* out, std::size_t n) {
+  std::size_t k = 0;
+  if (k < n && has_spare_) {
+    out[k++] = spare_;
+    has_spare_ = false;
+  }
+  // normal()'s loop over candidate pairs, kRun candidates at a time: each candidate's acceptance
+  // (inside the unit circle, or the 64th of a run of rejections) only moves the write index, and
+  // the Rng state after each accepted one is kept, so that the state after the last pair needed is
+  // the one that sequential calls leave.
+  constexpr int kRun = 16;
+  double cu[kRun], cv[kRun], cr[kRun];
+  std::uint64_t after[kRun][4];
+  int rejected = 0;  // candidates rejected since the last accepted one
+  while (k < n) {
+    const std::size_t need = (n - k + 1) / 2;
+    int m = 0;
+    for (int c = 0; c < kRun; ++c) {
+      const double u = 2.0 * uniform() - 1.0;
+      const double v = 2.0 * uniform() - 1.0;
+      const double r2 = u * u + v * v;
+      const bool accept = ((r2 < 1.0) & (r2 > 0.0)) | (rejected == 63);
+      rejected = accept ? 0 : rejected + 1;
+      cu[m] = u;
+      cv[m] = v;
+      cr[m] = r2;
+      for (int w = 0; w < 4; ++w) after[m][w] = s_[w];
+      m += accept;
+    }
+    std::size_t take = static_cast<std::size_t>(m);
+    if (take >= need) {  // the last pair needed: back to the state after it
+      take = need;
+      for (int w = 0; w < 4; ++w) s_[w] = after[take - 1][w];
+    }
+    for (std::size_t j = 0; j < take; ++j) {
+      const double f = std::sqrt(-2.0 * std::log(cr[j]) / cr[j]);
+      out[k++] = cu[j] * f;
+      if (k < n) {
+        out[k++] = cv[j] * f;
+      } else {
+        spare_ = cv[j] * f;
+        has_spare_ = true;
+      }
+    }
+  }
+}
+
+void WhiteNoise::refill() {
+  batch_rng_ = rng_;
+  rng_.normal_fill(buf_, kBatch);
+  i_ = 0;
+}
+
+void WhiteNoise::set_state(const State& st) {
+  rng_ = st.batch_rng;
+  batch_rng_ = st.batch_rng;
+  i_ = kBatch;
+  if (st.used < kBatch) {
+    refill();
+    i_ = st.used;
+  }
+}
+
 NormalStream::NormalStream(Rng rng) : rng_(rng), th_([this] { work(); }) {}
 
 NormalStream::~NormalStream() {
@@ -91,7 +154,7 @@ void NormalStream::work() {
       if (stop_) return;
     }
     std::vector<double> b(kBlock);
-    for (double& x : b) x = rng_.normal();
+    rng_.normal_fill(b.data(), b.size());
     {
       std::lock_guard<std::mutex> g(m_);
       ready_.push_back(std::move(b));
@@ -288,12 +351,12 @@ void save_triad(const char* who, const PulseQuantizer* q, const FlickerBias3& fl
   if (w != nullptr && w->threaded()) throw std::logic_error(std::string(who) + ": white noise on a worker thread");
   for (int a = 0; a < 3; ++a) st->remainder[a] = q[a].remainder;
   st->flicker = fl;
-  if (w != nullptr) st->white = w->rng();
+  if (w != nullptr) st->white = w->state();
 }
 void restore_triad(const TriadState& st, PulseQuantizer* q, FlickerBias3* fl, WhiteNoise* w) {
   for (int a = 0; a < 3; ++a) q[a].remainder = st.remainder[a];
   *fl = st.flicker;
-  if (w != nullptr) w->set_rng(st.white);
+  if (w != nullptr) w->set_state(st.white);
 }
 }  // namespace
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <complex>
+#include <cstring>
 
 #include "common/units.h"
 #include "emu/sensors.h"
@@ -48,6 +49,39 @@ TEST(Sensors, RngIsDeterministicAndNormal) {
   EXPECT_NEAR(s1 / N, 0.0, 5.0 / std::sqrt(N));
   EXPECT_NEAR(s2 / N, 1.0, 5.0 * std::sqrt(2.0 / N));
   EXPECT_NEAR(s4 / N, 3.0, 5.0 * std::sqrt(96.0 / N));  // Gaussian kurtosis
+}
+
+// normal_fill(n) is n calls of normal(): the same values (compared bit for bit) and the same state
+// after (the spare value, the next draws), for odd and even n, from a state with a spare or not.
+TEST(Sensors, NormalFillEqualsSequentialNormals) {
+  Rng a(5, 3), b(5, 3);
+  std::vector<double> x(1001), y(1001);
+  for (std::size_t n : {1u, 2u, 3u, 7u, 31u, 32u, 33u, 96u, 97u, 1001u, 0u, 5u}) {
+    for (std::size_t i = 0; i < n; ++i) x[i] = a.normal();
+    b.normal_fill(y.data(), n);
+    for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(std::memcmp(&x[i], &y[i], sizeof(double)), 0) << "n " << n << " i " << i;
+    const double p = a.normal(), q = b.normal();  // the spare, or the next pair's first
+    ASSERT_EQ(std::memcmp(&p, &q, sizeof p), 0) << "n " << n;
+  }
+  EXPECT_EQ(a.next_u64(), b.next_u64());
+}
+
+// The in-place white noise restored from a saved state goes on with the values that followed it,
+// saved inside a batch, at its end and before the first.
+TEST(Sensors, WhiteNoiseStateRestoresTheSequence) {
+  const std::size_t B = WhiteNoise::kBatch;
+  for (std::size_t skip : {std::size_t{0}, std::size_t{1}, B - 1, B, B + 1, 2 * B, 2 * B + 7}) {
+    WhiteNoise w(Rng(9, 1), false), ref(Rng(9, 1), false);
+    for (std::size_t i = 0; i < skip; ++i) w.next();
+    const WhiteNoise::State st = w.state();
+    std::vector<double> first(300), again(300), seq(skip + 300);
+    for (double& v : first) v = w.next();
+    w.set_state(st);
+    for (double& v : again) v = w.next();
+    for (double& v : seq) v = ref.next();
+    ASSERT_EQ(std::memcmp(first.data(), again.data(), 300 * sizeof(double)), 0) << "skip " << skip;
+    ASSERT_EQ(std::memcmp(first.data(), seq.data() + skip, 300 * sizeof(double)), 0) << "skip " << skip;
+  }
 }
 
 TEST(Sensors, DelayFilterIsALowPassWithExactGroupDelay) {

@@ -37,6 +37,9 @@ class Rng {
   std::uint64_t next_u64();
   double uniform();   // (0, 1), 53 bits
   double normal();    // N(0, 1)
+  // out[0..n) = n calls of normal(): the same values and the same state after, the polar method's
+  // candidates drawn in runs without a branch on their acceptance.
+  void normal_fill(double* out, std::size_t n);
  private:
   std::uint64_t s_[4];
   double spare_ = 0.0;
@@ -118,19 +121,34 @@ struct PulseQuantizer {
 };
 
 // The white noise of a sensor triad: N(0,1) values from a NormalStream (drawn ahead on a worker
-// thread) or drawn in place from the Rng (copyable state: FrameGenerator::State). The same sequence.
+// thread) or drawn in place from the Rng, kBatch at a time (Rng::normal_fill; copyable state:
+// FrameGenerator::State). The same sequence either way.
 class WhiteNoise {
  public:
+  static constexpr std::size_t kBatch = 96;
+  // The in-place generator's state (meaningful without a worker thread only): the Rng before the
+  // current batch and how many values of the batch were used (the Rng after it once all are).
+  struct State {
+    Rng batch_rng{0};
+    std::size_t used = kBatch;
+  };
   WhiteNoise(Rng rng, bool worker_thread)
-      : rng_(rng), stream_(worker_thread ? std::make_unique<NormalStream>(rng) : nullptr) {}
-  double next() { return stream_ ? stream_->next() : rng_.normal(); }
-  // The in-place generator's state (meaningful without a worker thread only).
-  const Rng& rng() const { return rng_; }
-  void set_rng(const Rng& r) { rng_ = r; }
+      : rng_(rng), batch_rng_(rng), stream_(worker_thread ? std::make_unique<NormalStream>(rng) : nullptr) {}
+  double next() {
+    if (stream_) return stream_->next();
+    if (i_ == kBatch) refill();
+    return buf_[i_++];
+  }
+  State state() const { return i_ == kBatch ? State{rng_, kBatch} : State{batch_rng_, i_}; }
+  void set_state(const State& st);
   bool threaded() const { return stream_ != nullptr; }
 
  private:
-  Rng rng_;
+  void refill();
+  Rng rng_;        // after the current batch
+  Rng batch_rng_;  // before it
+  std::size_t i_ = kBatch;
+  double buf_[kBatch];
   std::unique_ptr<NormalStream> stream_;
 };
 
@@ -139,7 +157,7 @@ class WhiteNoise {
 struct TriadState {
   double remainder[3] = {0.0, 0.0, 0.0};
   FlickerBias3 flicker{0.0, 1.0, Rng(0)};
-  Rng white{0};
+  WhiteNoise::State white;
 };
 
 // FOG triad: error model + FIR delay + quantization.
