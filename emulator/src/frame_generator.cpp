@@ -2,6 +2,7 @@
 #include "emu/frame_generator.h"
 
 #include <cmath>
+#include <limits>
 
 namespace rins::emu {
 
@@ -50,6 +51,7 @@ void FrameGenerator::restore_state(const State& st) {
   piga_.restore(st.piga);
   n_ = st.n;
   next_bias_frame_ = bias_frame_after(n_);
+  enc_tj_ = std::numeric_limits<double>::quiet_NaN();  // the truth may change after the restore
   truth_->rewind_commit(st.commit_s);
   frame_ = st.frame;
   truth_sample_ = st.truth_sample;
@@ -83,8 +85,13 @@ bool FrameGenerator::next(std::uint8_t out[kFrameBytes]) {
   }
   // Encoders: the latest reading that has crossed the serial link.
   const double tj = enc_.visible_sample_time(t);
-  double o, i;
-  truth_->gimbal_angles(tj, &o, &i);
+  if (!(tj == enc_tj_)) {  // a new reading (every frame_rate / encoder_rate frames)
+    double o, i;
+    truth_->gimbal_angles(tj, &o, &i);
+    enc_tj_ = tj;
+    enc_outer_ = enc_.quantize(o);
+    enc_inner_ = enc_.quantize(i);
+  }
   const long age = std::lround((t - tj) * 1e6);
   const std::uint16_t age_us = static_cast<std::uint16_t>(age > 65535 ? 65535 : (age < 0 ? 0 : age));
 
@@ -95,8 +102,8 @@ bool FrameGenerator::next(std::uint8_t out[kFrameBytes]) {
     frame_.piga_count[k] = piga[k];
   }
   frame_.flags = 0;
-  frame_.enc_outer = enc_.quantize(o);
-  frame_.enc_inner = enc_.quantize(i);
+  frame_.enc_outer = enc_outer_;
+  frame_.enc_inner = enc_inner_;
   frame_.enc_outer_age_us = age_us;
   frame_.enc_inner_age_us = age_us;
   frame_.time_us = static_cast<std::uint32_t>(static_cast<std::uint64_t>(std::llround(t * 1e6)) & 0xFFFFFFFFull);

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 
 #include "common/fpga_frame.h"
@@ -80,6 +81,10 @@ class FrameGenerator {
   int frames_per_nav_;
   std::uint64_t next_bias_frame_ = 0;  // the next n + 1 that is a multiple of frames_per_nav_
   std::uint64_t bias_frame_after(std::uint64_t n) const;  // the least multiple > n
+  // The latest encoder reading: its sample time (NaN: none) and register values. The truth up to
+  // the committed time does not change, so a reading is valid until restore_state.
+  double enc_tj_ = std::numeric_limits<double>::quiet_NaN();
+  std::uint32_t enc_outer_ = 0, enc_inner_ = 0;
   FpgaFrame frame_{};
   TruthSample truth_sample_;
 };
