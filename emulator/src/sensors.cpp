@@ -203,10 +203,12 @@ FlickerBias3::FlickerBias3(double B_si, double dt_s, Rng rng) : rng_(rng) {
 
 void FlickerBias3::step() {
   if (sigma_ == 0.0) return;
+  double n[3 * kTerms];  // the normals in the order the loop below takes them
+  rng_.normal_fill(n, 3 * kTerms);
   for (int a = 0; a < 3; ++a) {
     double s = 0.0;
     for (int k = 0; k < kTerms; ++k) {
-      x_[a][k] = phi_[k] * x_[a][k] + q_[k] * rng_.normal();
+      x_[a][k] = phi_[k] * x_[a][k] + q_[k] * n[a * kTerms + k];
       s += x_[a][k];
     }
     sum_[a] = s;
