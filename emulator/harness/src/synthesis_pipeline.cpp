@@ -8,6 +8,7 @@ namespace rins::emu {
 SynthesisPipeline::SynthesisPipeline(const Scenario& s, std::uint64_t seed, GeneratorOptions opt)
     : gen_(s, seed, in_place(opt)), truth_(gen_.truth()), ring_(kChunks) {
   for (Chunk& c : ring_) c.frames.resize(kChunkFrames);
+  stage_.resize(kChunkFrames);
   fl_g_ = gen_.fog().flicker().value();
   fl_a_ = gen_.piga().flicker().value();
   th_ = std::thread([this] { work(); });
@@ -27,16 +28,21 @@ void SynthesisPipeline::fill(Chunk* c) {
   c->first = gen_.frames_done();
   c->count = 0;
   c->end = false;
-  while (c->count < kChunkFrames) {
-    Frame& f = c->frames[static_cast<std::size_t>(c->count)];
+  int n = 0;
+  while (n < kChunkFrames) {
+    Frame& f = stage_[static_cast<std::size_t>(n)];
     if (!gen_.next(f.bytes)) {
       c->end = true;
       break;
     }
     f.fog_flicker = gen_.fog().flicker().value();
     f.piga_flicker = gen_.piga().flicker().value();
-    ++c->count;
+    ++n;
   }
+  // One block copy (Frame: bytes and doubles): whole cache lines written at a time, instead of
+  // frame by frame stores that each wait for a line from the other core.
+  std::memcpy(static_cast<void*>(c->frames.data()), stage_.data(), static_cast<std::size_t>(n) * sizeof(Frame));
+  c->count = n;
 }
 
 void SynthesisPipeline::work() {

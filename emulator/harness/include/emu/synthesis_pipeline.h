@@ -65,6 +65,9 @@ class SynthesisPipeline final : public hal_emu::FrameSource {
   FrameGenerator gen_;  // the worker's; the main thread's while the worker is parked
   TruthModel truth_;    // the main thread's copy
   std::vector<Chunk> ring_;
+  // The worker makes a chunk's frames here (its own cache) and copies them into the ring slot in one
+  // block: the slot's lines were last read by the main thread's core.
+  std::vector<Frame> stage_;
   std::mutex m_;
   std::condition_variable cv_;
   // Under m_: ready_ chunks from ring_[head_] on are made (the first one being read when held_).
