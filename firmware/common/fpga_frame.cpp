@@ -34,8 +34,8 @@ std::uint32_t w32(const std::uint16_t* w) { return w[0] | (static_cast<std::uint
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #define RINS_FRAME_CLMUL 1
-// encode_frame with the frame built in four SSE registers and its check word by carry-less
-// multiplication (Intel, "Fast CRC Computation for Generic Polynomials Using PCLMULQDQ", the
+// encode_frame with the frame built in four SSE registers and its check word, and the check of a
+// frame read (check_frame_words), by carry-less multiplication (Intel, "Fast CRC Computation for Generic Polynomials Using PCLMULQDQ", the
 // bit-reflected constants of 0xEDB88320). The registers hold 4 zero bytes and bytes 0..59: the zero
 // bytes leave a zero CRC register zero, the initial 0xFFFFFFFF is XORed into bytes 0..3 instead.
 // The blocks are folded onto the last one each by its own distance (independent multiplications),
@@ -49,16 +49,9 @@ RINS_CLMUL_TARGET inline __m128i fold(__m128i x, __m128i k) {
 RINS_CLMUL_TARGET inline __m128i join(__m128i a, __m128i b) {
   return _mm_or_si128(_mm_srli_si128(a, 4), _mm_slli_si128(b, 12));
 }
-RINS_CLMUL_TARGET void encode_frame_clmul(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
-  const auto lane = [](std::uint16_t lo, std::uint16_t hi) {
-    return static_cast<int>(lo | (static_cast<std::uint32_t>(hi) << 16));
-  };
-  const auto i32 = [](std::uint32_t v) { return static_cast<int>(v); };
-  const __m128i x1 = _mm_setr_epi32(0, lane(kFrameSync, f.seq) ^ ~0, f.fog_counts[0], f.fog_counts[1]);
-  const __m128i x2 = _mm_setr_epi32(f.fog_counts[2], lane(f.fog_status[0], f.fog_status[1]),
-                                    lane(f.fog_status[2], f.flags), i32(f.piga_count[0]));
-  const __m128i x3 = _mm_setr_epi32(i32(f.piga_count[1]), i32(f.piga_count[2]), i32(f.enc_outer), i32(f.enc_inner));
-  const __m128i x4 = _mm_setr_epi32(lane(f.enc_outer_age_us, f.enc_inner_age_us), i32(f.time_us), 0, f.seq_tail);
+// The CRC register after bytes 0..59 held as 4 zero bytes + the 60 bytes in x1..x4 (the initial
+// 0xFFFFFFFF already XORed into bytes 0..3), complemented: crc32() of the 60 bytes.
+RINS_CLMUL_TARGET inline std::uint32_t crc60_folded(__m128i x1, __m128i x2, __m128i x3, __m128i x4) {
   // x^(D+32), x^(D-32) mod P (reflected, shifted) for the fold distances D = 384, 256, 128 bits.
   const __m128i k384 = _mm_set_epi64x(0x174359406, 0x3db1ecdc);
   const __m128i k256 = _mm_set_epi64x(0x15a546366, 0xf1da05aa);
@@ -73,7 +66,19 @@ RINS_CLMUL_TARGET void encode_frame_clmul(const FpgaFrame& f, std::uint8_t out[k
   c = _mm_xor_si128(_mm_clmulepi64_si128(_mm_and_si128(c, lo32), k5k0, 0x00), t);
   t = _mm_and_si128(_mm_clmulepi64_si128(_mm_and_si128(c, lo32), poly, 0x10), lo32);
   c = _mm_xor_si128(c, _mm_clmulepi64_si128(t, poly, 0x00));
-  const int check = ~_mm_extract_epi32(c, 1);
+  return static_cast<std::uint32_t>(~_mm_extract_epi32(c, 1));
+}
+RINS_CLMUL_TARGET void encode_frame_clmul(const FpgaFrame& f, std::uint8_t out[kFrameBytes]) {
+  const auto lane = [](std::uint16_t lo, std::uint16_t hi) {
+    return static_cast<int>(lo | (static_cast<std::uint32_t>(hi) << 16));
+  };
+  const auto i32 = [](std::uint32_t v) { return static_cast<int>(v); };
+  const __m128i x1 = _mm_setr_epi32(0, lane(kFrameSync, f.seq) ^ ~0, f.fog_counts[0], f.fog_counts[1]);
+  const __m128i x2 = _mm_setr_epi32(f.fog_counts[2], lane(f.fog_status[0], f.fog_status[1]),
+                                    lane(f.fog_status[2], f.flags), i32(f.piga_count[0]));
+  const __m128i x3 = _mm_setr_epi32(i32(f.piga_count[1]), i32(f.piga_count[2]), i32(f.enc_outer), i32(f.enc_inner));
+  const __m128i x4 = _mm_setr_epi32(lane(f.enc_outer_age_us, f.enc_inner_age_us), i32(f.time_us), 0, f.seq_tail);
+  const int check = static_cast<int>(crc60_folded(x1, x2, x3, x4));
   // The bytes: each 16 of the output from two neighbouring registers, 4 bytes apart (x1 without the
   // XORed initial value).
   const __m128i y1 = _mm_xor_si128(x1, _mm_setr_epi32(0, ~0, 0, 0));
@@ -82,6 +87,15 @@ RINS_CLMUL_TARGET void encode_frame_clmul(const FpgaFrame& f, std::uint8_t out[k
   _mm_storeu_si128(o + 1, join(x2, x3));
   _mm_storeu_si128(o + 2, join(x3, x4));
   _mm_storeu_si128(o + 3, _mm_insert_epi32(_mm_srli_si128(x4, 4), check, 3));
+}
+// crc32() of a frame's checked bytes 0..59 (words 0..29 in memory: x86-64 is little-endian).
+RINS_CLMUL_TARGET std::uint32_t frame_crc_clmul(const std::uint16_t w[kFrameWords]) {
+  const __m128i* p = reinterpret_cast<const __m128i*>(w);
+  const std::uint8_t* b = reinterpret_cast<const std::uint8_t*>(w);
+  const __m128i x1 = _mm_xor_si128(_mm_slli_si128(_mm_loadu_si128(p), 4), _mm_setr_epi32(0, ~0, 0, 0));
+  return crc60_folded(x1, _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + 12)),
+                      _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + 28)),
+                      _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + 44)));
 }
 const bool kHaveClmul = [] {
   __builtin_cpu_init();
@@ -160,6 +174,9 @@ static_assert(kCheckedWords == 30, "crc32_words16_update<29> covers words 1..29"
 FrameDecode check_frame_words(const std::uint16_t w[kFrameWords]) {
   if (w[0] != kFrameSync) return FrameDecode::kBadSync;
   if (w[1] != w[28]) return FrameDecode::kTorn;  // seq != seq_tail
+#if defined(RINS_FRAME_CLMUL)
+  if (kHaveClmul) return w32(w + 30) != frame_crc_clmul(w) ? FrameDecode::kBadCheck : FrameDecode::kOk;
+#endif
   if (w32(w + 30) != crc32_words16_update<kCheckedWords - 1>(kCrcOfSync, w + 1)) return FrameDecode::kBadCheck;
   return FrameDecode::kOk;
 }

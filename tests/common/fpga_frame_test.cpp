@@ -140,4 +140,28 @@ TEST(FpgaFrame, WordDecodeMatchesByteDecodeOnIntactAndDamagedFrames) {
   }
 }
 
+// check_frame_words on random windows (sync and seq_tail intact): kOk exactly when the check word is
+// crc32() of the 60 bytes the words hold, kBadCheck otherwise (half the windows get a check word
+// with one random bit flipped).
+TEST(FpgaFrame, WordCheckIsCrc32OfTheWindowOnRandomWords) {
+  std::mt19937_64 r(29);
+  for (int n = 0; n < 20000; ++n) {
+    std::uint16_t w[rins::kFrameWords];
+    for (auto& x : w) x = static_cast<std::uint16_t>(r());
+    w[0] = rins::kFrameSync;
+    w[28] = w[1];
+    std::uint8_t b[rins::kFrameCheckedBytes];
+    for (std::size_t i = 0; i < rins::kFrameCheckedBytes / 2; ++i) {
+      b[2 * i] = static_cast<std::uint8_t>(w[i] & 0xFFu);
+      b[2 * i + 1] = static_cast<std::uint8_t>(w[i] >> 8);
+    }
+    std::uint32_t c = rins::crc32(b, rins::kFrameCheckedBytes);
+    const bool flip = (n % 2) != 0;
+    if (flip) c ^= 1u << (r() % 32);
+    w[30] = static_cast<std::uint16_t>(c & 0xFFFFu);
+    w[31] = static_cast<std::uint16_t>(c >> 16);
+    ASSERT_EQ(rins::check_frame_words(w), flip ? rins::FrameDecode::kBadCheck : rins::FrameDecode::kOk) << "window " << n;
+  }
+}
+
 }  // namespace
