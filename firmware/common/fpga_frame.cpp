@@ -88,14 +88,15 @@ RINS_CLMUL_TARGET void encode_frame_clmul(const FpgaFrame& f, std::uint8_t out[k
   _mm_storeu_si128(o + 2, join(x3, x4));
   _mm_storeu_si128(o + 3, _mm_insert_epi32(_mm_srli_si128(x4, 4), check, 3));
 }
-// crc32() of a frame's checked bytes 0..59 (words 0..29 in memory: x86-64 is little-endian).
+// crc32() of a frame's checked bytes 0..59 (words 0..29 in memory: x86-64 is little-endian), from
+// the four 16-byte blocks at offsets 0, 16, 32, 48 (loads the window copy's stores forward to),
+// shifted into the fold's layout (4 zero bytes + bytes 0..59).
 RINS_CLMUL_TARGET std::uint32_t frame_crc_clmul(const std::uint16_t w[kFrameWords]) {
   const __m128i* p = reinterpret_cast<const __m128i*>(w);
-  const std::uint8_t* b = reinterpret_cast<const std::uint8_t*>(w);
-  const __m128i x1 = _mm_xor_si128(_mm_slli_si128(_mm_loadu_si128(p), 4), _mm_setr_epi32(0, ~0, 0, 0));
-  return crc60_folded(x1, _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + 12)),
-                      _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + 28)),
-                      _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + 44)));
+  const __m128i l0 = _mm_loadu_si128(p), l1 = _mm_loadu_si128(p + 1), l2 = _mm_loadu_si128(p + 2),
+                l3 = _mm_loadu_si128(p + 3);
+  const __m128i x1 = _mm_xor_si128(_mm_slli_si128(l0, 4), _mm_setr_epi32(0, ~0, 0, 0));
+  return crc60_folded(x1, _mm_alignr_epi8(l1, l0, 12), _mm_alignr_epi8(l2, l1, 12), _mm_alignr_epi8(l3, l2, 12));
 }
 const bool kHaveClmul = [] {
   __builtin_cpu_init();

@@ -189,16 +189,20 @@ void FpgaModel::read_window(int first_w, std::uint16_t* out, int n) {
     return;
   }
   if (n <= 0) return;
-  out[0] = window_word(first_w);  // the read pass and the head frame's faults
+  const std::uint16_t w0 = window_word(first_w);  // the read pass and the head frame's faults
   if (fault_torn_ || fault_flip_) {
+    out[0] = w0;
     for (int i = 1; i < n; ++i) out[i] = window_word(first_w + i);
     return;
   }
   const std::uint8_t* b = fifo_.front().bytes;
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
-  // The frame's bytes are its little-endian words: one copy (the window is read 32 words a frame).
-  if (n > 1) std::memcpy(out + 1, b + 2 * (first_w + 1), 2 * static_cast<std::size_t>(n - 1));
+  // The frame's bytes are its little-endian words: one copy of the whole window, w0 included (it is
+  // the frame's word when no fault is set), so that wide loads of it are forwarded from the copy's
+  // stores (a load spanning a 2-byte store and a wider one waits for both to retire).
+  std::memcpy(out, b + 2 * first_w, 2 * static_cast<std::size_t>(n));
 #else
+  out[0] = w0;
   for (int i = 1; i < n; ++i) {
     const int w = first_w + i;
     out[i] = static_cast<std::uint16_t>(b[2 * w] | (b[2 * w + 1] << 8));
