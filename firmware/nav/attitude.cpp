@@ -131,18 +131,14 @@ Quat normalized(const Quat& q, bool* ok) {
 
 Mat3 orthonormalized(const Mat3& C_in) {
   // Newton iteration for the polar factor: C <- (C + C^-T) / 2 converges quadratically from any
-  // non-singular start; 8 iterations reach machine precision for any reasonable DCM. The result
-  // is that of the 8th iteration; once the iterates repeat bit for bit (a fixed point, or two
-  // values in turn) it is known without the remaining iterations.
-  constexpr int kIterations = 8;
-  Mat3 C = C_in, prev = C_in;
-  for (int i = 0; i < kIterations; ++i) {  // C = C_i, prev = C_(i-1)
+  // non-singular start; 8 iterations at most reach machine precision for any reasonable DCM. An
+  // iteration that changes no bit has reached the fixed point: the rest would repeat it.
+  Mat3 C = C_in;
+  for (int i = 0; i < 8; ++i) {
     const double d = C.determinant();
     if (!(std::fabs(d) > 1e-12)) break;
     const Mat3 next = 0.5 * (C + C.inverse().transpose());
-    if (next == C) return C;
-    if (i >= 1 && next == prev) return (kIterations - (i + 1)) % 2 == 0 ? prev : C;
-    prev = C;
+    if (next == C) break;
     C = next;
   }
   return C;

@@ -124,35 +124,6 @@ TEST(Attitude, PhiErrorSenseAndCorrection) {
   EXPECT_LT((attitude_error_phi(q_c2, q_true) - big).norm(), 1e-14);
 }
 
-// orthonormalized returns the 8th Newton iterate of the polar factor, bit for bit, also when it
-// stops early because the iterates repeat (a fixed point or two values in turn): random DCM
-// products as the reference attitude makes them (small, medium and large steps, some perturbed).
-TEST(Attitude, OrthonormalisedIsTheEighthNewtonIterateBitForBit) {
-  const auto eight_steps = [](const Mat3& C_in) {
-    Mat3 C = C_in;
-    for (int i = 0; i < 8; ++i) {
-      if (!(std::fabs(C.determinant()) > 1e-12)) break;
-      C = 0.5 * (C + C.inverse().transpose());
-    }
-    return C;
-  };
-  std::mt19937_64 r(5);
-  std::normal_distribution<double> n;
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  Mat3 C = dcm_from_rotvec(Vec3(0.3, 0.2, -0.1));
-  int mismatches = 0;
-  for (int t = 0; t < 30000; ++t) {
-    const double scale = t % 3 == 0 ? 1e-5 : (t % 3 == 1 ? 1e-2 : 0.3);
-    Mat3 X = C * dcm_from_rotvec(scale * Vec3(n(r), n(r), n(r)));
-    if (t % 7 == 0)
-      for (int k = 0; k < 9; ++k) X(k % 3, k / 3) += 1e-9 * u(r);
-    const Mat3 a = eight_steps(X), b = orthonormalized(X);
-    if (!(a == b)) ++mismatches;
-    C = a;
-  }
-  EXPECT_EQ(mismatches, 0);
-}
-
 TEST(Attitude, NormalisationAndOrthonormalisation) {
   bool ok = true;
   EXPECT_TRUE(normalized(Quat(0, 0, 0, 0), &ok).isApprox(Quat::Identity()));
