@@ -131,15 +131,12 @@ Quat normalized(const Quat& q, bool* ok) {
 
 Mat3 orthonormalized(const Mat3& C_in) {
   // Newton iteration for the polar factor: C <- (C + C^-T) / 2 converges quadratically from any
-  // non-singular start; 8 iterations at most reach machine precision for any reasonable DCM. An
-  // iteration that changes no bit has reached the fixed point: the rest would repeat it.
+  // non-singular start; 8 fixed iterations reach machine precision for any reasonable DCM.
   Mat3 C = C_in;
   for (int i = 0; i < 8; ++i) {
     const double d = C.determinant();
     if (!(std::fabs(d) > 1e-12)) break;
-    const Mat3 next = 0.5 * (C + C.inverse().transpose());
-    if (next == C) break;
-    C = next;
+    C = 0.5 * (C + C.inverse().transpose());
   }
   return C;
 }
