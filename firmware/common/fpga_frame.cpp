@@ -35,8 +35,8 @@ std::uint32_t w32(const std::uint16_t* w) { return w[0] | (static_cast<std::uint
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #define RINS_FRAME_CLMUL 1
 // encode_frame with the frame built in four SSE registers and its check word, and the check of a
-// frame read (check_frame_words), by carry-less multiplication (Intel, "Fast CRC Computation for Generic Polynomials Using PCLMULQDQ", the
-// bit-reflected constants of 0xEDB88320). The registers hold 4 zero bytes and bytes 0..59: the zero
+// frame read (check_frame_words), by carry-less multiplication (Intel, "Fast CRC Computation for
+// Generic Polynomials Using PCLMULQDQ", the bit-reflected constants of 0xEDB88320). The registers hold 4 zero bytes and bytes 0..59: the zero
 // bytes leave a zero CRC register zero, the initial 0xFFFFFFFF is XORed into bytes 0..3 instead.
 // The blocks are folded onto the last one each by its own distance (independent multiplications),
 // then the 128 bits are reduced to 64 and by Barrett reduction to 32. x86-64 is little-endian: a

@@ -1,6 +1,7 @@
 // SynthesisPipeline: the frame generator on a worker thread (see synthesis_pipeline.h).
 #include "emu/synthesis_pipeline.h"
 
+#include <algorithm>
 #include <cstring>
 
 namespace rins::emu {
@@ -39,9 +40,9 @@ void SynthesisPipeline::fill(Chunk* c) {
     f.piga_flicker = gen_.piga().flicker().value();
     ++n;
   }
-  // One block copy (Frame: bytes and doubles): whole cache lines written at a time, instead of
-  // frame by frame stores that each wait for a line from the other core.
-  std::memcpy(static_cast<void*>(c->frames.data()), stage_.data(), static_cast<std::size_t>(n) * sizeof(Frame));
+  // One pass over the ring slot: whole cache lines written at a time, instead of frame by frame
+  // stores that each wait for a line from the other core.
+  std::copy_n(stage_.begin(), n, c->frames.begin());
   c->count = n;
 }
 
