@@ -21,6 +21,16 @@ using namespace rins;
 
 namespace {
 
+// Peak-RSS growth allowed between 60 s and the end. Under AddressSanitizer the allocator's
+// metadata, shadow pages and quarantine add 0.8-1.4 MB over the hour with no leak (LeakSanitizer
+// checks leaks there), so the flat-RSS bound of fixed buffers is the Release build's.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr long kRssGrowthBoundKib = 4096;
+#else
+constexpr long kRssGrowthBoundKib = 1024;
+#endif
+
+
 long peak_rss_kib() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
@@ -99,5 +109,5 @@ TEST(RINS_SOAK_SUITE, NavigationOnTheEmulatedBoardStaysConsistent) {
   EXPECT_EQ(end.fe.invalid_cycles, 1u);  // the priming cycle after boot
   EXPECT_NEAR(static_cast<double>(w.records), end.loop.cycles / 200.0, 1.0);  // 1 Hz records
   ASSERT_GT(w.rss_start_kib, 0);
-  EXPECT_LE(rss_end_kib - w.rss_start_kib, 1024) << "peak RSS grew";  // flat: fixed buffers only
+  EXPECT_LE(rss_end_kib - w.rss_start_kib, kRssGrowthBoundKib) << "peak RSS grew";  // flat: fixed buffers only
 }
