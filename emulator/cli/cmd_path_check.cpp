@@ -19,7 +19,7 @@ using namespace rins::emu;
 struct PathCheckArgs {
   std::string scenario, json, model, at = "truth";
   int directions = 5;
-  bool quiet = false;
+  bool quiet = false, one_boot = false;
 };
 
 void run(const PathCheckArgs& a) {
@@ -28,6 +28,7 @@ void run(const PathCheckArgs& a) {
   PathCheckOptions o;
   o.at = a.at;
   o.directions = a.directions;
+  o.one_boot = a.one_boot;
   const auto t0 = std::chrono::steady_clock::now();
   const PathCheckResult r = path_check(s, o);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -41,6 +42,10 @@ void run(const PathCheckArgs& a) {
   if (a.json != "-" && !a.quiet) {
     std::printf("path-check: %s, model %s, path %.0f s, %u epochs, F/H at the %s set (%.2f s wall)\n",
                 r.scenario.c_str(), r.model.c_str(), r.path_s, r.epochs, r.at.c_str(), wall);
+    if (a.one_boot && r.relinearised_at_path_s >= 0.0)
+      std::printf("one boot from nominal parameters: relinearised at %.3f s of the path\n", r.relinearised_at_path_s);
+    else if (a.one_boot)
+      std::printf("one boot from nominal parameters: not relinearised ([filter] relinearise_fraction = 0)\n");
     std::printf("%-18s %-16s %12s %12s %8s\n", "parameter", "unit", "prior sigma", "sigma", "ratio");
     for (const ObservabilityEntry& e : r.entries)
       std::printf("%-18s %-16s %12.4g %12.4g %8.4f%s\n", e.name.c_str(), e.unit.c_str(), e.prior_sigma, e.sigma,
@@ -71,6 +76,10 @@ void setup(CLI::App& sub) {
                  "parameters, as in the last pass of a calibration) | prior (the [prior] set the firmware starts "
                  "from) [truth]");
   sub.add_option("--directions", a->directions, "weakest directions reported [5]")->check(CLI::Range(0, 40));
+  sub.add_flag("--one-boot", a->one_boot,
+               "the sigmas of one boot from nominal parameters (a new board, one path): the filter relinearised "
+               "at [filter] relinearise_fraction of the path, as the firmware does; default: the full path, as a "
+               "boot from a calibrated set (the second of two boots) uses it");
   sub.add_flag("--quiet", a->quiet, "no table (the warning still goes to stderr)");
   sub.callback([a] { run(*a); });
 }

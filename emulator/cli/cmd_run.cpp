@@ -198,9 +198,10 @@ void write_counters(const std::string& path, const app::Firmware& fw, hal_emu::E
     const calib::CalibDiagnostics& d = sc->filter().diagnostics();
     std::fprintf(f, "  \"selfcal\": {\"runs\": %u, \"cycles\": %u, \"skipped_cycles\": %u, \"encoder_fallbacks\": %u, "
                     "\"feedbacks\": %u, \"param_sets\": %u, \"slices\": %u, \"late_slices\": %u, \"gated\": %u, "
-                    "\"recoveries\": %u, \"covariance_resets\": %u, \"refused_results\": %u, \"finished\": %s},\n",
+                    "\"recoveries\": %u, \"covariance_resets\": %u, \"refused_results\": %u, \"rejected_results\": %u, "
+                    "\"finished\": %s},\n",
                  k.runs, k.cycles, k.skipped_cycles, sc->gimbal().fallbacks(), k.feedbacks, k.param_sets, k.slices,
-                 d.late_slices, d.gated, d.recoveries, d.covariance_resets, k.refused_results,
+                 d.late_slices, d.gated, d.recoveries, d.covariance_resets, k.refused_results, k.rejected_results,
                  sc->finished() ? "true" : "false");
   }
   const hal_emu::MotionControllerCounters& mc = b.motion_controller().counters();
@@ -292,7 +293,9 @@ class RunFiles final : public HarnessObserver {
       std::printf("%s: boot %d: self-calibration from %s parameters (%s), %s; parameter store %s\n", a_.out.c_str(), boot,
                   sc->calibrated_start() ? "calibrated" : "nominal",
                   sc->reference_attitude() ? "F/H at the reference attitude" : "F/H at the strapdown attitude",
-                  sc->finished() ? "completed" : (sc->counters().refused_results > 0 ? "result refused" : "path not finished"),
+                  sc->finished() ? (sc->counters().rejected_results > 0 ? "completed, rejected by the residual check"
+                                                                        : "completed")
+                                 : (sc->counters().refused_results > 0 ? "result refused" : "path not finished"),
                   fw.counters().param_saves > 0 ? "written" : "NOT written");
     if (!a_.quiet)
       std::printf("%s: boot %d: %u cycles, final mode %s, %u invalid cycles, %u overruns, %.1f s emulated in %.2f s\n",
@@ -387,7 +390,7 @@ void run(const RunArgs& a) {
     if (!a.quiet)
       std::printf("%s: wrote calibration.json%s, convergence.csv (boot %d, %u epochs, %u gated)\n", a.out.c_str(),
                   r.has_truth ? ", truth.json" : "", r.passes, r.diag.epochs, r.diag.gated);
-    if (r.passes == 1 && !r.calibrated_start) std::fprintf(stderr, "rins-emu run: warning: %s\n", kNominalStartWarning);
+    if (r.passes == 1 && !r.calibrated_start && r.relinearised_at_path_s < 0.0) std::fprintf(stderr, "rins-emu run: warning: %s\n", kNominalStartWarning);
     if (!r.poorly_observable.empty())
       std::fprintf(stderr, "rins-emu run: warning: %s\n", poorly_observable_warning(r.poorly_observable).c_str());
     if (r.residual.rejected) std::fprintf(stderr, "rins-emu run: warning: %s\n", residual_warning(r.residual).c_str());

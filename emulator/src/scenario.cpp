@@ -384,7 +384,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     check_unknown(c, t, "[filter]",
                   {"model", "gyro_arw_dpsh", "accel_vrw_ugpsHz", "reference_attitude", "reference_attitude_tau_s",
                    "feedback_sigma_ratio", "velocity_rows", "lever_split_unobservable", "midpoint_linearisation",
-                   "cycles_per_step", "size_prior_sigma_mm"});
+                   "cycles_per_step", "size_prior_sigma_mm", "relinearise_fraction"});
     FilterOptions& f = s.filter;
     if (auto* x = t.get("model")) {
       f.model = get_str(c, "filter.model", *x);
@@ -409,6 +409,8 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     if (auto* x = t.get("midpoint_linearisation"))
       f.midpoint_linearisation = get_bool(c, "filter.midpoint_linearisation", *x);
     if (auto* x = t.get("cycles_per_step")) f.cycles_per_step = static_cast<int>(get_int(c, "filter.cycles_per_step", *x, 1, 200));
+    if (auto* x = t.get("relinearise_fraction"))
+      f.relinearise_fraction = get_num(c, "filter.relinearise_fraction", *x, 0, 0.95);
     if (auto* x = t.get("size_prior_sigma_mm")) f.size_prior_sigma_mm = get_num(c, "filter.size_prior_sigma_mm", *x, 1e-3, 1000);
   }
   if (auto* v = root.get("base_motion")) {

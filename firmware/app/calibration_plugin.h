@@ -49,6 +49,7 @@ struct CalEstimates {
   std::uint32_t epochs = 0, scalar_updates = 0, gated = 0, recoveries = 0, covariance_resets = 0;
   bool calibrated_start = false;      // began from a calibrated set
   bool reference_attitude = false;    // F/H at the reference attitude
+  double relinearised_at_path_s = -1.0;  // path time (s) of the relinearisation; < 0: none
 };
 
 struct NavCorrection {

@@ -168,6 +168,7 @@ void LinkService::snapshot_results() {
     r.covariance_resets = e.covariance_resets;
     r.calibrated_start = e.calibrated_start ? 1u : 0u;
     r.reference_attitude = e.reference_attitude ? 1u : 0u;
+    r.relinearised_at_path_s = e.relinearised_at_path_s;
   }
   const AttitudeSigma a = attitude_sigma(q, P);
   r.roll_deg.value = a.roll_rad / units::kDeg_rad;

@@ -114,6 +114,8 @@ bool SelfCalibration::begin(const nav::NavState& state, double t_s, const ImuPar
   if (!configured_) return false;
   ++c_.runs;
   calibrated_start_ = !imu_params_nominal(current);
+  relin_at_s_ = -1.0;
+  relin_skipped_ = false;
   use_reference_ = cfg_.encoders && (calibrated_start_ || cfg_.force_reference_attitude) &&
                    cfg_.filter.reference_attitude_tau_s > 0.0;
   filter_.init(cfg_.filter, current, site_);
@@ -194,6 +196,17 @@ void SelfCalibration::on_cycle(const CalCycle& cyc) {
   filter_points(k, filter_.matrices(), &pt, &mp);
   ++c_.cycles;
   t_last_s_ = cyc.t_s;
+  if (relin_at_s_ < 0.0 && !relin_skipped_ && !calibrated_start_ && cfg_.relinearise_after_s > 0.0 &&
+      cyc.t_s - t_begin_s_ >= cfg_.relinearise_after_s) {
+    // Not when the residuals so far reject the model or the still base: the estimates are then no
+    // better a linearisation point than the start (one summary per boot, bounded).
+    if (resid_.summary().rejected) {
+      relin_skipped_ = true;
+    } else {
+      filter_.request_relinearisation();
+      relin_at_s_ = cyc.t_s - t_begin_s_;
+    }
+  }
   if (filter_.on_cycle_isr(pt, mp, T)) {
     // The epoch's update is complete: its normalised innovations into the residual check.
     bool used[6];
@@ -262,8 +275,14 @@ bool SelfCalibration::end(bool path_completed, ImuParams* final_params) {
     ++c_.refused_results;
     return false;
   }
+  finished_ = true;  // reported (estimates()) either way
+  if (resid_.summary().verdict == calib::ResidualVerdict::kBaseMotion) {
+    // The gyros saw the base move while the gimbal rested: the data do not fit a still base, the
+    // estimates are not a calibration. Not applied, not stored.
+    ++c_.rejected_results;
+    return false;
+  }
   *final_params = est;
-  finished_ = true;
   return true;
 }
 
@@ -294,6 +313,7 @@ bool SelfCalibration::estimates(CalEstimates* out) const {
   out->covariance_resets = d.covariance_resets;
   out->calibrated_start = calibrated_start_;
   out->reference_attitude = use_reference_;
+  out->relinearised_at_path_s = relin_at_s_;
   return true;
 }
 

@@ -14,7 +14,8 @@
 // all-zero set: stored parameters of an earlier calibration) evaluates F and H at the reference
 // attitude (calib::ReferenceAttitude: encoders carried by the low-passed base attitude); a pass from
 // nominal parameters uses the strapdown attitude, whose real mrad errors F/H must follow at once
-// (docs/calibration-model.md section 5). The Kw term of the compensation uses the compensated gyro rate
+// (docs/calibration-model.md section 5), and relinearises once, relinearise_after_s into the path
+// (the filter restarts from its prior around the estimates so far; section 8). The Kw term of the compensation uses the compensated gyro rate
 // (app::Compensation), so F keeps the Kw x gyro-error coupling (kw_rate_independent = false).
 //
 // Firmware code: C++14, no heap, no exceptions; the object is ~47 kB (the filter): static or member.
@@ -94,6 +95,11 @@ struct SelfCalConfig {
   // The reference attitude whatever the start (the target timing replay: the heavier path of the
   // cycle is the one measured). Off: by the calibrated-start rule above.
   bool force_reference_attitude = false;
+  // A boot from nominal parameters relinearises the filter once, this long after the path start (s;
+  // <= 0: never; a boot from a calibrated set: never; not when the residual check rejects the data
+  // so far): calib::CalibrationFilter::request_relinearisation. The estimates of the path so far
+  // become the linearisation point of the rest (docs/calibration-model.md section 8).
+  double relinearise_after_s = 0.0;
   // The gimbal angles come with the cycles (encoders). False (an increment log): the gimbal motion
   // from the gyros, and F/H at the strapdown attitude (the reference attitude needs the encoders).
   bool encoders = true;
@@ -107,6 +113,9 @@ struct SelfCalCounters {
   std::uint32_t param_sets = 0;         // new compensation sets handed to the firmware
   std::uint32_t slices = 0;             // background slices run
   std::uint32_t refused_results = 0;    // end(): result not stored (non-finite, covariance reset)
+  // end(): the residual check found the base moving (ResidualVerdict::kBaseMotion): the result is
+  // reported (finished()) but not applied or stored (the stored set kept)
+  std::uint32_t rejected_results = 0;
 };
 
 class SelfCalibration final : public CalibrationPlugin {
@@ -128,6 +137,10 @@ class SelfCalibration final : public CalibrationPlugin {
   bool finished() const { return finished_; }      // end() ran after a completed path
   bool calibrated_start() const { return calibrated_start_; }
   bool reference_attitude() const { return use_reference_; }
+  // Path time (s since begin()) of this boot's relinearisation; < 0: none requested.
+  double relinearised_at_path_s() const { return relin_at_s_; }
+  // The relinearisation was due but the residual check rejected the data so far: not done.
+  bool relinearisation_skipped() const { return relin_skipped_; }
   double start_time_s() const { return t_begin_s_; }
   double last_time_s() const { return t_last_s_; }
   const calib::CalibrationFilter& filter() const { return filter_; }
@@ -148,6 +161,8 @@ class SelfCalibration final : public CalibrationPlugin {
   bool configured_ = false, active_ = false, finished_ = false;
   bool calibrated_start_ = false, use_reference_ = false;
   double t_begin_s_ = 0.0, t_last_s_ = 0.0;
+  double relin_at_s_ = -1.0;
+  bool relin_skipped_ = false;  // the residuals rejected the data when the relinearisation was due
   bool nav_pending_ = false, params_pending_ = false, size_pending_ = false;
   calib::SizeVec size_ = calib::SizeVec::Zero();
   NavCorrection corr_;

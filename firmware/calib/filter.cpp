@@ -106,6 +106,7 @@ void CalibrationFilter::init(const CalibConfig& cfg, const ImuParams& initial_es
   n_pieces_ = kPropPieces + 1 + (cfg_.use_velocity_measurement ? 6 : 3) + 2;
   per_pass_ = (n_pieces_ + cfg_.cycles_per_step - 1) / cfg_.cycles_per_step;
   recovered_ = false;
+  relin_pending_ = false;
   bad_in_row_ = 0;
   gated_in_row_ = 0;
   diag_ = CalibDiagnostics();
@@ -578,6 +579,17 @@ void CalibrationFilter::piece_snapshot() {
   for (int j = 0; j < kNumCalStates; ++j) {
     const int s = kCalBase + j;
     fed_c_[j] = active_[s] && (cfg_.feedback_sigma_ratio >= 1e3 || feedback_due(s));
+  }
+  if (relin_pending_) {
+    // finish_isr feeds back the fed_c_ residuals; the others are dropped with their information.
+    for (int j = 0; j < kNumCalStates; ++j)
+      if (!fed_c_[j]) x_(kCalBase + j) = 0.0;
+    init_covariance();
+    for (int j = 0; j < n_; ++j)
+      for (int i = 0; i < n_; ++i) P_good_(i, j) = P_(i, j);
+    for (int s = kCalBase; s < kNumStates; ++s) fed_[s] = false;
+    relin_pending_ = false;
+    ++diag_.relinearisations;
   }
 }
 

@@ -151,6 +151,7 @@ struct CalibDiagnostics {
   uint32_t floors_applied = 0;       // variances raised to their floor
   uint32_t clamps_applied = 0;       // variances scaled down to their ceiling
   uint32_t bad_inputs = 0;           // cycles with non-finite input (skipped)
+  uint32_t relinearisations = 0;     // request_relinearisation() carried out
   uint32_t late_slices = 0;          // epochs whose pieces were forced into the ISR by the next one
   uint32_t divergence_inflations = 0;// runs of gated epochs treated as divergence (nav P re-opened)
   double last_nis = 0.0;             // normalised innovation squared of the last epoch (6 dof)
@@ -195,6 +196,13 @@ class CalibrationFilter {
   double param_sigma(int imu_index) const;
   const CovMat& covariance() const { return P_; }
   bool state_active(int s) const { return active_[s]; }
+  // Relinearisation (docs/calibration-model.md section 8), done in the next epoch's last piece:
+  // the residuals of the calibration states whose feedback is due are fed back, the others dropped,
+  // and the covariance restarts from its initial values (prior sigmas, the initial nav sigmas, no
+  // correlations) around the new estimates; feedback gating starts again. What the data before it
+  // said is given up: it was linearised about a start too far from the truth.
+  void request_relinearisation() { relin_pending_ = true; }
+  bool relinearisation_pending() const { return relin_pending_; }
   const CalibDiagnostics& diagnostics() const { return diag_; }
   const CalibConfig& config() const { return cfg_; }
 
@@ -297,6 +305,7 @@ class CalibrationFilter {
   double upd_nis_ = 0.0;
   bool upd_any_gated_ = false;
   bool recovered_ = false;         // the epoch was dropped (covariance restored)
+  bool relin_pending_ = false;     // request_relinearisation(): at the next snapshot piece
   bool fed_c_[kNumCalStates];      // calibration residuals fed back at this epoch's feedback
   int bad_in_row_ = 0;
   int gated_in_row_ = 0;  // consecutive epochs with a gated scalar

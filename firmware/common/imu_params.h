@@ -47,12 +47,13 @@ double imu_param_si(const ImuParams& p, int index);
 bool imu_params_nominal(const ImuParams& p);
 
 // The warning every tool attaches to a result whose self-calibration began from nominal parameters
-// (a board's first calibration, one pass): its estimates and sigmas are not trustworthy
-// (docs/calibration-results.md); calibrating again from the stored set gives consistent ones.
+// (a board's first calibration, one pass) and was not relinearised on its path: its estimates and
+// sigmas are not trustworthy (docs/calibration-results.md); calibrating again from the stored set
+// gives consistent ones.
 constexpr const char kNominalStartWarning[] =
-    "self-calibration from nominal (uncalibrated) parameters: the linearisation about the uncalibrated "
-    "start leaves some estimates several sigma off; calibrate again from the stored set (a second pass or "
-    "boot) before using these sigmas";
+    "self-calibration from nominal (uncalibrated) parameters without relinearisation: the linearisation "
+    "about the uncalibrated start leaves some estimates several sigma off; calibrate again from the stored "
+    "set (a second pass or boot) before using these sigmas";
 
 // Accepted range of each parameter for a set written from outside (the link's PARAM_WRITE), in its
 // reporting unit, both ends included (docs/interfaces.md section 3): physical bounds of the sensors

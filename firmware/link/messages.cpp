@@ -180,10 +180,11 @@ std::size_t encode(const Results& m, std::uint8_t* out, std::size_t cap) {
   w.u32(m.covariance_resets);
   w.u8(m.calibrated_start);
   w.u8(m.reference_attitude);
+  w.f64(m.relinearised_at_path_s);  // v3
   return finish(w);
 }
 bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Results* m) {
-  if (ver != 1 && ver != 2) return false;
+  if (ver < 1 || ver > 3) return false;
   Reader r(p, n);
   m->cal_state = r.u8();
   m->model = r.u8();
@@ -213,6 +214,7 @@ bool decode(const std::uint8_t* p, std::size_t n, std::uint8_t ver, Results* m) 
     m->calibrated_start = r.u8();
     m->reference_attitude = r.u8();
   }
+  m->relinearised_at_path_s = ver >= 3 ? r.f64() : -1.0;
   return r.done();
 }
 

@@ -126,7 +126,7 @@ struct ValueSigma {
   double sigma = 0.0;
 };
 
-struct Results {                         // kResults v2 (v1: without the filter block)
+struct Results {                         // kResults v3 (v2: without relinearised_at_path_s; v1: without the filter block)
   std::uint8_t cal_state = 0;            // CalState; parameters meaningful when kDone
   std::uint8_t model = 0;                // 0 paper, 1 traditional
   double duration_s = 0.0;
@@ -139,8 +139,10 @@ struct Results {                         // kResults v2 (v1: without the filter 
   std::uint32_t epochs = 0, scalar_updates = 0, gated = 0, recoveries = 0, covariance_resets = 0;
   std::uint8_t calibrated_start = 0;     // 1: the self-calibration began from a calibrated set
   std::uint8_t reference_attitude = 0;   // 1: F/H at the reference attitude
+  // v3: path time (s) of the boot's relinearisation; < 0: none (or not sent: v1, v2)
+  double relinearised_at_path_s = -1.0;
 };
-constexpr std::uint8_t kResultsVersion = 2;
+constexpr std::uint8_t kResultsVersion = 3;
 
 struct ParamValues {                     // kParams v1: the board's parameter store (compensation)
   double value[kNumParams] = {};         // reporting units

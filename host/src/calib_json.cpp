@@ -50,9 +50,11 @@ ordered_json results_to_json(const link::Results& r) {
                    {"covariance_resets", r.covariance_resets},
                    {"path_s", r.path_s},
                    {"start", r.calibrated_start ? "calibrated" : "nominal"},
-                   {"reference_attitude", r.reference_attitude != 0}};
+                   {"reference_attitude", r.reference_attitude != 0},
+                   {"relinearised_at_path_s", r.relinearised_at_path_s >= 0.0 ? ordered_json(r.relinearised_at_path_s)
+                                                                             : ordered_json()}};
     j["warnings"] = ordered_json::array();
-    if (!r.calibrated_start) j["warnings"].push_back(kNominalStartWarning);
+    if (!r.calibrated_start && r.relinearised_at_path_s < 0.0) j["warnings"].push_back(kNominalStartWarning);
   }
   return j;
 }

@@ -57,6 +57,7 @@ app::SelfCalConfig installation_selfcal_config() {
   s.lat_rad = kLat;
   s.lon_rad = kLon;
   s.h_m = kH;
+  s.relinearise_after_s = 0.5 * (180.0 + 90.0 * 18);  // a boot from nominal parameters: half the path
   return s;
 }
 

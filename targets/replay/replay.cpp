@@ -308,6 +308,7 @@ app::SelfCalConfig selfcal_config(const ReplayConfig& c) {
   s.filter.midpoint_linearisation = (c.options & kOptMidpoint) != 0u;
   s.filter.cycles_per_step = c.cycles_per_step;
   s.force_reference_attitude = (c.options & kOptForceReference) != 0u;
+  s.relinearise_after_s = 1e-3 * static_cast<double>(c.relinearise_after_ms);
   s.lat_rad = c.lat_rad;
   s.lon_rad = c.lon_rad;
   s.h_m = c.h_m;

@@ -65,7 +65,7 @@ struct ReplayConfig {
   std::uint32_t n_stages;         // rotation path stages (0: navigation after fine alignment)
   std::uint32_t options;          // ConfigOption bits
   std::int32_t cycles_per_step;   // navigation cycles per Kalman epoch
-  std::uint32_t reserved0;
+  std::uint32_t relinearise_after_ms;  // SelfCalConfig::relinearise_after_s in ms (0: never)
   // The arguments of calib::default_calib_config (SI: rad/sqrt(s), (m/s)/sqrt(s), rad/s, m/s^2).
   double gyro_arw, accel_vrw, gyro_bias_instability, accel_bias_instability;
   double vel_meas_sigma_mps;

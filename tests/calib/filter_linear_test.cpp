@@ -32,6 +32,36 @@ CovMat random_spd(std::mt19937_64& rng) {
   return P;
 }
 
+// The linear model's point and measurement matrix of one cycle on a still base whose gimbal turns the
+// body at w_tb (body frame): C_mid / C_end the attitudes at the cycle's midpoint and end.
+void cycle_model(const CalibrationFilter& f, const BaseSite& site, const nav::EarthState& es, const Mat3& C_mid,
+                 const Mat3& C_end, const Vec3& w_tb, ErrorModelPoint* pt, MeasMat* H) {
+  const Vec3 w = w_tb + C_mid.transpose() * es.omega_ie_n_radps;
+  *pt = ErrorModelPoint();
+  pt->C_b_n = C_mid;
+  pt->lat_rad = site.lat_rad;
+  pt->h_m = site.h_m;
+  pt->w_ib_b_radps = w;
+  stationary_base_forces(C_mid, site.lat_rad, site.h_m, w, Vec3::Zero(), f.matrices(), &pt->f_b_mps2,
+                         &pt->f1_b_mps2);
+  MeasurementPoint mp;
+  mp.C_b_n = C_end;
+  mp.lat_rad = site.lat_rad;
+  mp.h_m = site.h_m;
+  mp.w_ib_b_radps = w_tb + C_end.transpose() * es.omega_ie_n_radps;
+  MeasVec z0;
+  base_measurement(mp, site, f.matrices(), &z0, H);
+}
+
+// The truth's nav error after the filter's nav feedback (closed loop).
+void apply_nav_feedback(const NavFeedback& fb, StateVec* x) {
+  x->segment<3>(kPhiE) -= fb.phi_rad;
+  x->segment<3>(kDvE) -= fb.dv_mps;
+  (*x)(kDLat) -= fb.dlat_rad;
+  (*x)(kDLon) -= fb.dlon_rad;
+  (*x)(kDHgt) -= fb.dh_m;
+}
+
 }  // namespace
 
 // The structured step (the nav rows of Phi only, their all-zero columns skipped, the nav block's
@@ -177,33 +207,13 @@ TEST(CalibFilter, RunOfGatedEpochsIsTreatedAsDivergence) {
   uint32_t gated_at_end_of_jump = 0;
   for (int k = 0; k < static_cast<int>(60.0 / T); ++k) {
     if (k == static_cast<int>(30.0 / T)) x(kDvE) += 0.02;  // the jump
-    const Mat3 C = Mat3::Identity();
-    const Vec3 w = C.transpose() * es.omega_ie_n_radps;
     ErrorModelPoint pt;
-    pt.C_b_n = C;
-    pt.lat_rad = L;
-    pt.h_m = h;
-    pt.w_ib_b_radps = w;
-    stationary_base_forces(C, L, h, w, Vec3::Zero(), f->matrices(), &pt.f_b_mps2, &pt.f1_b_mps2);
+    MeasMat H;
+    cycle_model(*f, site, es, Mat3::Identity(), Mat3::Identity(), Vec3::Zero(), &pt, &H);
     NavRows F;
     nav_error_rows(pt, f->matrices(), &F);
     x.head<kNumNavStates>() += T * F * x;
-    MeasurementPoint mp;
-    mp.C_b_n = C;
-    mp.lat_rad = L;
-    mp.h_m = h;
-    mp.w_ib_b_radps = w;
-    MeasVec z0;
-    MeasMat H;
-    base_measurement(mp, site, f->matrices(), &z0, &H);
-    if (f->on_cycle_isr_z(pt, H * x, H, T)) {
-      const NavFeedback& fb = f->feedback();
-      x.segment<3>(kPhiE) -= fb.phi_rad;
-      x.segment<3>(kDvE) -= fb.dv_mps;
-      x(kDLat) -= fb.dlat_rad;
-      x(kDLon) -= fb.dlon_rad;
-      x(kDHgt) -= fb.dh_m;
-    }
+    if (f->on_cycle_isr_z(pt, H * x, H, T)) apply_nav_feedback(f->feedback(), &x);
     f->background_slice();
     if (k == static_cast<int>(40.0 / T)) gated_at_end_of_jump = f->diagnostics().gated;
   }
@@ -247,4 +257,92 @@ TEST(CalibFilter, BiasInstabilityModelBoundsTheFlickerAllanFloor) {
       EXPECT_NEAR(allan2(0.1 * b.tangent_s) / a.floor2, 5.05 * b.factor, 1e-9 * b.factor);
     }
   }
+}
+
+// Relinearisation (request_relinearisation, docs/calibration-model.md section 8) on a base turning the
+// body 90 deg about x, z and y in turn (20 deg/s), a vertical accelerometer bias and a gyro bias in
+// the truth (the linear model's own error state, closed loop): at the epoch after the request the
+// residuals whose feedback is due go into the estimates, the others are dropped, and the covariance
+// is exactly a freshly initialised filter's (prior and initial nav sigmas, no correlations); the
+// filter then estimates the bias again from the data after it.
+TEST(CalibFilter, RelinearisationRestartsFromThePriorAroundTheEstimates) {
+  const double L = 28.2 * units::kDeg_rad, h = 50.0, T = 0.005;
+  CalibConfig cfg = default_calib_config(2.9e-8, 9.8e-6, 0.0, 0.0);
+  BaseSite site;
+  site.lat_rad = L;
+  site.h_m = h;
+  auto f = std::make_unique<CalibrationFilter>();
+  auto fresh = std::make_unique<CalibrationFilter>();
+  f->init(cfg, ImuParams(), site);
+  const nav::EarthState es = nav::earth_state(L, h, Vec3::Zero());
+  StateVec x = StateVec::Zero();  // the truth's error state, closed loop
+  x(kAbz) = 300e-6 * 9.80665;     // 300 ug
+  x(kGbz) = 0.05 * units::kDph_radps;
+  const int kBaz = imu_param_index("accel.bias.z");
+  ImuParams applied_before, applied_pre, total_before;
+  bool done = false;
+  int after = 0;
+  Mat3 C = Mat3::Identity();
+  for (int k = 0; k < static_cast<int>(160.0 / T); ++k) {
+    if (k == static_cast<int>(70.0 / T)) f->request_relinearisation();
+    const double t = k * T;
+    Vec3 w_tb = Vec3::Zero();  // turns of 4.5 s at 10 s, 30 s, 50 s
+    for (int a = 0; a < 3; ++a)
+      if (t >= 10.0 + 20.0 * a && t < 14.5 + 20.0 * a) w_tb[a == 0 ? 0 : (a == 1 ? 2 : 1)] = 20.0 * units::kDeg_rad;
+    const Mat3 C_mid = C * nav::dcm_from_rotvec(0.5 * T * w_tb);
+    C = C * nav::dcm_from_rotvec(T * w_tb);
+    ErrorModelPoint pt;
+    MeasMat H;
+    cycle_model(*f, site, es, C_mid, C, w_tb, &pt, &H);
+    NavRows F;
+    nav_error_rows(pt, f->matrices(), &F);
+    x.head<kNumNavStates>() += T * F * x;
+    const uint32_t relin_before = f->diagnostics().relinearisations;
+    if (relin_before == 0u) {
+      applied_pre = f->estimate();
+      total_before = f->estimate_total();
+    }
+    if (f->on_cycle_isr_z(pt, H * x, H, T)) {
+      const NavFeedback& fb = f->feedback();
+      apply_nav_feedback(fb, &x);
+      if (fb.params_changed) {  // the estimate moved: the truth's residual error shrinks by as much
+        for (int i = 0; i < kNumImuParams; ++i) {
+          const int s = state_of_imu_param(i);
+          if (s >= 0) x(s) -= imu_param_si(f->estimate(), i) - imu_param_si(applied_before, i);
+        }
+        applied_before = f->estimate();
+      }
+      if (done && after == 0) {
+        after = k;
+        // Nothing pending; some residuals were fed back (the estimate moved), the unobserved ones
+        // dropped (a residual was pending, estimate_total() != estimate(), and the estimate stayed).
+        int fed = 0, dropped = 0;
+        for (int i = 0; i < kNumImuParams; ++i) {
+          const double e = imu_param_si(f->estimate(), i);
+          EXPECT_EQ(e, imu_param_si(f->estimate_total(), i)) << i;
+          const double tb = imu_param_si(total_before, i), ab = imu_param_si(applied_pre, i);
+          if (e != ab) ++fed;
+          if (tb != ab && e == ab) ++dropped;
+        }
+        EXPECT_GT(fed, 0);
+        EXPECT_GT(dropped, 0);
+      }
+    }
+    f->background_slice();
+    if (relin_before == 0u && f->diagnostics().relinearisations == 1u) {
+      done = true;
+      fresh->init(cfg, ImuParams(), site);
+      EXPECT_TRUE(f->covariance() == fresh->covariance());  // bit for bit
+    }
+  }
+  ASSERT_TRUE(done);
+  ASSERT_GT(after, 0);
+  EXPECT_EQ(f->diagnostics().relinearisations, 1u);
+  // 90 s of noise-free data after it: every estimate within 3 sigma of the truth, and the data
+  // determine gyro.bias.x again (sigma below half the prior; y and z need more than this path).
+  for (int i = 0; i < kNumImuParams; ++i) {
+    const double truth = i == kBaz ? 300e-6 * 9.80665 : (i == imu_param_index("gyro.bias.z") ? 0.05 * units::kDph_radps : 0.0);
+    EXPECT_LT(std::fabs(imu_param_si(f->estimate_total(), i) - truth), 3.0 * f->param_sigma(i)) << i;
+  }
+  EXPECT_LT(f->param_sigma(0), 0.5 * imu_param_si(cfg.prior_sigma, 0));
 }

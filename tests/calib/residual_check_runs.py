@@ -5,9 +5,10 @@ one boot): 720 s of data per run.
 
   sway:  scenarios/paper-table2-sway.toml shortened, SEEDS seeds: every run rejected, assumption
          "stationary base", the dominant axis E (0.5 deg sway at 7 s) with its period within 15 %
-         of 7 s, and the warning line on stderr.
+         of 7 s, and the warning line on stderr; `rins-emu run` (seed 1) reports the result but
+         neither applies nor stores it (counters.json: selfcal rejected_results 1, no parameter save).
   still: scenarios/paper-table2.toml shortened, SEEDS seeds: no run rejected (the false-alarm
-         figure over more seeds: docs/calibration-results.md section 9).
+         figure over more seeds: docs/calibration-results.md section 9); `run` stores the result.
 
 Usage: residual_check_runs.py RINS_EMU SCENARIO_DIR WORKDIR sway|still [--seeds N] [--jobs J]
 """
@@ -69,6 +70,15 @@ def main():
             ok = not rc["rejected"] and rate["available"] and "residual check" not in err
         print(line + ("" if ok else "  FAIL"))
         bad += 0 if ok else 1
+    out = os.path.join(a.work, "run1")
+    subprocess.run([a.emu, "run", "--scenario", sc, "--seed", "1", "--passes", "1", "--quiet", "--out", out],
+                   capture_output=True, text=True, check=True)
+    cnt = json.load(open(os.path.join(out, "counters.json")))
+    saves, rejected = cnt["loop"]["param_saves"], cnt["selfcal"]["rejected_results"]
+    stored_ok = (saves == 0 and rejected == 1) if a.mode == "sway" else (saves == 1 and rejected == 0)
+    stored_ok = stored_ok and cnt["selfcal"]["finished"] and os.path.exists(os.path.join(out, "calibration.json"))
+    print("run seed 1: parameter saves %d, rejected results %d%s" % (saves, rejected, "" if stored_ok else "  FAIL"))
+    bad += 0 if stored_ok else 1
     print("%s: %d seeds, %d failures" % (a.mode, len(res), bad))
     return 1 if bad else 0
 

@@ -213,6 +213,7 @@ TEST(LinkServer, ResultsAndParamsRoundTripExactly) {
   r.h.results.lever_total_mm[2] = {42.5, 0.18};
   r.h.results.epochs = 18000;
   r.h.results.calibrated_start = 1;
+  r.h.results.relinearised_at_path_s = 900.005;
   auto rep = r.request(MsgId::kGetResults);
   EXPECT_EQ(rep.hdr.payload_ver, kResultsVersion);
   Results res;
@@ -222,6 +223,7 @@ TEST(LinkServer, ResultsAndParamsRoundTripExactly) {
   EXPECT_EQ(res.lever_total_mm[2].sigma, 0.18);
   EXPECT_EQ(res.epochs, 18000u);
   EXPECT_EQ(res.calibrated_start, 1u);
+  EXPECT_EQ(res.relinearised_at_path_s, 900.005);
   for (int i = 0; i < kNumParams; ++i) {
     EXPECT_EQ(res.params[i].value, r.h.results.params[i].value);  // bit-exact doubles
     EXPECT_EQ(res.params[i].sigma, r.h.results.params[i].sigma);
@@ -453,7 +455,7 @@ TEST(Messages, PayloadSizesMatchDocsProtocolMd) {
   std::uint8_t buf[kMaxPayload];
   EXPECT_EQ(encode(StatusInfo(), buf, sizeof buf), 55u);
   EXPECT_EQ(encode(Telemetry(), buf, sizeof buf), 331u);
-  EXPECT_EQ(encode(Results(), buf, sizeof buf), 681u);  // v2; the v1 layout is its first 603 bytes
+  EXPECT_EQ(encode(Results(), buf, sizeof buf), 689u);  // v3; v2 and v1 are its first 681 and 603 bytes
   EXPECT_EQ(encode(ParamValues(), buf, sizeof buf), 273u);
   EXPECT_EQ(encode(ImageHeader(), buf, sizeof buf), 48u);
   EXPECT_EQ(encode(Ack(), buf, sizeof buf), 6u);
@@ -464,16 +466,22 @@ TEST(Messages, PayloadSizesMatchDocsProtocolMd) {
   EXPECT_FALSE(decode(buf, 32, 1, &fc));  // version 1 had no body
   EXPECT_FALSE(decode(buf, 31, 2, &fc));
   // too small a buffer: nothing written, 0 returned
-  EXPECT_EQ(encode(Results(), buf, 680), 0u);
+  EXPECT_EQ(encode(Results(), buf, 688), 0u);
   // a truncated or over-long payload never decodes; a v1 board's 603 bytes still do
   Results r;
   const std::size_t n = encode(Results(), buf, sizeof buf);
-  EXPECT_FALSE(decode(buf, n - 1, 2, &r));
-  EXPECT_FALSE(decode(buf, n + 1, 2, &r));
-  EXPECT_TRUE(decode(buf, n, 2, &r));
+  EXPECT_FALSE(decode(buf, n - 1, 3, &r));
+  EXPECT_FALSE(decode(buf, n + 1, 3, &r));
+  EXPECT_TRUE(decode(buf, n, 3, &r));
   EXPECT_TRUE(r.have_filter);
+  EXPECT_EQ(r.relinearised_at_path_s, -1.0);
+  EXPECT_FALSE(decode(buf, n, 2, &r));
   EXPECT_FALSE(decode(buf, n, 1, &r));
+  r.relinearised_at_path_s = 5.0;
+  EXPECT_TRUE(decode(buf, 681, 2, &r));  // a v2 board: no relinearisation field
+  EXPECT_TRUE(r.have_filter);
+  EXPECT_EQ(r.relinearised_at_path_s, -1.0);
   EXPECT_TRUE(decode(buf, 603, 1, &r));
   EXPECT_FALSE(r.have_filter);
-  EXPECT_FALSE(decode(buf, n, 3, &r));
+  EXPECT_FALSE(decode(buf, n, 4, &r));
 }

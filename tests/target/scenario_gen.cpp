@@ -121,6 +121,8 @@ rins::replay::ReplayConfig make_config(double lat, double lon, double h, double 
   c.vel_meas_sigma_mps = std::max(1e-6, kPigaLsb / std::sqrt(12.0));  // as emulator/harness
   c.reference_attitude_tau_s = 300.0;
   c.feedback_sigma_ratio = 0.2;
+  // A boot from nominal parameters relinearises at half its path, as emulator/harness by default.
+  c.relinearise_after_ms = path ? static_cast<std::uint32_t>(500.0 * kPathDuration) : 0u;
   return c;  // prior: nominal (zeros)
 }
 

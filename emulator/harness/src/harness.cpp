@@ -130,6 +130,7 @@ app::SelfCalConfig make_selfcal_config(const Scenario& s, double data_arw, doubl
   c.filter.midpoint_linearisation = o.midpoint_linearisation;
   c.filter.cycles_per_step = o.cycles_per_step;
   c.filter.size_prior_sigma_m = o.size_prior_sigma_mm * units::kMm_m;
+  c.relinearise_after_s = o.relinearise_fraction * s.path_duration_s();
   c.force_reference_attitude = o.reference_attitude == "always";
   c.lat_rad = s.site.lat_deg * units::kDeg_rad;
   c.lon_rad = s.site.lon_deg * units::kDeg_rad;
@@ -475,6 +476,9 @@ void Harness::boot() {
     const double Tc = L.n_per_cycle * L.dt;
     sc.filter.cycles_per_step = std::max(1, static_cast<int>(std::lround(sc_cfg_.filter.cycles_per_step * 0.005 / Tc)));
     sc.encoders = false;
+    // The path of a log runs to its stop (the end of [path] or --duration) or to the end of the data.
+    sc.relinearise_after_s =
+        s_.filter.relinearise_fraction * ((log_stop_s_ > 0.0 ? log_stop_s_ : log_end_s_) - s_.path_start_s());
     app::ProcessorConfig pc = app::processor_config(fw_cfg_);
     pc.rotation_path = true;  // the data after fine alignment are the path; their end closes it
     pc.output_decimation = static_cast<std::uint32_t>(std::max(1.0, std::round(1.0 / (opt_.rate_hz * Tc))));

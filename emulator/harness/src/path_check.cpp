@@ -148,8 +148,13 @@ PathCheckResult path_check(const Scenario& s, const PathCheckOptions& o) {
   Vec3 w_prev = Vec3::Zero();
   bool have_w = false;
   const calib::MeasVec z0 = calib::MeasVec::Zero();
+  double relin_at_s = -1.0;
   for (long k = 1; k <= n; ++k) {
     const double t1 = t0 + static_cast<double>(k) * T;
+    if (o.one_boot && relin_at_s < 0.0 && sc.relinearise_after_s > 0.0 && t1 - t0 >= sc.relinearise_after_s) {
+      f->request_relinearisation();  // as app::SelfCalibration in a boot from nominal parameters
+      relin_at_s = t1 - t0;
+    }
     const Mat3 G = Ctn.transpose() * tm.C_b_n(t1);
     const Vec3 d = nav::rotvec_from_dcm(G_prev.transpose() * G);
     const Mat3 G_mid = G_prev * nav::dcm_from_rotvec(0.5 * d);
@@ -182,6 +187,7 @@ PathCheckResult path_check(const Scenario& s, const PathCheckOptions& o) {
   r.model = s.filter.model;
   r.at = o.at;
   r.path_s = static_cast<double>(n) * T;
+  r.relinearised_at_path_s = relin_at_s;
   r.epochs = f->diagnostics().epochs;
   r.entries = observability_entries(*f);
   r.poorly_observable = poorly_observable_names(r.entries);
@@ -195,6 +201,7 @@ nlohmann::json path_check_json(const PathCheckResult& r) {
   j["scenario"] = r.scenario;
   j["model"] = r.model;
   j["linearised_at"] = r.at;
+  j["relinearised_at_path_s"] = r.relinearised_at_path_s >= 0.0 ? nlohmann::json(r.relinearised_at_path_s) : nlohmann::json();
   j["path_s"] = r.path_s;
   j["epochs"] = r.epochs;
   j["poor_ratio"] = kPoorObservabilityRatio;

@@ -36,6 +36,8 @@ RunResult selfcal_result(const app::SelfCalibration& sc, const app::CycleProcess
   r.encoder_fallbacks = sc.gimbal().fallbacks();
   r.calibrated_start = sc.calibrated_start();
   r.reference_attitude = sc.reference_attitude();
+  r.relinearised_at_path_s = sc.relinearised_at_path_s();
+  r.relinearisation_skipped = sc.relinearisation_skipped();
   return r;
 }
 
@@ -174,7 +176,7 @@ nlohmann::json calibration_json(const RunResult& r) {
                                                        {"unit", "mm"}};
   j["derived"] = ls;
   j["warnings"] = nlohmann::json::array();
-  if (r.passes == 1 && !r.calibrated_start) j["warnings"].push_back(kNominalStartWarning);
+  if (r.passes == 1 && !r.calibrated_start && r.relinearised_at_path_s < 0.0) j["warnings"].push_back(kNominalStartWarning);
   if (!r.poorly_observable.empty()) j["warnings"].push_back(poorly_observable_warning(r.poorly_observable));
   if (r.residual.rejected) j["warnings"].push_back(residual_warning(r.residual));
   j["poorly_observable"] = r.poorly_observable;
@@ -197,6 +199,9 @@ nlohmann::json calibration_json(const RunResult& r) {
                  {"start", r.calibrated_start ? "calibrated" : "nominal"},
                  {"start_set", r.start_set},
                  {"reference_attitude_from_pass", r.reference_attitude_from_pass},
+                 {"relinearised_at_path_s",
+                  r.relinearised_at_path_s >= 0.0 ? nlohmann::json(r.relinearised_at_path_s) : nlohmann::json()},
+                 {"relinearisation_skipped", r.relinearisation_skipped},
                  {"input", r.input},
                  {"seed", r.seed},
                  {"scenario", r.scenario},
@@ -216,7 +221,8 @@ nlohmann::json calibration_json(const RunResult& r) {
                    {"lever_split_unobservable", o.lever_split_unobservable},
                    {"midpoint_linearisation", o.midpoint_linearisation},
                    {"cycles_per_step", o.cycles_per_step},
-                   {"size_prior_sigma_mm", o.size_prior_sigma_mm}}}};
+                   {"size_prior_sigma_mm", o.size_prior_sigma_mm},
+                   {"relinearise_fraction", o.relinearise_fraction}}}};
   return j;
 }
 

@@ -109,6 +109,8 @@ struct FilterOptions {
   bool midpoint_linearisation = false;     // F/H between the applied and the best estimates
   int cycles_per_step = 20;                // navigation cycles per Kalman epoch (1..200)
   double size_prior_sigma_mm = 50.0;       // paper-size: 1-sigma of the six size-effect parameters
+  // A boot from nominal parameters relinearises the filter at this fraction of its path (0: never).
+  double relinearise_fraction = 0.5;
 };
 
 // [imu]: where each accelerometer sits (docs/emulator.md "[imu]").

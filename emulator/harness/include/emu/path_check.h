@@ -53,11 +53,15 @@ struct PathCheckOptions {
   std::string at = "truth";
   int directions = 5;   // weakest directions reported
   int components = 3;   // named components per direction
+  // The path as one boot from nominal parameters runs it: the filter relinearised at [filter]
+  // relinearise_fraction of the path (its covariance restarts there; docs/calibration-model.md 8).
+  bool one_boot = false;
 };
 
 struct PathCheckResult {
   std::string scenario, model, at;
   double path_s = 0.0;
+  double relinearised_at_path_s = -1.0;  // one_boot: where the covariance restarted; < 0: none
   unsigned epochs = 0;
   std::vector<ObservabilityEntry> entries;
   std::vector<WeakDirection> weakest;  // weakest first

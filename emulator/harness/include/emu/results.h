@@ -77,6 +77,8 @@ struct RunResult {
   std::string start_set = "nominal";  // the first boot's set: "nominal" | "stored" (parameter store) | "prior"
   bool reference_attitude = false;
   int reference_attitude_from_pass = 0;  // first boot (1-based) with F/H at the reference attitude
+  double relinearised_at_path_s = -1.0;  // the last boot's relinearisation (s into its path); < 0: none
+  bool relinearisation_skipped = false;  // the last boot's was due, the residual check rejected the data
   std::string input;              // "frames" | "recording" | "imu-csv"
   std::uint64_t seed = 0;
   FilterOptions filter;           // the [filter] options the run used (echoed)
