@@ -53,7 +53,8 @@ bool imu_params_nominal(const ImuParams& p);
 constexpr const char kNominalStartWarning[] =
     "self-calibration from nominal (uncalibrated) parameters without relinearisation: the linearisation "
     "about the uncalibrated start leaves some estimates several sigma off; calibrate again from the stored "
-    "set (a second pass or boot) before using these sigmas";
+    "set (a second pass or boot), or relinearise this one ([filter] relinearise_fraction = 0.5), before "
+    "using these sigmas";
 
 // Accepted range of each parameter for a set written from outside (the link's PARAM_WRITE), in its
 // reporting unit, both ends included (docs/interfaces.md section 3): physical bounds of the sensors

@@ -34,9 +34,10 @@ if(TARGET rins-emu)
            COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/far_prior_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_far_prior_converges PROPERTIES LABELS slow TIMEOUT 300)
   # One boot from nominal parameters, relinearised at half the path (docs/calibration-model.md
-  # section 8): consistent over seeds 1-10; without it the nominal-start warning. ~40 s.
+  # section 8, scenarios/paper-table2-one-boot.toml): consistent over seeds 1-10; without it (the
+  # default) the nominal-start warning. ~40 s.
   add_test(NAME calib_one_boot_from_nominal
-           COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/one_boot_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
+           COMMAND sh -c "d=$(mktemp -d) && python3 ${CMAKE_CURRENT_SOURCE_DIR}/one_boot_check.py $<TARGET_FILE:rins-emu> ${PROJECT_SOURCE_DIR}/scenarios/paper-table2-one-boot.toml ${PROJECT_SOURCE_DIR}/scenarios/paper-table2.toml $d; rc=$?; rm -rf $d; exit $rc")
   set_tests_properties(calib_one_boot_from_nominal PROPERTIES LABELS slow TIMEOUT 600)
   # The residual check (docs/calibration-model.md section 12) end to end on a shortened Table 2 path,
   # one boot: the swaying base rejected in every one of 3 seeds (assumption, period, stderr line); the

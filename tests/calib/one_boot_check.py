@@ -2,19 +2,23 @@
 """One boot from nominal parameters (a new board, one rotation path): the firmware relinearises its
 filter at half the path (docs/calibration-model.md section 8) and the result is consistent.
 
-A. Table 2 (zero prior against 600 ppm, 10 arcmin, 800 ug, Kw 3), `rins-emu calibrate --passes 1`,
+A. Table 2 with `[filter] relinearise_fraction = 0.5` (scenarios/paper-table2-one-boot.toml; zero
+   prior against 600 ppm, 10 arcmin, 800 ug, Kw 3), `rins-emu calibrate --passes 1`,
    seeds 1-10: every parameter and lever sum RMS(err/sigma) in [0.3, 1.6] (10 runs of a consistent
    filter: about [0.57, 1.43] at 95 %; measured 0.36-1.39: gyro.bias.z, accel.scale.y and Kw.y are
    conservative here, 0.52-0.90 over 30 seeds), no single |err/sigma| beyond 4 (measured 2.76); calibration.json: start "nominal", relinearised_at_path_s 900 (half of 1800 s), no
-   nominal-start warning. Without the relinearisation (`[filter] relinearise_fraction = 0`) the
-   same seeds reach RMS(err/sigma) 5-6 (docs/calibration-results.md section 4).
-B. `[filter] relinearise_fraction = 0`, seed 1: relinearised_at_path_s null and the nominal-start
-   warning in calibration.json (what a user is told when the estimates are not to be trusted).
-C. Two boots (`--passes 2`): the second boot starts from the stored set and does not relinearise.
+   nominal-start warning. Without the relinearisation (scenarios/paper-table2.toml, the default
+   relinearise_fraction 0) the same seeds reach RMS(err/sigma) 5-6 (docs/calibration-results.md
+   section 4).
+B. The default (scenarios/paper-table2.toml), seed 1: relinearised_at_path_s null and the
+   nominal-start warning in calibration.json (what a user is told when the estimates are not to be
+   trusted).
+C. Two boots (`--passes 2`) of A's scenario: the second starts from the stored set and does not
+   relinearise.
 D. `rins-emu path-check --one-boot` predicts A's sigmas: within 5 % of the mean reported sigma of
    seeds 1-10 for every parameter and lever sum (measured within 0.02 %), relinearised at 900 s; the
    full-path prediction (two boots) is smaller for every one (gyro scale factors ~3x).
-Usage: one_boot_check.py RINS_EMU PAPER_TABLE2_SCENARIO WORKDIR"""
+Usage: one_boot_check.py RINS_EMU ONE_BOOT_SCENARIO PAPER_TABLE2_SCENARIO WORKDIR"""
 import json
 import math
 import os
@@ -35,7 +39,7 @@ def calibrate(emu, scen, out, seed, passes):
 
 
 def main():
-    emu, scen, work = sys.argv[1:4]
+    emu, scen, default_scen, work = sys.argv[1:5]
     fail = []
     with ThreadPoolExecutor(max_workers=2) as ex:
         outs = list(ex.map(lambda s: calibrate(emu, scen, os.path.join(work, f"s{s}"), s, 1), SEEDS))
@@ -61,13 +65,12 @@ def main():
     if worst[0] > 4.0:
         fail.append(f"A: {worst[1]} |e/s| {worst[0]:.2f} > 4")
 
-    off = os.path.join(work, "no-relinearise.toml")
-    open(off, "w").write(open(scen).read() + "\n[filter]\nrelinearise_fraction = 0\n")
-    cal = json.load(open(os.path.join(calibrate(emu, off, os.path.join(work, "off"), 1, 1), "calibration.json")))
+    cal = json.load(open(os.path.join(calibrate(emu, default_scen, os.path.join(work, "off"), 1, 1),
+                                      "calibration.json")))
     if cal["filter"]["relinearised_at_path_s"] is not None or not any("nominal" in w for w in cal["warnings"]):
-        fail.append(f"B: relinearise_fraction = 0: relinearised_at_path_s {cal['filter']['relinearised_at_path_s']}, "
+        fail.append(f"B: the default: relinearised_at_path_s {cal['filter']['relinearised_at_path_s']}, "
                     f"warnings {cal['warnings']}")
-    print(f"B: relinearise_fraction = 0: relinearised_at_path_s {cal['filter']['relinearised_at_path_s']}, "
+    print(f"B: the default, relinearise_fraction 0: relinearised_at_path_s {cal['filter']['relinearised_at_path_s']}, "
           f"{len(cal['warnings'])} warning(s)")
 
     cal = json.load(open(os.path.join(calibrate(emu, scen, os.path.join(work, "two"), 1, 2), "calibration.json")))

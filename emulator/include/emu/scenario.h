@@ -109,8 +109,9 @@ struct FilterOptions {
   bool midpoint_linearisation = false;     // F/H between the applied and the best estimates
   int cycles_per_step = 20;                // navigation cycles per Kalman epoch (1..200)
   double size_prior_sigma_mm = 50.0;       // paper-size: 1-sigma of the six size-effect parameters
-  // A boot from nominal parameters relinearises the filter at this fraction of its path (0: never).
-  double relinearise_fraction = 0.5;
+  // A boot from nominal parameters relinearises the filter at this fraction of its path (0: never;
+  // 0.5 for a board that gets one path, docs/calibration-model.md section 8).
+  double relinearise_fraction = 0.0;
 };
 
 // [imu]: where each accelerometer sits (docs/emulator.md "[imu]").
