@@ -14,9 +14,10 @@
 // all-zero set: stored parameters of an earlier calibration) evaluates F and H at the reference
 // attitude (calib::ReferenceAttitude: encoders carried by the low-passed base attitude); a pass from
 // nominal parameters uses the strapdown attitude, whose real mrad errors F/H must follow at once
-// (docs/calibration-model.md section 5), and relinearises once, relinearise_after_s into the path
-// (the filter restarts from its prior around the estimates so far; section 8). The Kw term of the compensation uses the compensated gyro rate
-// (app::Compensation), so F keeps the Kw x gyro-error coupling (kw_rate_independent = false).
+// (docs/calibration-model.md section 5) and, with relinearise_after_s > 0, relinearises once that
+// long into the path (the filter restarts from its prior around the estimates so far; section 8).
+// The Kw term of the compensation uses the compensated gyro rate (app::Compensation), so F keeps
+// the Kw x gyro-error coupling (kw_rate_independent = false).
 //
 // Firmware code: C++14, no heap, no exceptions; the object is ~47 kB (the filter): static or member.
 #pragma once

@@ -341,7 +341,8 @@ TEST(CalibFilter, RelinearisationRestartsFromThePriorAroundTheEstimates) {
   // 90 s of noise-free data after it: every estimate within 3 sigma of the truth, and the data
   // determine gyro.bias.x again (sigma below half the prior; y and z need more than this path).
   for (int i = 0; i < kNumImuParams; ++i) {
-    const double truth = i == kBaz ? 300e-6 * 9.80665 : (i == imu_param_index("gyro.bias.z") ? 0.05 * units::kDph_radps : 0.0);
+    const double truth =
+        i == kBaz ? 300e-6 * 9.80665 : (i == imu_param_index("gyro.bias.z") ? 0.05 * units::kDph_radps : 0.0);
     EXPECT_LT(std::fabs(imu_param_si(f->estimate_total(), i) - truth), 3.0 * f->param_sigma(i)) << i;
   }
   EXPECT_LT(f->param_sigma(0), 0.5 * imu_param_si(cfg.prior_sigma, 0));

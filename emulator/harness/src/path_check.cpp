@@ -201,7 +201,8 @@ nlohmann::json path_check_json(const PathCheckResult& r) {
   j["scenario"] = r.scenario;
   j["model"] = r.model;
   j["linearised_at"] = r.at;
-  j["relinearised_at_path_s"] = r.relinearised_at_path_s >= 0.0 ? nlohmann::json(r.relinearised_at_path_s) : nlohmann::json();
+  j["relinearised_at_path_s"] =
+      r.relinearised_at_path_s >= 0.0 ? nlohmann::json(r.relinearised_at_path_s) : nlohmann::json();
   j["path_s"] = r.path_s;
   j["epochs"] = r.epochs;
   j["poor_ratio"] = kPoorObservabilityRatio;
