@@ -80,8 +80,7 @@ void run(const CalibrateArgs& a) {
                 r.model.c_str(), r.passes, r.passes == 1 ? "" : "s", r.duration_s, r.path_s, r.diag.epochs,
                 r.diag.gated, r.diag.recoveries, a.out.c_str(), r.has_truth ? ",truth.json" : "",
                 a.flash.empty() ? "" : (" and " + a.flash).c_str(), wall);
-  if (r.passes == 1 && !r.calibrated_start && r.relinearised_at_path_s < 0.0)
-    std::fprintf(stderr, "calibrate: warning: %s\n", kNominalStartWarning);
+  if (nominal_start_untrusted(r)) std::fprintf(stderr, "calibrate: warning: %s\n", kNominalStartWarning);
   if (!r.poorly_observable.empty())
     std::fprintf(stderr, "calibrate: warning: %s\n", poorly_observable_warning(r.poorly_observable).c_str());
   if (r.residual.rejected) std::fprintf(stderr, "calibrate: warning: %s\n", residual_warning(r.residual).c_str());

@@ -390,8 +390,7 @@ void run(const RunArgs& a) {
     if (!a.quiet)
       std::printf("%s: wrote calibration.json%s, convergence.csv (boot %d, %u epochs, %u gated)\n", a.out.c_str(),
                   r.has_truth ? ", truth.json" : "", r.passes, r.diag.epochs, r.diag.gated);
-    if (r.passes == 1 && !r.calibrated_start && r.relinearised_at_path_s < 0.0)
-      std::fprintf(stderr, "rins-emu run: warning: %s\n", kNominalStartWarning);
+    if (nominal_start_untrusted(r)) std::fprintf(stderr, "rins-emu run: warning: %s\n", kNominalStartWarning);
     if (!r.poorly_observable.empty())
       std::fprintf(stderr, "rins-emu run: warning: %s\n", poorly_observable_warning(r.poorly_observable).c_str());
     if (r.residual.rejected) std::fprintf(stderr, "rins-emu run: warning: %s\n", residual_warning(r.residual).c_str());

@@ -202,7 +202,6 @@ class CalibrationFilter {
   // correlations) around the new estimates; feedback gating starts again. What the data before it
   // said is given up: it was linearised about a start too far from the truth.
   void request_relinearisation() { relin_pending_ = true; }
-  bool relinearisation_pending() const { return relin_pending_; }
   const CalibDiagnostics& diagnostics() const { return diag_; }
   const CalibConfig& config() const { return cfg_; }
 

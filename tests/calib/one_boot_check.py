@@ -6,8 +6,9 @@ A. Table 2 with `[filter] relinearise_fraction = 0.5` (scenarios/paper-table2-on
    prior against 600 ppm, 10 arcmin, 800 ug, Kw 3), `rins-emu calibrate --passes 1`,
    seeds 1-10: every parameter and lever sum RMS(err/sigma) in [0.3, 1.6] (10 runs of a consistent
    filter: about [0.57, 1.43] at 95 %; measured 0.36-1.39: gyro.bias.z, accel.scale.y and Kw.y are
-   conservative here, 0.52-0.90 over 30 seeds), no single |err/sigma| beyond 4 (measured 2.76); calibration.json: start "nominal", relinearised_at_path_s 900 (half of 1800 s), no
-   nominal-start warning. Without the relinearisation (scenarios/paper-table2.toml, the default
+   conservative here, 0.52-0.90 over 30 seeds), no single |err/sigma| beyond 4 (measured 2.76);
+   calibration.json: start "nominal", relinearised_at_path_s 900 (half of 1800 s), no nominal-start
+   warning. Without the relinearisation (scenarios/paper-table2.toml, the default
    relinearise_fraction 0) the same seeds reach RMS(err/sigma) 5-6 (docs/calibration-results.md
    section 4).
 B. The default (scenarios/paper-table2.toml), seed 1: relinearised_at_path_s null and the
@@ -44,9 +45,13 @@ def main():
     with ThreadPoolExecutor(max_workers=2) as ex:
         outs = list(ex.map(lambda s: calibrate(emu, scen, os.path.join(work, f"s{s}"), s, 1), SEEDS))
     zs = []
+    sig = {}  # reported sigmas per parameter and lever sum, for D
     for out in outs:
         z, filt = normalized_errors(out)
         cal = json.load(open(os.path.join(out, "calibration.json")))
+        for block in ("parameters", "derived"):
+            for k, v in cal[block].items():
+                sig.setdefault(k, []).append(v["sigma"])
         at = filt["relinearised_at_path_s"]
         if filt["start"] != "nominal" or at is None or abs(at - 900.0) > 0.01:
             fail.append(f"A: {out}: start {filt['start']}, relinearised_at_path_s {filt['relinearised_at_path_s']}"
@@ -89,12 +94,6 @@ def main():
         fail.append(f"D: relinearised_at_path_s {pc['one']['relinearised_at_path_s']} / "
                     f"{pc['full']['relinearised_at_path_s']} (expected 900 / null)")
     worst_dev = (0.0, "")
-    sig = {}
-    for out in outs:
-        c = json.load(open(os.path.join(out, "calibration.json")))
-        for block in ("parameters", "derived"):
-            for k, v in c[block].items():
-                sig.setdefault(k, []).append(v["sigma"])
     for block in ("parameters", "derived"):
         for k, e in pc["one"][block].items():
             if k.startswith("lever.outer") or k.startswith("lever.inner") or not e["estimated"] or k not in sig:

@@ -176,8 +176,7 @@ nlohmann::json calibration_json(const RunResult& r) {
                                                        {"unit", "mm"}};
   j["derived"] = ls;
   j["warnings"] = nlohmann::json::array();
-  if (r.passes == 1 && !r.calibrated_start && r.relinearised_at_path_s < 0.0)
-    j["warnings"].push_back(kNominalStartWarning);
+  if (nominal_start_untrusted(r)) j["warnings"].push_back(kNominalStartWarning);
   if (!r.poorly_observable.empty()) j["warnings"].push_back(poorly_observable_warning(r.poorly_observable));
   if (r.residual.rejected) j["warnings"].push_back(residual_warning(r.residual));
   j["poorly_observable"] = r.poorly_observable;

@@ -98,6 +98,11 @@ nlohmann::json calibration_json(const RunResult& r);
 // reject an assumption ("" when they do not).
 nlohmann::json residual_check_json(const calib::ResidualSummary& s);
 std::string residual_warning(const calib::ResidualSummary& s);
+// The result carries kNominalStartWarning: one boot that began from nominal parameters and was not
+// relinearised (calibration.json warnings, the stderr line of calibrate and run).
+inline bool nominal_start_untrusted(const RunResult& r) {
+  return r.passes == 1 && !r.calibrated_start && r.relinearised_at_path_s < 0.0;
+}
 nlohmann::json truth_json(const RunResult& r);
 std::string convergence_csv(const RunResult& r);
 // Writes text to path through a temporary file renamed into place (no partial file is left);
