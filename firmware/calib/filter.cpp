@@ -10,8 +10,8 @@ namespace rins {
 namespace calib {
 
 CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_bi_radps,
-                                 double accel_bi_mps2, const FlickerBound& gyro_bound,
-                                 const FlickerBound& accel_bound) {
+                                 double accel_bi_mps2, const FlickerModel& gyro_flicker,
+                                 const FlickerModel& accel_flicker) {
   using namespace units;
   CalibConfig c;
   ImuParams& s = c.prior_sigma;
@@ -28,14 +28,13 @@ CalibConfig default_calib_config(double gyro_arw, double accel_vrw, double gyro_
   s.lever_inner_m.setConstant(30.0 * kMm_m);
   s.accel_lag_s = 1.0 * kMs_s;
   // Bias instability (flicker) in a Markov filter (docs/calibration-model.md section 5): its fast
-  // part as extra white noise, its slow part as a bias random walk, an upper bound of the flicker's
-  // Allan variance (FlickerBound).
+  // part as extra white noise, its slow part as a bias random walk (FlickerModel).
   const double fg = 0.664 * gyro_bi_radps, fa = 0.664 * accel_bi_mps2;
-  c.gyro_arw_rad_per_sqrt_s = std::sqrt(gyro_arw * gyro_arw + flicker_white_var_s(gyro_bound) * fg * fg);
+  c.gyro_arw_rad_per_sqrt_s = std::sqrt(gyro_arw * gyro_arw + flicker_white_var_s(gyro_flicker) * fg * fg);
   c.accel_vrw_mps_per_sqrt_s =
-      std::sqrt(accel_vrw * accel_vrw + flicker_white_var_s(accel_bound) * fa * fa);
-  c.gyro_bias_rw_radps_per_sqrt_s = fg * std::sqrt(flicker_rw_rate_per_s(gyro_bound));
-  c.accel_bias_rw_mps2_per_sqrt_s = fa * std::sqrt(flicker_rw_rate_per_s(accel_bound));
+      std::sqrt(accel_vrw * accel_vrw + flicker_white_var_s(accel_flicker) * fa * fa);
+  c.gyro_bias_rw_radps_per_sqrt_s = fg * std::sqrt(flicker_rw_rate_per_s(gyro_flicker));
+  c.accel_bias_rw_mps2_per_sqrt_s = fa * std::sqrt(flicker_rw_rate_per_s(accel_flicker));
   c.pos_meas_sigma_m = 1e-5;
   return c;
 }

@@ -109,31 +109,32 @@ struct CalibConfig {
 
 // Bias-instability model of one sensor type: the flicker bias (IEEE-952 coefficient B, Allan
 // deviation floor f = 0.664 B from seconds to ~1000 s) as white noise N^2 (added to ARW^2 / VRW^2)
-// plus a bias random walk q, with the model's Allan variance N^2 / tau + q tau / 3 an upper bound
-// of the floor: >= factor * f^2 at every tau, equal at tangent_s (N^2 = factor tangent_s f^2 / 2,
-// q = 3 factor f^2 / (2 tangent_s)). A flat floor cannot be matched everywhere by white + random
-// walk; the bound overstates it on either side of tangent_s (docs/calibration-model.md section 5).
-struct FlickerBound {
-  double tangent_s;  // s, where the model touches factor * f^2
-  double factor;     // >= 1: the model's Allan variance / the floor's, at tangent_s
+// plus a bias random walk q. Each term alone reaches the floor at its own averaging time:
+// N^2 / white_crossing_s = f^2 and q rw_crossing_s / 3 = f^2. Their sum N^2 / tau + q tau / 3 is
+// smallest at sqrt(white_crossing_s rw_crossing_s), 2 sqrt(white_crossing_s / rw_crossing_s) f^2
+// there; a flat floor cannot be matched everywhere by white + random walk
+// (docs/calibration-model.md section 5).
+struct FlickerModel {
+  double white_crossing_s;  // s: N^2 / tau = f^2 at this tau
+  double rw_crossing_s;     // s: q tau / 3 = f^2 at this tau
 };
-// Both: the tightest bound, touching the floor at 100 s (about one stage of the path); why:
-// docs/calibration-model.md section 5.
-constexpr FlickerBound kGyroFlickerBound = {100.0, 1.0};
-constexpr FlickerBound kAccelFlickerBound = {100.0, 1.0};
-// White-noise N^2 and random-walk q (per s) of a bound, in units of f^2.
-inline double flicker_white_var_s(const FlickerBound& b) { return 0.5 * b.factor * b.tangent_s; }
-inline double flicker_rw_rate_per_s(const FlickerBound& b) { return 1.5 * b.factor / b.tangent_s; }
+// Both sensor types: white part crossing the floor at 50 s, random walk at 400 s; chosen by Monte
+// Carlo (docs/calibration-model.md section 5).
+constexpr FlickerModel kGyroFlickerModel = {50.0, 400.0};
+constexpr FlickerModel kAccelFlickerModel = {50.0, 400.0};
+// White-noise N^2 and random-walk q (per s) of a model, in units of f^2.
+inline double flicker_white_var_s(const FlickerModel& m) { return m.white_crossing_s; }
+inline double flicker_rw_rate_per_s(const FlickerModel& m) { return 3.0 / m.rw_crossing_s; }
 
 // Defaults: priors wide enough for an IMU with no calibration at all (1000 ppm scale, 20 arcmin
 // misalignment, 0.1 deg/h, 2000 ug, Kw 5 (m/s^2)/(rad/s), lever arms 30 mm, lag 1 ms); noise from
-// the paper-grade sensor specs, bias instabilities (B, IEEE-952 coefficient, SI) as FlickerBound
+// the paper-grade sensor specs, bias instabilities (B, IEEE-952 coefficient, SI) as FlickerModel
 // models. Position rows only (use_velocity_measurement), F/H at the applied estimates.
 CalibConfig default_calib_config(double gyro_arw_rad_per_sqrt_s, double accel_vrw_mps_per_sqrt_s,
                                  double gyro_bias_instability_radps,
                                  double accel_bias_instability_mps2,
-                                 const FlickerBound& gyro_bound = kGyroFlickerBound,
-                                 const FlickerBound& accel_bound = kAccelFlickerBound);
+                                 const FlickerModel& gyro_flicker = kGyroFlickerModel,
+                                 const FlickerModel& accel_flicker = kAccelFlickerModel);
 
 struct NavFeedback {
   Vec3 phi_rad = Vec3::Zero();   // subtract from the attitude: q := exp(phi) q

@@ -6,8 +6,8 @@ A. Consistency from a stored set. The Table 2 scenario with a [prior] = truth + 
    repeatability offsets (10 ppm scale, 5 arcsec, 0.01 deg/h, 20 ug, Kw 0.01, ...: what the board
    has stored from an earlier calibration), seeds 1-10, one pass each: every parameter's RMS(e/s)
    <= 1.6 (a single pass from nominal parameters reaches 5.2: the git history of docs/calibration-results.md),
-   the mean of the 28 RMS(e/s) in [0.7, 1.2] (measured 0.89; 30 seeds: all 28 in 0.70-1.20), every
-   single |e/s| < 4 (measured 2.4); the lever-arm sums likewise; calibration.json says start
+   the mean of the 28 RMS(e/s) in [0.7, 1.2] (measured 0.98), every single |e/s| < 4 (measured
+   2.63); the lever-arm sums likewise; calibration.json says start
    "calibrated", reference_attitude_from_pass 1; the parameter store was written.
 B. The procedure on a new board: run 1 from nominal parameters and an empty flash image stores its
    set; run 2 (other noise seed) boots with it ("stored parameters loaded"), starts "calibrated",
@@ -16,7 +16,7 @@ C. Faults on the board during the path (A's seed 1 again with --inject: dropped 
    and torn frames, a repeated frame, invalid FOG samples, encoders stale for 0.2 s in a rotation):
    each is counted where it is handled (reader, front end, the plug-in's encoder fallbacks), the
    calibration completes and is stored, and no estimate moves by more than 0.3 sigma from the
-   clean run (measured 0.07). A malformed --inject exits 2.
+   clean run (measured 0.08). A malformed --inject exits 2.
 Usage: selfcal_check.py RINS_EMU PAPER_TABLE2_SCENARIO WORKDIR"""
 import json
 import math

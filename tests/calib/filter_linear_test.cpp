@@ -226,19 +226,20 @@ TEST(CalibFilter, RunOfGatedEpochsIsTreatedAsDivergence) {
   EXPECT_LT(std::fabs(x(kDvE)), 1e-4);       // the jump was absorbed
 }
 
-// The bias-instability model (FlickerBound): white noise + random walk whose Allan variance
-// N^2 / tau + q tau / 3 bounds the flicker floor (0.664 B)^2 from above at every tau, touching
-// factor * floor at tangent_s; with B = 0 the noise is the sensor's own ARW / VRW.
-TEST(CalibFilter, BiasInstabilityModelBoundsTheFlickerAllanFloor) {
+// The bias-instability model (FlickerModel): white noise + random walk, each term alone on the
+// flicker floor (0.664 B)^2 at its own averaging time; their Allan variance N^2 / tau + q tau / 3 is
+// smallest at sqrt(white_crossing_s rw_crossing_s) with 2 sqrt(white_crossing_s / rw_crossing_s)
+// of the floor; with B = 0 the noise is the sensor's own ARW / VRW.
+TEST(CalibFilter, BiasInstabilityModelMeetsTheFlickerAllanFloorAtItsCrossings) {
   const double arw = 2.9e-8, vrw = 1.96e-5, bg = 1.5e-9, ba = 5e-6;  // SI
   const CalibConfig c0 = default_calib_config(arw, vrw, 0.0, 0.0);
   EXPECT_DOUBLE_EQ(c0.gyro_arw_rad_per_sqrt_s, arw);
   EXPECT_DOUBLE_EQ(c0.accel_vrw_mps_per_sqrt_s, vrw);
   EXPECT_EQ(c0.gyro_bias_rw_radps_per_sqrt_s, 0.0);
   EXPECT_EQ(c0.accel_bias_rw_mps2_per_sqrt_s, 0.0);
-  const FlickerBound bounds[] = {kGyroFlickerBound, kAccelFlickerBound, {20.0, 1.0}, {400.0, 3.0}};
-  for (const FlickerBound& b : bounds) {
-    const CalibConfig c = default_calib_config(arw, vrw, bg, ba, b, b);
+  const FlickerModel models[] = {kGyroFlickerModel, kAccelFlickerModel, {20.0, 80.0}, {100.0, 100.0}};
+  for (const FlickerModel& m : models) {
+    const CalibConfig c = default_calib_config(arw, vrw, bg, ba, m, m);
     struct Axis {
       double white2, base2, rw, floor2;
     } axes[2] = {{c.gyro_arw_rad_per_sqrt_s * c.gyro_arw_rad_per_sqrt_s, arw * arw,
@@ -246,15 +247,22 @@ TEST(CalibFilter, BiasInstabilityModelBoundsTheFlickerAllanFloor) {
                  {c.accel_vrw_mps_per_sqrt_s * c.accel_vrw_mps_per_sqrt_s, vrw * vrw,
                   c.accel_bias_rw_mps2_per_sqrt_s, std::pow(0.664 * ba, 2)}};
     for (const Axis& a : axes) {
-      auto allan2 = [&](double tau_s) { return (a.white2 - a.base2) / tau_s + a.rw * a.rw * tau_s / 3.0; };
-      EXPECT_NEAR(allan2(b.tangent_s) / a.floor2, b.factor, 1e-9 * b.factor);
-      double min_ratio = 1e300;
-      for (double tau_s = 0.1; tau_s < 1e5; tau_s *= 1.01) min_ratio = std::min(min_ratio, allan2(tau_s) / a.floor2);
-      EXPECT_GE(min_ratio, b.factor * (1.0 - 1e-9));
-      EXPECT_LE(min_ratio, b.factor * (1.0 + 1e-4));  // the grid comes within 0.5 % of tangent_s
-      // overstated elsewhere: a decade either side by (10 + 1/10) / 2
-      EXPECT_NEAR(allan2(10.0 * b.tangent_s) / a.floor2, 5.05 * b.factor, 1e-9 * b.factor);
-      EXPECT_NEAR(allan2(0.1 * b.tangent_s) / a.floor2, 5.05 * b.factor, 1e-9 * b.factor);
+      auto white2 = [&](double tau_s) { return (a.white2 - a.base2) / tau_s; };
+      auto rw2 = [&](double tau_s) { return a.rw * a.rw * tau_s / 3.0; };
+      EXPECT_NEAR(white2(m.white_crossing_s) / a.floor2, 1.0, 1e-9);
+      EXPECT_NEAR(rw2(m.rw_crossing_s) / a.floor2, 1.0, 1e-9);
+      double min_ratio = 1e300, tau_min_s = 0.0;
+      for (double tau_s = 0.1; tau_s < 1e5; tau_s *= 1.001) {
+        const double r = (white2(tau_s) + rw2(tau_s)) / a.floor2;
+        if (r < min_ratio) {
+          min_ratio = r;
+          tau_min_s = tau_s;
+        }
+      }
+      const double expect_min = 2.0 * std::sqrt(m.white_crossing_s / m.rw_crossing_s);
+      EXPECT_NEAR(min_ratio, expect_min, 1e-6 * expect_min);
+      EXPECT_NEAR(tau_min_s, std::sqrt(m.white_crossing_s * m.rw_crossing_s),
+                  2e-3 * tau_min_s);  // the grid's step
     }
   }
 }

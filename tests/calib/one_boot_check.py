@@ -5,8 +5,8 @@ filter at half the path (docs/calibration-model.md section 8) and the result is 
 A. Table 2 with `[filter] relinearise_fraction = 0.5` (scenarios/paper-table2-one-boot.toml; zero
    prior against 600 ppm, 10 arcmin, 800 ug, Kw 3), `rins-emu calibrate --passes 1`,
    seeds 1-10: every parameter and lever sum RMS(err/sigma) in [0.3, 1.6] (10 runs of a consistent
-   filter: about [0.57, 1.43] at 95 %; measured 0.36-1.39: gyro.bias.z, accel.scale.y and Kw.y are
-   conservative here, 0.52-0.90 over 30 seeds), no single |err/sigma| beyond 4 (measured 2.76);
+   filter: about [0.57, 1.43] at 95 %; measured 0.37-1.45: Kw.y is conservative here, 0.52 over
+   30 seeds), no single |err/sigma| beyond 4 (measured 2.95);
    calibration.json: start "nominal", relinearised_at_path_s 900 (half of 1800 s), no nominal-start
    warning. Without the relinearisation (scenarios/paper-table2.toml, the default
    relinearise_fraction 0) the same seeds reach RMS(err/sigma) 5-6 (docs/calibration-results.md

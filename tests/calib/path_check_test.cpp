@@ -73,8 +73,9 @@ TEST(PathCheck, InnerOnlyPathNamesTheUnobservableParameters) {
 }
 
 // scenarios/path-15min.toml (docs/calibration-model.md section 11): at most 900 s of path, nothing
-// poorly observable, every predicted sigma within the 1.9x of Table 2's the design reached (the
-// 1.5x target is not met; the table in the docs).
+// poorly observable, every predicted sigma within the 2.1x of Table 2's the design reaches (gyro.bias.z
+// 2.05 with the bias random walk of docs/calibration-model.md section 5; the 1.5x target is not met;
+// the table in the docs).
 TEST(PathCheck, FifteenMinutePathAgainstTable2) {
   const PathCheckResult ref = path_check(scenario_file("paper-table2.toml"), PathCheckOptions());
   const PathCheckResult p15 = path_check(scenario_file("path-15min.toml"), PathCheckOptions());
@@ -86,7 +87,7 @@ TEST(PathCheck, FifteenMinutePathAgainstTable2) {
     if (!ref.entries[i].checked) continue;
     const double r = p15.entries[i].sigma / ref.entries[i].sigma;
     worst = std::max(worst, r);
-    EXPECT_LT(r, 1.9) << ref.entries[i].name;
+    EXPECT_LT(r, 2.1) << ref.entries[i].name;
   }
   EXPECT_GT(worst, 1.0);  // half the time cannot beat the 18-stage path everywhere
 }

@@ -7,7 +7,7 @@ over 10 seeds, once as the firmware decides (a boot that starts from a calibrate
 non-zero [prior], uses the reference attitude from its start) and once with the Jacobians at the
 strapdown attitude ([filter] reference_attitude_tau_s = 0). Asserted: the rule (calibration.json of
 one run each: reference_attitude_from_pass 1 and 0), and RMS(error/sigma) of gyro.scale.x and
-accel.scale.y below 2 in both (measured 0.92 / 0.91 with the reference, 1.03 / 0.94 without: with
+accel.scale.y below 2 in both (measured 0.91 / 0.90 with the reference, 1.05 / 0.93 without: with
 the encoder regressors the firmware's filter stays consistent at the strapdown attitude too, where
 the earlier host pipeline reached 5.9).
 Usage: reference_attitude_check.py RINS_EMU STABLE_BIAS_SCENARIO WORKDIR"""
