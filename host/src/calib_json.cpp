@@ -54,7 +54,7 @@ ordered_json results_to_json(const link::Results& r) {
                    {"relinearised_at_path_s", r.relinearised_at_path_s >= 0.0 ? ordered_json(r.relinearised_at_path_s)
                                                                              : ordered_json()}};
     j["warnings"] = ordered_json::array();
-    if (!r.calibrated_start && r.relinearised_at_path_s < 0.0) j["warnings"].push_back(kNominalStartWarning);
+    if (nominal_start_untrusted(r)) j["warnings"].push_back(kNominalStartWarning);
   }
   return j;
 }

@@ -18,6 +18,11 @@ struct InputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The board's results carry kNominalStartWarning: its filter began from nominal parameters and was
+// not relinearised (the results JSON's warnings, the stderr line of `rins results`).
+inline bool nominal_start_untrusted(const link::Results& r) {
+  return r.have_filter && !r.calibrated_start && r.relinearised_at_path_s < 0.0;
+}
 nlohmann::ordered_json results_to_json(const link::Results& r);
 nlohmann::ordered_json params_to_json(const link::ParamValues& p);
 // Reads a params file (or a calibration.json: its "parameters" values are taken). Names must be

@@ -245,8 +245,7 @@ int main(int argc, char** argv) {
     if (r.cal_state != static_cast<std::uint8_t>(link::CalState::kDone))
       throw std::runtime_error(std::string("no calibration results on the board (calibration ") +
                                link::cal_state_name(r.cal_state) + ")");
-    if (r.have_filter && !r.calibrated_start && r.relinearised_at_path_s < 0.0)
-      std::fprintf(stderr, "rins results: warning: %s\n", kNominalStartWarning);
+    if (nominal_start_untrusted(r)) std::fprintf(stderr, "rins results: warning: %s\n", kNominalStartWarning);
     if (res_json) {
       write_text(res_out, results_to_json(r).dump(2) + "\n");
       return;
